@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.18)
+project(qdfleet VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(QDFLEET_BUILD_TESTS "Build the GoogleTest suite and the integration tests" ON)
+option(QDFLEET_BUILD_BENCHMARKS "Build qd-bench (Google Benchmark)" ON)
+# Off by default: master and workers of one fleet must share the same floating-point code,
+# and -march=native can differ between machines of a cluster.
+option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+
+# All programs land in the build root: build/qd-run, build/qd-master, ...
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+add_compile_options(-Wall -Wextra)
+if(QDFLEET_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Protobuf REQUIRED)
+find_package(Boost 1.70 REQUIRED)
+find_package(Threads REQUIRED)
+find_program(LCM_GEN lcm-gen REQUIRED)
+
+add_subdirectory(proto)
+add_subdirectory(common)
+add_subdirectory(master)
+add_subdirectory(worker)
+
+if(QDFLEET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
