@@ -1,0 +1,10 @@
+add_library(qdfleet_common STATIC
+  rng.cc
+  task_spec.cc
+  config.cc
+  transport.cc
+  cli.cc
+  progress.cc
+)
+target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qdfleet_common PUBLIC qdfleet_proto qdfleet_wire Eigen3::Eigen Boost::boost Threads::Threads)

@@ -1,0 +1,167 @@
+#include "config.h"
+
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "config_error.h"
+
+namespace qdfleet {
+
+namespace pb = google::protobuf;
+
+namespace {
+
+// Collects the first parser error with its position, instead of protobuf's stderr log.
+class ErrorCollector : public pb::io::ErrorCollector {
+ public:
+  explicit ErrorCollector(std::string origin) : origin_(std::move(origin)) {}
+  void AddError(int line, pb::io::ColumnNumber column, const std::string& message) override {
+    if (first_.empty())
+      first_ = origin_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) +
+               ": " + message;
+  }
+  void AddWarning(int, pb::io::ColumnNumber, const std::string&) override {}
+  const std::string& first() const { return first_; }
+
+ private:
+  std::string origin_;
+  std::string first_;
+};
+
+void overlay_message(const pb::Message& from, pb::Message& to) {
+  const pb::Reflection* rf = from.GetReflection();
+  const pb::Reflection* rt = to.GetReflection();
+  std::vector<const pb::FieldDescriptor*> fields;
+  rf->ListFields(from, &fields);
+  for (const pb::FieldDescriptor* f : fields) {
+    if (f->is_repeated()) {
+      rt->ClearField(&to, f);
+      const int n = rf->FieldSize(from, f);
+      for (int i = 0; i < n; ++i) {
+        switch (f->cpp_type()) {
+#define QD_COPY_REPEATED(TYPE, NAME) \
+  case pb::FieldDescriptor::CPPTYPE_##TYPE: rt->Add##NAME(&to, f, rf->GetRepeated##NAME(from, f, i)); break;
+          QD_COPY_REPEATED(INT32, Int32)
+          QD_COPY_REPEATED(INT64, Int64)
+          QD_COPY_REPEATED(UINT32, UInt32)
+          QD_COPY_REPEATED(UINT64, UInt64)
+          QD_COPY_REPEATED(DOUBLE, Double)
+          QD_COPY_REPEATED(FLOAT, Float)
+          QD_COPY_REPEATED(BOOL, Bool)
+          QD_COPY_REPEATED(STRING, String)
+          QD_COPY_REPEATED(ENUM, Enum)
+#undef QD_COPY_REPEATED
+          case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+            rt->AddMessage(&to, f)->CopyFrom(rf->GetRepeatedMessage(from, f, i));
+            break;
+        }
+      }
+      continue;
+    }
+    switch (f->cpp_type()) {
+#define QD_COPY(TYPE, NAME) \
+  case pb::FieldDescriptor::CPPTYPE_##TYPE: rt->Set##NAME(&to, f, rf->Get##NAME(from, f)); break;
+      QD_COPY(INT32, Int32)
+      QD_COPY(INT64, Int64)
+      QD_COPY(UINT32, UInt32)
+      QD_COPY(UINT64, UInt64)
+      QD_COPY(DOUBLE, Double)
+      QD_COPY(FLOAT, Float)
+      QD_COPY(BOOL, Bool)
+      QD_COPY(STRING, String)
+      QD_COPY(ENUM, Enum)
+#undef QD_COPY
+      case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+        // MutableMessage on a oneof member clears the oneof's other members.
+        overlay_message(rf->GetMessage(from, f), *rt->MutableMessage(&to, f));
+        break;
+    }
+  }
+}
+
+void require(bool ok, const std::string& message) {
+  if (!ok) throw ConfigError(message);
+}
+
+}  // namespace
+
+config::ExperimentConfig parse_config_text(const std::string& text, const std::string& origin) {
+  config::ExperimentConfig cfg;
+  ErrorCollector errors(origin);
+  pb::TextFormat::Parser parser;
+  parser.RecordErrorsTo(&errors);
+  if (!parser.ParseFromString(text, &cfg))
+    throw ConfigError(errors.first().empty() ? origin + ": cannot parse config" : errors.first());
+  return cfg;
+}
+
+config::ExperimentConfig load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_config_text(ss.str(), path);
+}
+
+void overlay_config(const config::ExperimentConfig& fragment, config::ExperimentConfig& target) {
+  overlay_message(fragment, target);
+}
+
+void validate_config(const config::ExperimentConfig& c) {
+  require(c.has_task(), "config: 'task' is missing (e.g. task { name: \"arm\" })");
+  require(c.has_archive() && c.archive().kind_case() != config::ArchiveConfig::KIND_NOT_SET,
+          "config: 'archive' needs 'grid { shape: ... }' or 'cvt { ... }'");
+  if (c.archive().has_grid()) {
+    require(c.archive().grid().shape_size() > 0, "config: archive.grid.shape is empty");
+    for (uint32_t n : c.archive().grid().shape())
+      require(n > 0, "config: archive.grid.shape entries must be >= 1");
+  }
+  if (c.archive().has_cvt()) {
+    const auto& cvt = c.archive().cvt();
+    require(cvt.cells() >= 1, "config: archive.cvt.cells must be >= 1");
+    require(cvt.samples() >= cvt.cells(),
+            "config: archive.cvt.samples (" + std::to_string(cvt.samples()) +
+                ") must be >= archive.cvt.cells (" + std::to_string(cvt.cells()) + ")");
+    require(cvt.max_iterations() >= 1, "config: archive.cvt.max_iterations must be >= 1");
+  }
+  require(c.has_emitter() && c.emitter().kind_case() != config::EmitterConfig::KIND_NOT_SET,
+          "config: 'emitter' is missing (e.g. emitter { map_elites { batch_size: 1024 } })");
+  if (c.emitter().has_map_elites()) {
+    const auto& me = c.emitter().map_elites();
+    require(me.batch_size() >= 1 && me.batch_size() <= 10000000,
+            "config: emitter.map_elites.batch_size must be in [1, 1e7]");
+    require(me.initial_population() <= 10000000,
+            "config: emitter.map_elites.initial_population must be <= 1e7");
+    require(me.isoline().iso_sigma() >= 0 && std::isfinite(me.isoline().iso_sigma()),
+            "config: emitter.map_elites.isoline.iso_sigma must be finite and >= 0");
+    require(me.isoline().line_sigma() >= 0 && std::isfinite(me.isoline().line_sigma()),
+            "config: emitter.map_elites.isoline.line_sigma must be finite and >= 0");
+  }
+  require(c.budget().max_evaluations() > 0 || c.budget().max_generations() > 0,
+          "config: set budget.max_evaluations or budget.max_generations");
+  const auto& s = c.scheduler();
+  require(s.max_unit_bytes() >= 1024, "config: scheduler.max_unit_bytes must be >= 1024");
+  require(s.lease_floor_s() > 0 && std::isfinite(s.lease_floor_s()),
+          "config: scheduler.lease_floor_s must be > 0");
+  require(s.lease_factor() >= 1 && std::isfinite(s.lease_factor()),
+          "config: scheduler.lease_factor must be >= 1");
+  require(s.worker_timeout_s() > 0 && std::isfinite(s.worker_timeout_s()),
+          "config: scheduler.worker_timeout_s must be > 0");
+  require(c.output().progress_period_s() > 0, "config: output.progress_period_s must be > 0");
+  require(c.output().status_period_s() > 0, "config: output.status_period_s must be > 0");
+  require(!c.channel_prefix().empty() &&
+              c.channel_prefix().find_first_of(" \t\n*?[]().") == std::string::npos,
+          "config: channel_prefix must be non-empty without spaces or regex characters");
+}
+
+std::string config_to_text(const config::ExperimentConfig& config) {
+  std::string out;
+  pb::TextFormat::PrintToString(config, &out);
+  return out;
+}
+
+}  // namespace qdfleet
