@@ -1,0 +1,407 @@
+#include "master.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "checkpoint.h"
+#include "qdwire/eval_batch_t.hpp"
+#include "qdwire/eval_result_t.hpp"
+#include "qdwire/master_status_t.hpp"
+#include "qdwire/work_request_t.hpp"
+#include "qdwire/worker_heartbeat_t.hpp"
+#include "rng.h"
+
+namespace qdfleet {
+
+namespace {
+
+constexpr double kTickSeconds = 0.05;
+
+int64_t new_run_id() {
+  const auto t = std::chrono::high_resolution_clock::now().time_since_epoch().count();
+  const uint64_t id = mix64(static_cast<uint64_t>(t) ^ (static_cast<uint64_t>(getpid()) << 32));
+  return static_cast<int64_t>(id & 0x7FFFFFFFFFFFFFFFULL) | 1;  // positive and never 0
+}
+
+SchedulerOptions scheduler_options(const config::SchedulerConfig& c) {
+  return SchedulerOptions{c.lease_floor_s(), c.lease_factor(), c.worker_timeout_s()};
+}
+
+std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+
+}  // namespace
+
+std::string summary_json(const RunSummary& s) {
+  std::ostringstream os;
+  os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
+     << ",\"wall_s\":" << json_number(s.wall_s) << ",\"setup_s\":" << json_number(s.setup_s)
+     << ",\"eval_per_s\":" << json_number(s.eval_per_s)
+     << ",\"coverage\":" << json_number(s.metrics.coverage)
+     << ",\"qd_score\":" << json_number(s.metrics.qd_score)
+     << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
+     << ",\"completed\":" << (s.completed ? "true" : "false") << "}";
+  return os.str();
+}
+
+Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
+               MasterOptions options)
+    : io_(io),
+      bus_(bus),
+      exp_(experiment),
+      options_(std::move(options)),
+      channels_(experiment.config.channel_prefix()),
+      run_id_(new_run_id()),
+      scheduler_(scheduler_options(experiment.config.scheduler()), run_id_),
+      tick_timer_(io),
+      clock_zero_(std::chrono::steady_clock::now()) {
+  exp_.config.task().SerializeToString(&task_bytes_);
+  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
+}
+
+double Master::now() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_zero_).count();
+}
+
+double Master::loop_seconds() const {
+  const double end = finished_ ? finish_time_ : now();
+  return loop_base_ + (end - loop_start_);
+}
+
+void Master::start() {
+  open_metrics_csv();
+  bus_.subscribe(channels_.request(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n); });
+  bus_.subscribe(channels_.heartbeat(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_heartbeat(d, n); });
+  bus_.subscribe(channels_.result(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_result(d, n); });
+  loop_base_ = exp_.loop_seconds;
+  loop_start_ = now();
+  evaluations_at_start_ = exp_.evaluations;
+  last_progress_time_ = loop_start_;
+  last_progress_evals_ = exp_.evaluations;
+  next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
+  publish_status(false);  // lets idle workers know at once that a run has started
+  next_status_ = loop_start_ + exp_.config.output().status_period_s();
+  tick();
+  if (exp_.finished()) {
+    finish(0);
+    return;
+  }
+  begin_generation();
+}
+
+void Master::reject(const std::string& reason) {
+  ++rejected_[reason];
+  log_.warn("reject:" + reason, "rejected a message: " + reason);
+}
+
+void Master::on_request(const uint8_t* data, size_t size) {
+  qdwire::work_request_t req;
+  if (!decode_exact(data, size, req) || req.worker_id.empty()) return reject("malformed request");
+  scheduler_.on_credit(req.worker_id, req.run_id, req.free_slots, req.last_seq_received, -1, now());
+  dispatch();
+}
+
+void Master::on_heartbeat(const uint8_t* data, size_t size) {
+  qdwire::worker_heartbeat_t hb;
+  if (!decode_exact(data, size, hb) || hb.worker_id.empty()) return reject("malformed heartbeat");
+  scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads,
+                       now());
+  dispatch();
+}
+
+void Master::on_result(const uint8_t* data, size_t size) {
+  qdwire::eval_result_t r;
+  if (!decode_exact(data, size, r)) return reject("malformed result");
+  if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(exp_.epoch))
+    return reject("result from another run or epoch");
+  const double t = now();
+  const auto unit = units_.find(r.unit_id);
+  if (unit == units_.end()) {
+    // Not of this generation: a late duplicate of an earlier one, or never issued.
+    if (scheduler_.on_result(r.unit_id, r.worker_id, -1, t) == Scheduler::Outcome::kUnknown)
+      reject("result for an unknown unit");
+    return;
+  }
+  if (r.status != qdwire::eval_result_t::STATUS_OK) {
+    log_.warn("failed:" + r.worker_id,
+              "worker " + r.worker_id + " could not evaluate a unit: " + r.error);
+    scheduler_.on_failure(r.unit_id, r.worker_id);
+    dispatch();
+    return;
+  }
+  const UnitSpan span = unit->second;
+  const int d = exp_.spec.descriptor_dim;
+  if (r.count != span.count || r.descriptor_dim != d ||
+      r.n_descriptor_values != static_cast<int64_t>(r.count) * d ||
+      static_cast<int>(r.fitness.size()) != r.count || static_cast<int>(r.valid.size()) != r.count)
+    return reject("result with wrong sizes");
+  if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
+      Scheduler::Outcome::kAccepted)
+    return;  // a duplicate within this generation (counted by the scheduler)
+  for (int i = 0; i < r.count; ++i) {
+    const int j = span.first + i;
+    results_.fitness[j] = r.fitness[i];
+    for (int k = 0; k < d; ++k) results_.descriptors(k, j) = r.descriptors[i * d + k];
+    results_.valid[j] = r.valid[i] ? 1 : 0;
+  }
+  remaining_ -= r.count;
+  if (remaining_ == 0) complete_generation();
+  else dispatch();
+}
+
+int Master::unit_size(int candidates) const {
+  const config::SchedulerConfig& s = exp_.config.scheduler();
+  // Bytes per candidate on the wire: genotype floats plus its episode seed.
+  const int per_candidate = 4 * exp_.spec.genotype_dim + 8;
+  const int overhead = 256 + static_cast<int>(task_bytes_.size());
+  const int by_bytes =
+      std::max(1, (static_cast<int>(s.max_unit_bytes()) - overhead) / per_candidate);
+  int size = static_cast<int>(s.unit_size());
+  if (size == 0) {
+    // One unit per worker thread: the fewest messages that still keep every thread busy.
+    const int threads = std::max(1, scheduler_.total_threads());
+    size = (candidates + threads - 1) / threads;
+  }
+  return std::max(1, std::min(size, by_bytes));
+}
+
+void Master::begin_generation() {
+  const uint64_t g = exp_.generation;
+  candidates_ = exp_.emitter->ask(g, *exp_.archive);
+  const uint64_t remaining = exp_.remaining_evaluations();
+  if (static_cast<uint64_t>(candidates_.cols()) > remaining)
+    candidates_.conservativeResize(Eigen::NoChange, static_cast<Eigen::Index>(remaining));
+  const int n = static_cast<int>(candidates_.cols());
+  seeds_.resize(n);
+  const uint64_t gen_key = derive_key(exp_.config.seed(), static_cast<uint64_t>(Stream::kEpisode), g);
+  for (int i = 0; i < n; ++i)
+    seeds_[i] = static_cast<int64_t>(stream_value(gen_key, static_cast<uint64_t>(i)) >> 1);
+  results_.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
+  results_.descriptors.setZero(exp_.spec.descriptor_dim, n);
+  results_.valid.assign(n, 0);
+  remaining_ = n;
+  units_.clear();
+  std::vector<UnitSpan> spans;
+  const int size = unit_size(n);
+  for (int first = 0; first < n; first += size) {
+    UnitSpan u{next_unit_id_++, first, std::min(size, n - first)};
+    units_[u.unit_id] = u;
+    spans.push_back(u);
+  }
+  in_generation_ = true;
+  scheduler_.enqueue(spans);
+  dispatch();
+}
+
+void Master::dispatch() {
+  if (!in_generation_) return;
+  const std::vector<Assignment> assignments = scheduler_.assign(now());
+  if (assignments.empty()) return;
+  if (!loop_started_) {
+    // Waiting for the first worker is start-up, not optimisation time.
+    loop_started_ = true;
+    const double t = now();
+    exp_.setup_seconds += t - loop_start_;
+    loop_start_ = t;
+    last_progress_time_ = t;
+  }
+  qdwire::eval_batch_t unit;
+  unit.run_id = run_id_;
+  unit.epoch = static_cast<int32_t>(exp_.epoch);
+  unit.generation = static_cast<int64_t>(exp_.generation);
+  unit.task_config_size = static_cast<int32_t>(task_bytes_.size());
+  unit.task_config.assign(task_bytes_.begin(), task_bytes_.end());
+  unit.genotype_dim = exp_.spec.genotype_dim;
+  for (const Assignment& a : assignments) {
+    const int g = exp_.spec.genotype_dim;
+    unit.utime = utime_now();
+    unit.unit_id = a.unit.unit_id;
+    unit.worker_seq = a.worker_seq;
+    unit.first_index = a.unit.first;
+    unit.count = a.unit.count;
+    unit.episode_seeds.assign(seeds_.begin() + a.unit.first,
+                              seeds_.begin() + a.unit.first + a.unit.count);
+    unit.n_values = a.unit.count * g;
+    const float* begin = candidates_.data() + static_cast<size_t>(a.unit.first) * g;
+    unit.genotypes.assign(begin, begin + unit.n_values);
+    bus_.publish_message(channels_.work(a.worker_id), unit);
+  }
+}
+
+void Master::complete_generation() {
+  in_generation_ = false;
+  results_.genotypes = std::move(candidates_);
+  exp_.emitter->tell(exp_.generation, results_, *exp_.archive);
+  exp_.evaluations += static_cast<uint64_t>(results_.size());
+  exp_.generation += 1;
+  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
+  append_metrics_row();
+  const uint32_t every = exp_.config.output().checkpoint_every();
+  if (exp_.finished()) {
+    finish(0);
+    return;
+  }
+  if (every > 0 && exp_.generation % every == 0) save_checkpoint();
+  begin_generation();
+}
+
+void Master::tick() {
+  tick_timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(kTickSeconds * 1e6)));
+  tick_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || finished_) return;
+    const double t = now();
+    if (scheduler_.expire(t) > 0) dispatch();
+    if (t >= next_progress_) {
+      print_progress();
+      next_progress_ = t + exp_.config.output().progress_period_s();
+    }
+    if (t >= next_status_) {
+      publish_status(false);
+      next_status_ = t + exp_.config.output().status_period_s();
+    }
+    tick();
+  });
+}
+
+void Master::publish_status(bool done) {
+  qdwire::master_status_t s;
+  s.utime = utime_now();
+  s.run_id = run_id_;
+  s.epoch = static_cast<int32_t>(exp_.epoch);
+  s.experiment = exp_.config.name();
+  s.generation = static_cast<int64_t>(exp_.generation);
+  s.evaluations = static_cast<int64_t>(exp_.evaluations);
+  s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
+  s.eval_per_s = recent_rate_;
+  s.coverage = metrics_.coverage;
+  s.qd_score = metrics_.qd_score;
+  s.max_fitness = std::isfinite(metrics_.max_fitness) ? metrics_.max_fitness : 0.0;
+  s.workers_alive = scheduler_.workers_alive();
+  s.units_in_flight = scheduler_.in_flight();
+  s.units_queued = scheduler_.queued();
+  s.units_reissued = static_cast<int64_t>(scheduler_.reissued());
+  s.results_duplicate = static_cast<int64_t>(scheduler_.duplicates());
+  uint64_t rejected = 0;
+  for (const auto& [reason, n] : rejected_) rejected += n;
+  s.messages_rejected = static_cast<int64_t>(rejected);
+  s.done = done;
+  bus_.publish_message(channels_.status(), s);
+}
+
+void Master::print_progress() {
+  const double t = now();
+  const double dt = t - last_progress_time_;
+  if (dt > 0) recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
+  last_progress_time_ = t;
+  last_progress_evals_ = exp_.evaluations;
+  if (options_.quiet) return;
+  const uint64_t max_e = exp_.config.budget().max_evaluations();
+  char buf[320];
+  std::string evals = format_count(static_cast<double>(exp_.evaluations));
+  if (max_e > 0) evals += "/" + format_count(static_cast<double>(max_e));
+  std::string eta = "?";
+  if (max_e > 0 && recent_rate_ > 0)
+    eta = format_duration(static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_);
+  std::snprintf(buf, sizeof buf,
+                "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
+                "workers %d | ETA %s",
+                static_cast<unsigned long long>(exp_.generation), evals.c_str(),
+                format_count(recent_rate_).c_str(), metrics_.coverage, metrics_.qd_score,
+                metrics_.max_fitness, scheduler_.workers_alive(), eta.c_str());
+  std::string line = buf;
+  if (scheduler_.workers_alive() == 0) line += " (waiting for workers)";
+  progress_.update(line);
+}
+
+void Master::open_metrics_csv() {
+  if (options_.out_dir.empty()) return;
+  const std::string path = options_.out_dir + "/metrics.csv";
+  std::vector<std::string> kept;
+  if (exp_.epoch > 0) {
+    // Resume: keep the rows up to the checkpoint; later ones are recomputed identically.
+    std::ifstream in(path);
+    std::string row;
+    std::getline(in, row);  // header
+    while (std::getline(in, row)) {
+      const unsigned long long gen = std::strtoull(row.c_str(), nullptr, 10);
+      if (gen <= exp_.generation && !row.empty()) kept.push_back(row);
+    }
+  }
+  metrics_csv_.open(path, std::ios::trunc);
+  if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
+  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness\n";
+  for (const auto& row : kept) metrics_csv_ << row << "\n";
+  metrics_csv_.flush();
+}
+
+void Master::append_metrics_row() {
+  if (!metrics_csv_.is_open()) return;
+  const double loop = loop_seconds();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                    options_.process_start).count();
+  char buf[320];
+  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g\n",
+                static_cast<unsigned long long>(exp_.generation),
+                static_cast<unsigned long long>(exp_.evaluations), wall, loop,
+                loop > 0 ? static_cast<double>(exp_.evaluations) / loop : 0.0, metrics_.coverage,
+                metrics_.qd_score, metrics_.max_fitness);
+  metrics_csv_ << buf;
+}
+
+void Master::save_checkpoint() {
+  if (options_.out_dir.empty()) return;
+  exp_.loop_seconds = loop_seconds();
+  metrics_csv_.flush();
+  write_checkpoint(exp_.to_checkpoint(), options_.out_dir + "/checkpoint.pb");
+}
+
+void Master::finish(int exit_code) {
+  if (finished_) return;
+  finish_time_ = now();
+  finished_ = true;
+  completed_ = exit_code == 0;
+  in_generation_ = false;
+  tick_timer_.cancel();
+  print_progress();
+  progress_.finish();
+  save_checkpoint();
+  metrics_csv_.flush();
+  publish_status(true);
+  if (on_finished) on_finished(exit_code);
+}
+
+void Master::interrupt(int signal_number) {
+  if (finished_) return;
+  if (!options_.quiet)
+    std::cerr << "\n" << (signal_number == SIGINT ? "SIGINT" : "SIGTERM")
+              << ": checkpointing generation " << exp_.generation << " and stopping\n";
+  finish(128 + signal_number);
+}
+
+RunSummary Master::summary() const {
+  RunSummary s;
+  s.evaluations = exp_.evaluations;
+  s.generations = exp_.generation;
+  s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                           options_.process_start).count();
+  s.setup_s = exp_.setup_seconds;
+  const double loop = loop_seconds() - loop_base_;
+  s.eval_per_s = loop > 0 ? static_cast<double>(exp_.evaluations - evaluations_at_start_) / loop : 0;
+  s.metrics = metrics_;
+  s.completed = completed_;
+  return s;
+}
+
+}  // namespace qdfleet

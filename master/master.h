@@ -1,0 +1,120 @@
+// The master: runs one Experiment over the fleet. Every generation it asks the emitter for
+// candidates, splits them into work units, hands units to workers that have credit, checks
+// and collects the results, and, once the whole generation is back, tells the emitter
+// (which inserts into the archive). Generation-synchronous: the archive after N
+// generations does not depend on how many workers there were or which of them failed.
+//
+// Everything runs on the io_context's thread; there are no locks.
+#pragma once
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <chrono>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <string>
+#include <unordered_map>
+
+#include "experiment.h"
+#include "metrics.h"
+#include "progress.h"
+#include "scheduler.h"
+#include "transport.h"
+
+namespace qdfleet {
+
+struct MasterOptions {
+  std::string out_dir;  // metrics.csv and checkpoint.pb go here; must exist
+  bool quiet = false;   // no progress line on stderr
+  std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
+};
+
+struct RunSummary {
+  uint64_t evaluations = 0;
+  uint64_t generations = 0;
+  double wall_s = 0;
+  double setup_s = 0;
+  double eval_per_s = 0;
+  Metrics metrics;
+  bool completed = false;
+};
+
+// One JSON object on one line, with the keys promised in the README.
+std::string summary_json(const RunSummary& summary);
+
+class Master {
+ public:
+  Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment, MasterOptions options);
+
+  // Subscribes, starts the timers and the first generation. Throws std::runtime_error when
+  // the output files cannot be created.
+  void start();
+  // Writes a checkpoint of the last completed generation and finishes with
+  // exit code 128 + signal (SIGINT/SIGTERM).
+  void interrupt(int signal_number);
+  // Called once, on the io thread, when the run ends (0 = budget reached).
+  std::function<void(int exit_code)> on_finished;
+
+  RunSummary summary() const;
+  int64_t run_id() const { return run_id_; }
+  const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
+
+ private:
+  void on_request(const uint8_t* data, size_t size);
+  void on_heartbeat(const uint8_t* data, size_t size);
+  void on_result(const uint8_t* data, size_t size);
+  void reject(const std::string& reason);
+  void begin_generation();
+  void complete_generation();
+  void dispatch();
+  void tick();
+  void finish(int exit_code);
+  void publish_status(bool done);
+  void print_progress();
+  void open_metrics_csv();
+  void append_metrics_row();
+  void save_checkpoint();
+  int unit_size(int candidates) const;
+  double now() const;
+  double loop_seconds() const;
+
+  boost::asio::io_context& io_;
+  LcmBus& bus_;
+  Experiment& exp_;
+  MasterOptions options_;
+  Channels channels_;
+  int64_t run_id_;
+  Scheduler scheduler_;
+  std::string task_bytes_;
+  boost::asio::steady_timer tick_timer_;
+  std::chrono::steady_clock::time_point clock_zero_;
+  double loop_start_ = 0;        // now() when this process's loop began (first unit sent)
+  double loop_base_ = 0;         // loop seconds of earlier epochs
+  uint64_t evaluations_at_start_ = 0;
+
+  // The generation in flight.
+  Eigen::MatrixXf candidates_;
+  std::vector<int64_t> seeds_;
+  EvaluatedBatch results_;
+  int remaining_ = 0;
+  bool in_generation_ = false;
+  std::unordered_map<int64_t, UnitSpan> units_;
+  int64_t next_unit_id_ = 1;
+
+  Metrics metrics_;
+  std::map<std::string, uint64_t> rejected_;
+  RateLimitedLog log_;
+  ProgressLine progress_;
+  double next_progress_ = 0, next_status_ = 0;
+  double last_progress_time_ = 0;
+  uint64_t last_progress_evals_ = 0;
+  double recent_rate_ = 0;
+  std::ofstream metrics_csv_;
+  bool loop_started_ = false;
+  bool finished_ = false;
+  bool completed_ = false;
+  double finish_time_ = 0;
+};
+
+}  // namespace qdfleet

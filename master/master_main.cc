@@ -1,0 +1,40 @@
+// qd-master: the master process of a fleet of qd-worker processes.
+#include <iostream>
+
+#include "config.h"
+#include "launch.h"
+
+using namespace qdfleet;
+
+static int qd_master(int argc, char** argv) {
+  const auto process_start = std::chrono::steady_clock::now();
+  std::vector<CliOption> options = experiment_cli_options();
+  options.push_back({"lcm-url", "URL",
+                     "LCM URL shared with the workers (default $LCM_DEFAULT_URL or "
+                     "udpm://239.255.76.67:7667?ttl=0)"});
+  CommandLine cli("qd-master", "[CONFIG] [options]",
+                  "Runs a Quality-Diversity experiment, sending work units to qd-worker "
+                  "processes over LCM and keeping the archive.",
+                  options);
+  if (!cli.parse(argc, argv)) return 0;
+  Experiment experiment = load_experiment(cli);
+  if (cli.has("print-config")) {
+    std::cout << config_to_text(experiment.config);
+    return 0;
+  }
+  MasterOptions mo;
+  mo.out_dir = prepare_out_dir(cli, experiment);
+  mo.quiet = cli.has("quiet");
+  mo.process_start = process_start;
+  boost::asio::io_context io;
+  LcmBus bus(io, cli.get("lcm-url", ""));
+  Master master(io, bus, experiment, mo);
+  if (!mo.quiet)
+    std::cerr << "qd-master: run " << master.run_id() << " epoch " << experiment.epoch << " on "
+              << (bus.url().empty() ? "LCM default URL" : bus.url()) << ", output in "
+              << mo.out_dir << "\n";
+  bus.start();
+  return run_master(io, master, experiment, cli, mo.out_dir);
+}
+
+int main(int argc, char** argv) { return run_cli("qd-master", qd_master, argc, argv); }

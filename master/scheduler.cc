@@ -1,0 +1,154 @@
+#include "scheduler.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace qdfleet {
+
+Scheduler::Scheduler(SchedulerOptions options, int64_t run_id)
+    : options_(options), run_id_(run_id) {}
+
+int Scheduler::WorkerState::available() const {
+  const int64_t in_transit = std::max<int64_t>(0, last_seq_sent - last_seq_received);
+  return static_cast<int>(std::max<int64_t>(0, free_slots - in_transit));
+}
+
+void Scheduler::enqueue(const std::vector<UnitSpan>& units) {
+  if (!generation_done()) throw std::logic_error("enqueue before the previous generation ended");
+  if (units.empty()) return;
+  first_unit_of_generation_ = units.front().unit_id;
+  for (const UnitSpan& u : units) {
+    if (u.unit_id <= last_unit_id_) throw std::logic_error("unit ids must increase");
+    last_unit_id_ = u.unit_id;
+    open_units_[u.unit_id] = u;
+    queue_.push_back(u.unit_id);
+  }
+}
+
+void Scheduler::on_seen(const std::string& worker_id, double now) {
+  workers_[worker_id].last_seen = now;
+}
+
+void Scheduler::on_credit(const std::string& worker_id, int64_t run_id, int free_slots,
+                          int64_t last_seq_received, int threads, double now) {
+  WorkerState& w = workers_[worker_id];
+  w.last_seen = now;
+  w.free_slots = std::max(0, free_slots);
+  // A worker that has not yet received a unit of this run reports another run's sequence.
+  w.last_seq_received = run_id == run_id_ ? std::max(w.last_seq_received, last_seq_received)
+                                          : w.last_seq_received;
+  if (threads > 0) w.threads = threads;
+}
+
+std::vector<Assignment> Scheduler::assign(double now) {
+  std::vector<Assignment> out;
+  if (queue_.empty() || workers_.empty()) return out;
+  // Round-robin starting after the last worker served, so equal workers share evenly.
+  std::vector<std::string> order;
+  order.reserve(workers_.size());
+  auto start = workers_.upper_bound(last_assigned_);
+  for (auto it = start; it != workers_.end(); ++it) order.push_back(it->first);
+  for (auto it = workers_.begin(); it != start; ++it) order.push_back(it->first);
+  bool progress = true;
+  while (!queue_.empty() && progress) {
+    progress = false;
+    for (const std::string& id : order) {
+      if (queue_.empty()) break;
+      WorkerState& w = workers_[id];
+      if (w.available() <= 0) continue;
+      const int64_t unit_id = queue_.front();
+      queue_.pop_front();
+      ++w.last_seq_sent;
+      leases_[unit_id] = Lease{id, now + lease_seconds()};
+      out.push_back(Assignment{id, open_units_.at(unit_id), w.last_seq_sent});
+      last_assigned_ = id;
+      progress = true;
+    }
+  }
+  return out;
+}
+
+Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& worker_id,
+                                        double eval_seconds, double now) {
+  const auto open = open_units_.find(unit_id);
+  if (open == open_units_.end()) {
+    const bool issued = unit_id > 0 && unit_id <= last_unit_id_;
+    if (issued) ++duplicates_;
+    else ++unknown_;
+    return issued ? Outcome::kDuplicate : Outcome::kUnknown;
+  }
+  on_seen(worker_id, now);
+  open_units_.erase(open);
+  leases_.erase(unit_id);
+  // A re-queued copy that nobody has taken yet is no longer needed.
+  const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
+  if (q != queue_.end()) queue_.erase(q);
+  if (eval_seconds >= 0 && eval_seconds < 1e6) {
+    ++results_seen_;
+    const double alpha = results_seen_ < 10 ? 1.0 / static_cast<double>(results_seen_) : 0.1;
+    mean_unit_seconds_ += alpha * (eval_seconds - mean_unit_seconds_);
+  }
+  return Outcome::kAccepted;
+}
+
+void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
+  const auto lease = leases_.find(unit_id);
+  if (lease == leases_.end() || lease->second.worker_id != worker_id) return;
+  leases_.erase(lease);
+  requeue_front(unit_id);
+}
+
+void Scheduler::requeue_front(int64_t unit_id) {
+  if (open_units_.count(unit_id) == 0) return;
+  if (std::find(queue_.begin(), queue_.end(), unit_id) == queue_.end()) queue_.push_front(unit_id);
+  ++reissued_;
+}
+
+int Scheduler::expire(double now) {
+  int requeued = 0;
+  for (auto it = workers_.begin(); it != workers_.end();) {
+    if (now - it->second.last_seen > options_.worker_timeout_s) {
+      for (auto l = leases_.begin(); l != leases_.end();) {
+        if (l->second.worker_id == it->first) {
+          const int64_t id = l->first;
+          l = leases_.erase(l);
+          requeue_front(id);
+          ++requeued;
+        } else {
+          ++l;
+        }
+      }
+      it = workers_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  std::vector<int64_t> expired;
+  for (const auto& [id, lease] : leases_)
+    if (lease.deadline < now) expired.push_back(id);
+  std::sort(expired.begin(), expired.end());  // deterministic re-queue order
+  for (int64_t id : expired) {
+    leases_.erase(id);
+    requeue_front(id);
+    ++requeued;
+  }
+  return requeued;
+}
+
+int Scheduler::total_threads() const {
+  int n = 0;
+  for (const auto& [id, w] : workers_) n += w.threads;
+  return n;
+}
+
+double Scheduler::lease_seconds() const {
+  return std::max(options_.lease_floor_s, options_.lease_factor * mean_unit_seconds_);
+}
+
+std::vector<std::pair<std::string, double>> Scheduler::workers() const {
+  std::vector<std::pair<std::string, double>> out;
+  for (const auto& [id, w] : workers_) out.emplace_back(id, w.last_seen);
+  return out;
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,105 @@
+// Work units, leases and the worker registry: which unit is queued, which worker holds it
+// until when, and how many more each worker may take. Pure bookkeeping (no LCM, no clock of
+// its own: callers pass `now` in seconds), so every rule is unit-testable.
+//
+// Flow control is pull-based: a worker reports (free_slots, last_seq_received); the
+// scheduler grants free_slots - (last seq sent to it - last_seq_received) more units.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+namespace qdfleet {
+
+struct UnitSpan {
+  int64_t unit_id = 0;
+  int first = 0;  // index of the first candidate in its generation
+  int count = 0;
+};
+
+struct Assignment {
+  std::string worker_id;
+  UnitSpan unit;
+  int64_t worker_seq = 0;  // per-worker sequence number to put on the wire
+};
+
+struct SchedulerOptions {
+  double lease_floor_s = 2.0;
+  double lease_factor = 10.0;
+  double worker_timeout_s = 4.0;
+};
+
+class Scheduler {
+ public:
+  explicit Scheduler(SchedulerOptions options, int64_t run_id);
+
+  // Queues the units of a new generation (in order). Units of the previous generation
+  // must all be done.
+  void enqueue(const std::vector<UnitSpan>& units);
+
+  // A heartbeat or request from a worker. `threads` < 0 leaves the known value.
+  void on_credit(const std::string& worker_id, int64_t run_id, int free_slots,
+                 int64_t last_seq_received, int threads, double now);
+  // Any valid message from the worker proves it alive.
+  void on_seen(const std::string& worker_id, double now);
+
+  // Queued units matched to workers with credit, round-robin over workers.
+  std::vector<Assignment> assign(double now);
+
+  enum class Outcome { kAccepted, kDuplicate, kUnknown };
+  // A result for unit_id. The first one for a live unit wins, whoever sent it.
+  Outcome on_result(int64_t unit_id, const std::string& worker_id, double eval_seconds,
+                    double now);
+  // A worker could not evaluate the unit: it goes back to the queue.
+  void on_failure(int64_t unit_id, const std::string& worker_id);
+
+  // Re-queues units whose lease expired and forgets silent workers (their units are
+  // re-queued at once). Returns the number of units re-queued.
+  int expire(double now);
+
+  int queued() const { return static_cast<int>(queue_.size()); }
+  int in_flight() const { return static_cast<int>(leases_.size()); }
+  bool generation_done() const { return queue_.empty() && leases_.empty() && open_units_.empty(); }
+  int workers_alive() const { return static_cast<int>(workers_.size()); }
+  int total_threads() const;
+  uint64_t reissued() const { return reissued_; }
+  uint64_t duplicates() const { return duplicates_; }
+  uint64_t unknown() const { return unknown_; }
+  double lease_seconds() const;
+  // Worker ids with their last-seen times (monitoring).
+  std::vector<std::pair<std::string, double>> workers() const;
+
+ private:
+  struct WorkerState {
+    int free_slots = 0;
+    int64_t last_seq_received = 0;
+    int64_t last_seq_sent = 0;
+    int threads = 1;
+    double last_seen = 0;
+    int available() const;
+  };
+  struct Lease {
+    std::string worker_id;
+    double deadline = 0;
+  };
+  void requeue_front(int64_t unit_id);
+
+  SchedulerOptions options_;
+  int64_t run_id_;
+  std::map<std::string, WorkerState> workers_;  // ordered: deterministic round-robin
+  std::string last_assigned_;
+  std::deque<int64_t> queue_;
+  std::unordered_map<int64_t, UnitSpan> open_units_;  // queued or leased, not yet done
+  std::unordered_map<int64_t, Lease> leases_;
+  int64_t first_unit_of_generation_ = 0;
+  int64_t last_unit_id_ = 0;
+  double mean_unit_seconds_ = 0;
+  uint64_t results_seen_ = 0;
+  uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0;
+};
+
+}  // namespace qdfleet

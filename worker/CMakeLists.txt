@@ -1,0 +1,12 @@
+add_library(qdfleet_worker STATIC
+  arm_evaluator.cc
+  evaluator_registry.cc
+  worker.cc
+)
+target_include_directories(qdfleet_worker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qdfleet_worker PUBLIC qdfleet_common)
+
+add_executable(qd-worker worker_main.cc)
+target_link_libraries(qd-worker PRIVATE qdfleet_worker)
+
+install(TARGETS qd-worker RUNTIME DESTINATION bin)

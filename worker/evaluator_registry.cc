@@ -1,0 +1,36 @@
+#include <functional>
+#include <map>
+
+#include "arm_evaluator.h"
+#include "config_error.h"
+#include "evaluator.h"
+
+namespace qdfleet {
+
+namespace {
+
+using EvaluatorFactory = std::function<std::unique_ptr<Evaluator>(const config::TaskConfig&)>;
+
+const std::map<std::string, EvaluatorFactory>& registry() {
+  static const std::map<std::string, EvaluatorFactory> evaluators = {
+      {"arm", [](const config::TaskConfig& c) { return std::make_unique<ArmEvaluator>(c.arm()); }},
+  };
+  return evaluators;
+}
+
+}  // namespace
+
+std::vector<std::string> evaluator_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, factory] : registry()) names.push_back(name);
+  return names;
+}
+
+std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
+  const auto it = registry().find(config.name());
+  if (it == registry().end())
+    throw ConfigError("this worker has no evaluator for task '" + config.name() + "'");
+  return it->second(config);
+}
+
+}  // namespace qdfleet

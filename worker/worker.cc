@@ -1,0 +1,234 @@
+#include "worker.h"
+
+#include <unistd.h>
+
+#include <boost/asio/post.hpp>
+#include <chrono>
+#include <iostream>
+#include <stdexcept>
+
+#include "config.pb.h"
+#include "config_error.h"
+#include "evaluator.h"
+#include "qdwire/eval_result_t.hpp"
+#include "qdwire/master_status_t.hpp"
+#include "qdwire/work_request_t.hpp"
+#include "qdwire/worker_heartbeat_t.hpp"
+
+namespace qdfleet {
+
+namespace {
+std::string hostname() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+}  // namespace
+
+std::string default_worker_id() { return hostname() + "-" + std::to_string(getpid()); }
+
+Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
+    : io_(io),
+      bus_(bus),
+      options_(std::move(options)),
+      channels_(options_.channel_prefix),
+      host_(hostname()),
+      heartbeat_timer_(io) {
+  if (options_.threads < 1) throw std::invalid_argument("worker needs at least one thread");
+  if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
+  if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
+}
+
+Worker::~Worker() { stop(); }
+
+void Worker::start() {
+  bus_.subscribe(channels_.work(options_.id),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
+  bus_.subscribe(channels_.status(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  for (int i = 0; i < options_.threads; ++i) pool_.emplace_back([this] { thread_main(); });
+  // Announce once the io loop runs: on memq a message published before the master has
+  // subscribed is dropped, and this costs nothing on udpm.
+  boost::asio::post(io_, [this] {
+    send_heartbeat();
+    send_request();
+  });
+  schedule_heartbeat();
+}
+
+void Worker::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_ && pool_.empty()) return;
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : pool_) t.join();
+  pool_.clear();
+  heartbeat_timer_.cancel();
+}
+
+Worker::Credit Worker::credit() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const int held = static_cast<int>(queue_.size()) + running_units_;
+  return {std::max(0, options_.threads * options_.slots_per_thread - held), seq_run_id_, last_seq_};
+}
+
+void Worker::on_work(const uint8_t* data, size_t size) {
+  qdwire::eval_batch_t unit;
+  if (!decode_exact(data, size, unit) || unit.count < 0 || unit.genotype_dim < 0 ||
+      unit.n_values != static_cast<int64_t>(unit.count) * unit.genotype_dim) {
+    ++units_rejected_;
+    return;
+  }
+  {
+    // Counted under the lock with the queue, so a request's (free_slots, units_received)
+    // pair is always consistent.
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++units_received_;
+    if (unit.run_id != seq_run_id_) {
+      seq_run_id_ = unit.run_id;
+      last_seq_ = 0;
+    }
+    last_seq_ = std::max(last_seq_, unit.worker_seq);
+    queue_.push_back(std::move(unit));
+  }
+  cv_.notify_one();
+}
+
+void Worker::on_status(const uint8_t* data, size_t size) {
+  qdwire::master_status_t status;
+  if (!decode_exact(data, size, status)) return;
+  if (status.run_id != announced_run_id_ && !status.done) {
+    // A master we have not talked to yet (new or restarted): announce at once instead of
+    // at the next heartbeat.
+    announced_run_id_ = status.run_id;
+    send_heartbeat();
+    send_request();
+  }
+  if (status.done && options_.exit_on_done && status.run_id != done_run_id_) {
+    done_run_id_ = status.run_id;
+    if (on_done) on_done();
+  }
+}
+
+void Worker::thread_main() {
+  std::string last_task;
+  std::unique_ptr<Evaluator> evaluator;
+  for (;;) {
+    qdwire::eval_batch_t unit;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      unit = std::move(queue_.front());
+      queue_.pop_front();
+      ++running_units_;
+    }
+    evaluate_unit(unit, last_task, evaluator);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      --running_units_;
+    }
+    send_request();
+  }
+}
+
+void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
+                           std::unique_ptr<Evaluator>& evaluator) {
+  const auto t0 = std::chrono::steady_clock::now();
+  qdwire::eval_result_t result;
+  result.utime = utime_now();
+  result.run_id = unit.run_id;
+  result.epoch = unit.epoch;
+  result.unit_id = unit.unit_id;
+  result.worker_id = options_.id;
+  result.status = qdwire::eval_result_t::STATUS_OK;
+  result.count = 0;
+  result.descriptor_dim = 0;
+  result.n_descriptor_values = 0;
+  try {
+    // The task travels with every unit; rebuild the evaluator only when it changes.
+    std::string task_bytes(unit.task_config.begin(), unit.task_config.end());
+    if (!evaluator || task_bytes != last_task) {
+      config::TaskConfig task;
+      if (!task.ParseFromString(task_bytes)) throw ConfigError("undecodable task config");
+      evaluator = make_evaluator(task);
+      last_task = task_bytes;
+    }
+    if (unit.genotype_dim != evaluator->genotype_dim())
+      throw ConfigError("genotype_dim " + std::to_string(unit.genotype_dim) + " != task's " +
+                        std::to_string(evaluator->genotype_dim()));
+    const int n = unit.count;
+    const int dd = evaluator->descriptor_dim();
+    result.count = n;
+    result.descriptor_dim = dd;
+    result.n_descriptor_values = n * dd;
+    result.fitness.resize(n);
+    result.descriptors.resize(static_cast<size_t>(n) * dd);
+    std::vector<uint8_t> valid(n);
+    evaluator->evaluate(unit.genotypes.data(), n, unit.episode_seeds.data(), result.fitness.data(),
+                        result.descriptors.data(), valid.data());
+    result.valid.assign(valid.begin(), valid.end());
+    evaluations_done_ += n;
+  } catch (const std::exception& e) {
+    const bool bad_unit = dynamic_cast<const ConfigError*>(&e) != nullptr;
+    result.status = bad_unit ? static_cast<int32_t>(qdwire::eval_result_t::STATUS_BAD_UNIT)
+                             : static_cast<int32_t>(qdwire::eval_result_t::STATUS_TASK_ERROR);
+    result.error = e.what();
+    result.count = 0;
+    result.descriptor_dim = 0;
+    result.n_descriptor_values = 0;
+    result.fitness.clear();
+    result.descriptors.clear();
+    result.valid.clear();
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.eval_seconds = seconds;
+  busy_us_ += static_cast<int64_t>(seconds * 1e6);
+  ++units_done_;
+  bus_.publish_message(channels_.result(), result);
+}
+
+void Worker::send_request() {
+  qdwire::work_request_t req;
+  req.utime = utime_now();
+  req.worker_id = options_.id;
+  const Credit c = credit();
+  req.run_id = c.run_id;
+  req.free_slots = c.free_slots;
+  req.last_seq_received = c.last_seq;
+  bus_.publish_message(channels_.request(), req);
+}
+
+void Worker::send_heartbeat() {
+  qdwire::worker_heartbeat_t hb;
+  hb.utime = utime_now();
+  hb.worker_id = options_.id;
+  hb.host = host_;
+  hb.pid = static_cast<int32_t>(getpid());
+  hb.threads = options_.threads;
+  const Credit c = credit();
+  hb.run_id = c.run_id;
+  hb.free_slots = c.free_slots;
+  hb.last_seq_received = c.last_seq;
+  hb.units_received = units_received_;
+  hb.units_done = units_done_;
+  hb.evaluations_done = evaluations_done_;
+  hb.units_rejected = units_rejected_;
+  hb.busy_seconds = static_cast<double>(busy_us_) * 1e-6;
+  bus_.publish_message(channels_.heartbeat(), hb);
+}
+
+void Worker::schedule_heartbeat() {
+  heartbeat_timer_.expires_after(
+      std::chrono::microseconds(static_cast<int64_t>(options_.heartbeat_period_s * 1e6)));
+  heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;
+    send_heartbeat();
+    schedule_heartbeat();
+  });
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,92 @@
+// A stateless evaluation worker: announces itself with heartbeats, pulls work units by
+// reporting free slots, evaluates them on a pool of threads (one Evaluator per thread) and
+// publishes the results. It can join or leave a run at any time and serves any run.
+#pragma once
+
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "qdwire/eval_batch_t.hpp"
+#include "transport.h"
+
+namespace qdfleet {
+
+struct WorkerOptions {
+  std::string id;               // unique on the bus; default: host-pid
+  int threads = 1;
+  int slots_per_thread = 2;     // units held per thread (one running, one queued)
+  double heartbeat_period_s = 1.0;
+  std::string channel_prefix = "QD";
+  bool exit_on_done = false;    // call on_done when the master announces the end of a run
+  bool quiet = false;
+};
+
+class Worker {
+ public:
+  // Threads start in start(); the io thread must run `io`. Throws std::invalid_argument on
+  // threads < 1 or an empty id.
+  Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options);
+  ~Worker();  // stops and joins the pool
+
+  void start();
+  void stop();
+  // Called on the io thread when a master status says done (only with exit_on_done).
+  std::function<void()> on_done;
+
+  const std::string& id() const { return options_.id; }
+  uint64_t units_done() const { return units_done_; }
+  uint64_t evaluations_done() const { return evaluations_done_; }
+
+ private:
+  void on_work(const uint8_t* data, size_t size);
+  void on_status(const uint8_t* data, size_t size);
+  void thread_main();
+  void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
+                     std::unique_ptr<class Evaluator>& evaluator);
+  void send_request();
+  void send_heartbeat();
+  void schedule_heartbeat();
+  struct Credit {
+    int free_slots;
+    int64_t run_id;
+    int64_t last_seq;
+  };
+  Credit credit();
+
+  boost::asio::io_context& io_;
+  LcmBus& bus_;
+  WorkerOptions options_;
+  Channels channels_;
+  std::string host_;
+  boost::asio::steady_timer heartbeat_timer_;
+
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<qdwire::eval_batch_t> queue_;
+  int running_units_ = 0;
+  bool stopping_ = false;
+  std::vector<std::thread> pool_;
+
+  std::atomic<int64_t> units_received_{0};
+  std::atomic<int64_t> units_done_{0};
+  std::atomic<int64_t> evaluations_done_{0};
+  std::atomic<int64_t> units_rejected_{0};
+  std::atomic<int64_t> busy_us_{0};
+  int64_t done_run_id_ = 0;
+  int64_t announced_run_id_ = 0;
+  int64_t seq_run_id_ = 0;  // guarded by mutex_, with last_seq_
+  int64_t last_seq_ = 0;
+};
+
+// "host-pid", the default worker id.
+std::string default_worker_id();
+
+}  // namespace qdfleet
