@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Throughput benchmarks (not tests): the numbers in the README come from this script.
+#   bash deploy/bench.sh [REPEATS]
+# 1. qd-run embedded, arm_cvt.pbtxt, 1 and 2 worker threads
+# 2. qd-master + 2 qd-worker processes over udpm, inside a private network namespace
+# 3. the master-side micro-benchmark (insertion + selection + variation)
+# Each run prints the summary JSON; the table shows the median eval/s over REPEATS runs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+repeats=${1:-5}
+bin=${QD_BUILD_DIR:-build}
+config=deploy/configs/arm_cvt.pbtxt
+out=$(mktemp -d /tmp/qdfleet-bench-XXXXXX)
+trap 'rm -rf "$out"' EXIT
+
+field() { sed -n "s/.*\"$1\":\([^,}]*\).*/\1/p"; }
+median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+
+run_embedded() {
+  "$bin/qd-run" "$config" --workers "$1" --out "$out/e" --quiet --no-plot
+}
+
+run_fleet() {
+  unshare -n bash -c '
+    set -e
+    ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo
+    url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+    pids=()
+    for i in $(seq 1 '"$1"'); do
+      "'"$bin"'/qd-worker" --lcm-url "$url" --id "b$i" --exit-on-done --quiet & pids+=($!)
+    done
+    "'"$bin"'/qd-master" "'"$config"'" --lcm-url "$url" --out "'"$out"'/f" --quiet --no-plot
+    for p in "${pids[@]}"; do wait "$p" || true; done'
+}
+
+printf "%-44s %12s %10s %10s\n" "setting (arm n=100, CVT 1024, batch 100, 100k evals)" "eval/s" "coverage" "setup_s"
+for mode in "embedded 1" "embedded 2" "fleet 2"; do
+  set -- $mode
+  rates=() cov="" setup=""
+  for _ in $(seq 1 "$repeats"); do
+    if [ "$1" = embedded ]; then line=$(run_embedded "$2"); else line=$(run_fleet "$2"); fi
+    rates+=("$(echo "$line" | field eval_per_s)")
+    cov=$(echo "$line" | field coverage)
+    setup=$(echo "$line" | field setup_s)
+  done
+  med=$(printf "%s\n" "${rates[@]}" | median)
+  label="qd-run --workers $2"
+  [ "$1" = fleet ] && label="qd-master + $2 qd-worker processes (udpm)"
+  printf "%-52s %12.0f %9.1f%% %10.2f\n" "$label" "$med" "$cov" "$setup"
+done
+
+if [ -x "$bin/qd-bench-master" ]; then
+  echo
+  "$bin/qd-bench-master" --benchmark_min_time=0.5
+fi

@@ -1,0 +1,34 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# qdfleet_add_test(NAME SOURCE LIBS...): one GoogleTest binary, registered with ctest.
+function(qdfleet_add_test name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit)
+endfunction()
+
+qdfleet_add_test(rng_test rng_test.cc qdfleet_common)
+qdfleet_add_test(cell_locator_test cell_locator_test.cc qdfleet_master)
+qdfleet_add_test(archive_test archive_test.cc qdfleet_master)
+qdfleet_add_test(metrics_test metrics_test.cc qdfleet_master)
+qdfleet_add_test(isoline_test isoline_test.cc qdfleet_master)
+qdfleet_add_test(arm_test arm_test.cc qdfleet_worker)
+qdfleet_add_test(config_test config_test.cc qdfleet_master)
+qdfleet_add_test(scheduler_test scheduler_test.cc qdfleet_master)
+qdfleet_add_test(experiment_test experiment_test.cc qdfleet_master qdfleet_worker)
+
+# Command-line behaviour and processes talking over LCM. The network tests create their own
+# private network namespace (loopback only) and need root or unprivileged user namespaces.
+set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+foreach(script cli_errors embedded_run udpm_fleet)
+  add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${script}.sh)
+  set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
+endforeach()
+
+if(QDFLEET_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(qd-bench-master bench/master_bench.cc)
+  target_link_libraries(qd-bench-master PRIVATE qdfleet_master benchmark::benchmark benchmark::benchmark_main)
+endif()
+target_compile_definitions(config_test PRIVATE QD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,108 @@
+// Master-side throughput: everything the master does per generation except the
+// evaluations themselves (selection, isoline variation, batch insertion), and the CVT
+// locator's costs.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <vector>
+
+#include "archive.h"
+#include "cell_locator.h"
+#include "isoline.h"
+#include "rng.h"
+
+namespace qdfleet {
+namespace {
+
+constexpr int kGenotypeDim = 100;
+constexpr uint64_t kSeed = 2022;
+
+// Stand-in scoring, cheap next to the master's work: descriptor = the first two genes,
+// fitness = minus the genes' standard deviation (the arm task's fitness).
+void score(const Eigen::MatrixXf& genotypes, EvaluatedBatch* batch) {
+  const int n = static_cast<int>(genotypes.cols());
+  batch->genotypes = genotypes;
+  batch->descriptors = genotypes.topRows(2).cast<double>();
+  const Eigen::RowVectorXf mean = genotypes.colwise().mean();
+  const Eigen::RowVectorXf variance =
+      (genotypes.rowwise() - mean).colwise().squaredNorm() / kGenotypeDim;
+  batch->fitness = -variance.cast<double>().array().sqrt().transpose();
+  batch->valid.assign(n, 1);
+}
+
+// One MAP-Elites generation on a 100x100 grid over [0, 1]^2 with 100-D genotypes, the
+// archive prefilled from random genotypes. Items are candidates.
+void BM_MasterStep(benchmark::State& state) {
+  const int batch_size = static_cast<int>(state.range(0));
+  auto grid = std::make_shared<GridLocator>(std::vector<uint32_t>{100, 100},
+                                            Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1));
+  Archive archive(grid, kGenotypeDim);
+  const Eigen::VectorXf lower = Eigen::VectorXf::Zero(kGenotypeDim);
+  const Eigen::VectorXf upper = Eigen::VectorXf::Ones(kGenotypeDim);
+
+  Rng init(derive_key(kSeed, static_cast<uint64_t>(Stream::kInit)));
+  EvaluatedBatch batch;
+  for (int round = 0; round < 10; ++round) {
+    Eigen::MatrixXf random(kGenotypeDim, 10000);
+    for (Eigen::Index i = 0; i < random.size(); ++i) {
+      random.data()[i] = static_cast<float>(init.uniform());
+    }
+    score(random, &batch);
+    archive.add(batch);
+  }
+  state.counters["prefilled_cells"] = archive.filled();
+
+  Rng rng(derive_key(kSeed, static_cast<uint64_t>(Stream::kVariation)));
+  Eigen::MatrixXf parents1(kGenotypeDim, batch_size), parents2(kGenotypeDim, batch_size);
+  for (auto _ : state) {
+    const std::vector<int> cells = archive.sample_cells(2 * batch_size, rng);
+    for (int j = 0; j < batch_size; ++j) {
+      parents1.col(j) = archive.genotypes().col(cells[j]);
+      parents2.col(j) = archive.genotypes().col(cells[batch_size + j]);
+    }
+    const Eigen::MatrixXf children =
+        isoline_variation(parents1, parents2, 0.05f, 0.1f, lower, upper, rng);
+    score(children, &batch);
+    const InsertStats stats = archive.add(batch);
+    benchmark::DoNotOptimize(stats);
+  }
+  state.SetItemsProcessed(state.iterations() * batch_size);
+  state.counters["final_cells"] = archive.filled();
+}
+BENCHMARK(BM_MasterStep)->Arg(1024)->Arg(100)->Unit(benchmark::kMicrosecond);
+
+// One nearest-centroid lookup among 1,024 CVT cells in 2-D.
+void BM_CvtLocate(benchmark::State& state) {
+  const CvtLocator cvt(1024, 10000, 20, Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1), kSeed);
+  Rng rng(derive_key(kSeed, 1));
+  std::vector<double> points(2 * 4096);
+  for (double& v : points) v = rng.uniform();
+  size_t next = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(cvt.locate(&points[2 * next]));
+    next = (next + 1) & 4095;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_CvtLocate);
+
+// Building a CVT: samples, cells, iteration cap.
+void BM_CvtBuild(benchmark::State& state) {
+  const int samples = static_cast<int>(state.range(0));
+  const int cells = static_cast<int>(state.range(1));
+  const int max_iterations = static_cast<int>(state.range(2));
+  int iterations = 0;
+  for (auto _ : state) {
+    const CvtLocator cvt(cells, samples, max_iterations, Eigen::Vector2d(0, 0),
+                         Eigen::Vector2d(1, 1), kSeed);
+    iterations = cvt.iterations_run();
+    benchmark::DoNotOptimize(cvt.centroids().data());
+  }
+  state.counters["lloyd_iterations"] = iterations;
+}
+BENCHMARK(BM_CvtBuild)->Args({10000, 1024, 100})->Unit(benchmark::kMillisecond);
+// The papers' size, measured once.
+BENCHMARK(BM_CvtBuild)->Args({50000, 1024, 100})->Iterations(1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace qdfleet

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Every program: --help works; bad input gives exit code 2 and a message naming the problem.
+source "$(dirname "$0")/lib.sh"
+
+for bin in "$QD_MASTER" "$QD_WORKER" "$QD_RUN" "$QD_ARCHIVE"; do
+  expect_exit 0 "$bin" --help
+  grep -q "usage:" "$WORK/stdout" || fail "$bin --help prints no usage"
+  expect_exit 2 "$bin" --no-such-flag
+  expect_stderr "unknown option --no-such-flag"
+done
+
+cfg="$WORK/good.pbtxt"
+cat >"$cfg" <<'CFG'
+task { name: "arm" arm { dof: 4 } }
+archive { grid { shape: [8, 8] } }
+emitter { map_elites { batch_size: 16 } }
+budget { max_evaluations: 64 }
+CFG
+
+printf 'task { name: "arm" }\narchive { gird { shape: [8, 8] } }\n' >"$WORK/typo.pbtxt"
+expect_exit 2 "$QD_RUN" "$WORK/typo.pbtxt" --out "$WORK/o"
+expect_stderr "typo.pbtxt:2:"
+expect_stderr "gird"
+
+expect_exit 2 "$QD_RUN" "$WORK/missing.pbtxt"
+expect_stderr "missing.pbtxt: cannot open config file"
+
+expect_exit 2 "$QD_RUN" "$cfg" --set 'task { name: "nope" }' --out "$WORK/o"
+expect_stderr "unknown task 'nope'"
+
+expect_exit 2 "$QD_MASTER" "$cfg" --set 'archive { grid { shape: [8, 8, 8] } }' --out "$WORK/o"
+expect_stderr "descriptor dimensions"
+
+expect_exit 2 "$QD_RUN" "$cfg" --set 'budget { max_evaluations: 0 }' --out "$WORK/o"
+expect_stderr "budget"
+
+expect_exit 2 "$QD_RUN" "$cfg" --set 'emitter { map_elites { batch_size: x } }'
+expect_stderr "--set #1:1:"
+
+echo "not a checkpoint" >"$WORK/bad.pb"
+expect_exit 2 "$QD_RUN" --resume "$WORK/bad.pb" --out "$WORK/o"
+expect_stderr "bad.pb"
+expect_exit 2 "$QD_ARCHIVE" info "$WORK/nonexistent.pb"
+expect_stderr "cannot open checkpoint"
+
+expect_exit 2 "$QD_RUN" "$cfg" --workers 0
+expect_stderr "--workers"
+expect_exit 2 "$QD_WORKER" --threads abc
+expect_stderr "--threads"
+
+# The effective config prints with defaults filled in.
+expect_exit 0 "$QD_RUN" "$cfg" --print-config
+grep -q "batch_size: 16" "$WORK/stdout" || fail "--print-config lacks the batch size"
+echo "cli_errors: ok"

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# qd-run end to end: exact budget, outputs, SIGINT checkpoint and --resume to the same archive.
+source "$(dirname "$0")/lib.sh"
+
+cfg="$WORK/arm.pbtxt"
+cat >"$cfg" <<'CFG'
+name: "it_embedded"
+seed: 3
+task { name: "arm" arm { dof: 20 } }
+archive { cvt { cells: 128 samples: 5000 } }
+emitter { map_elites { batch_size: 100 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
+budget { max_evaluations: 20000 }
+output { checkpoint_every: 10 }
+CFG
+
+expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/full" --quiet
+summary="$WORK/stdout"
+for key in evaluations generations wall_s setup_s eval_per_s coverage qd_score max_fitness; do
+  [ -n "$(json_field "$summary" $key)" ] || fail "summary lacks $key: $(cat "$summary")"
+done
+[ "$(json_field "$summary" evaluations)" = 20000 ] || fail "evaluations != 20000"
+[ "$(json_field "$summary" generations)" = 200 ] || fail "generations != 200"
+rows=$(($(wc -l <"$WORK/full/metrics.csv") - 1))
+[ "$rows" = 200 ] || fail "metrics.csv has $rows rows, want 200"
+head -1 "$WORK/full/metrics.csv" | grep -q "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness" \
+  || fail "metrics.csv header"
+"$QD_ARCHIVE" info "$WORK/full/checkpoint.pb" | grep -q "^evaluations: 20000$" || fail "checkpoint evaluations"
+full_digest=$(digest_of "$WORK/full/checkpoint.pb")
+
+# Interrupt a slower copy of the run (one thread, bigger budget) with SIGINT, then resume it.
+"$QD_RUN" "$cfg" --workers 1 --out "$WORK/part" --quiet \
+  --set 'budget { max_evaluations: 200000 }' >"$WORK/part.json" 2>"$WORK/part.err" &
+pid=$!
+PIDS+=("$pid")
+for _ in $(seq 1 100); do
+  [ -f "$WORK/part/checkpoint.pb" ] && break
+  sleep 0.05
+done
+kill -INT "$pid"
+set +e
+wait "$pid"
+code=$?
+set -e
+[ "$code" = 130 ] || fail "SIGINT exit code $code, want 130: $(cat "$WORK/part.err")"
+grep -q '"completed":false' "$WORK/part.json" || fail "interrupted run not marked incomplete"
+gen=$("$QD_ARCHIVE" info "$WORK/part/checkpoint.pb" | sed -n 's/^generation: //p')
+[ "$gen" -gt 0 ] || fail "no generation checkpointed"
+
+# The interrupted run used a bigger budget; resume it with the original one.
+if [ "$gen" -lt 200 ]; then
+  expect_exit 0 "$QD_RUN" --resume "$WORK/part/checkpoint.pb" --out "$WORK/part" --workers 2 --quiet \
+    --set 'budget { max_evaluations: 20000 }'
+  [ "$(digest_of "$WORK/part/checkpoint.pb")" = "$full_digest" ] || fail "resumed archive differs"
+  rows=$(($(wc -l <"$WORK/part/metrics.csv") - 1))
+  [ "$rows" = 200 ] || fail "resumed metrics.csv has $rows rows, want 200"
+  "$QD_ARCHIVE" info "$WORK/part/checkpoint.pb" | grep -q "^epoch: 1$" || fail "epoch not incremented"
+fi
+echo "embedded_run: ok (interrupted at generation $gen)"

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# A real qd-master and two real qd-worker processes over LCM udpm inside a private network
+# namespace: exact evaluation count, a checkpoint protoc can decode, and the same archive as
+# qd-run with the same seed.
+source "$(dirname "$0")/lib.sh"
+enter_private_netns "$@"
+
+url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+cfg="$WORK/arm.pbtxt"
+cat >"$cfg" <<'CFG'
+name: "it_udpm"
+seed: 11
+task { name: "arm" arm { dof: 50 } }
+archive { cvt { cells: 256 samples: 10000 } }
+emitter { map_elites { batch_size: 200 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
+budget { max_evaluations: 30000 }
+output { checkpoint_every: 25 }
+CFG
+
+for i in 1 2; do
+  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
+  PIDS+=("$!")
+done
+expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/fleet" --quiet
+cp "$WORK/stdout" "$WORK/fleet.json"
+[ "$(json_field "$WORK/fleet.json" evaluations)" = 30000 ] || fail "fleet evaluations: $(cat "$WORK/fleet.json")"
+for p in "${PIDS[@]}"; do
+  # Workers leave on the master's final status; give them a moment.
+  for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+done
+
+protoc --decode=qdfleet.checkpoint.Checkpoint -I "$QD_SOURCE_DIR/proto" \
+  "$QD_SOURCE_DIR/proto/checkpoint.proto" <"$WORK/fleet/checkpoint.pb" >"$WORK/decoded.txt" \
+  || fail "protoc cannot decode the checkpoint"
+grep -q "evaluations: 30000" "$WORK/decoded.txt" || fail "decoded checkpoint lacks the count"
+
+expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/embedded" --quiet
+a=$(digest_of "$WORK/fleet/checkpoint.pb")
+b=$(digest_of "$WORK/embedded/checkpoint.pb")
+[ "$a" = "$b" ] || fail "fleet archive $a differs from embedded archive $b"
+echo "udpm_fleet: ok (digest $a, $(json_field "$WORK/fleet.json" eval_per_s) eval/s over udpm)"
