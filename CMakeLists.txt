@@ -17,7 +17,9 @@ option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 # All programs land in the build root: build/qd-run, build/qd-master, ...
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
-add_compile_options(-Wall -Wextra)
+# No fused multiply-add contraction: the same source must give the same floating-point
+# results on every architecture of a fleet (master and workers draw the same noise).
+add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(QDFLEET_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -34,8 +34,8 @@ void check_bounds(const char* what, const Eigen::VectorXd& lower, const Eigen::V
 
 // ---- Kernels over contiguous arrays. Loops compute every element independently, so the
 // compiler vectorises them without -ffast-math; reductions go through Eigen, whose packet
-// code reduces in a fixed order (exact for min, a fixed rounding for sums). The results are
-// the same on every run of a build.
+// code reduces in a fixed order (exact for min, one fixed rounding for sums). Results are
+// therefore identical on every run of a build.
 
 constexpr int kMaxDimOnStack = 16;
 
@@ -62,7 +62,7 @@ class Coords {
 struct TwoNearest {
   int index = 0;        // lowest index among the minima
   double first = kInf;  // smallest squared distance
-  double second = kInf; // smallest squared distance over the other indices
+  double second = kInf;  // smallest squared distance over the other indices
 };
 
 constexpr int kBlock = 64;
@@ -96,8 +96,9 @@ void block_distances(const double* p, int dim, const double* rows, int stride, i
   }
 }
 
-// Nearest and second-nearest to p of `count` points stored as structure of arrays. Distances are computed a block at a time into a stack buffer; a
-// block is searched further only when it beats the current second best, which is rare.
+// Nearest and second-nearest to p of `count` points stored as structure of arrays. The
+// distances are computed a block at a time into a stack buffer; a block is searched further
+// only when it beats the current second best, which is rare.
 template <int kDim>
 TwoNearest two_nearest(const double* p, int dim, const double* rows, int stride, int count) {
   alignas(16) double d2[kBlock];

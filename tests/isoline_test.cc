@@ -15,7 +15,9 @@ namespace {
 constexpr uint64_t kSeed = 99;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-Eigen::VectorXf unbounded(int dim, float sign) { return Eigen::VectorXf::Constant(dim, sign * kInf); }
+Eigen::VectorXf unbounded(int dim, float sign) {
+  return Eigen::VectorXf::Constant(dim, sign * kInf);
+}
 
 // Mean and population standard deviation of each row.
 void row_moments(const Eigen::MatrixXf& x, Eigen::VectorXd* mean, Eigen::VectorXd* sd) {
