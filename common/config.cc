@@ -151,6 +151,7 @@ void validate_config(const config::ExperimentConfig& c) {
           "config: scheduler.lease_factor must be >= 1");
   require(s.worker_timeout_s() > 0 && std::isfinite(s.worker_timeout_s()),
           "config: scheduler.worker_timeout_s must be > 0");
+  require(s.max_attempts() >= 1, "config: scheduler.max_attempts must be >= 1");
   require(c.output().progress_period_s() > 0, "config: output.progress_period_s must be > 0");
   require(c.output().status_period_s() > 0, "config: output.status_period_s must be > 0");
   require(!c.channel_prefix().empty() &&

@@ -115,6 +115,8 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   }
   e.emitter = make_emitter(merged, e.spec);
   e.emitter->load_state(cp.emitter_state());
+  e.run_id = cp.run_id();
+  e.quarantined = cp.quarantined();
   e.epoch = cp.epoch() + 1;
   e.generation = cp.generation();
   e.evaluations = cp.evaluations();
@@ -137,6 +139,8 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   checkpoint::Checkpoint cp;
   cp.set_format_version(kCheckpointFormat);
   *cp.mutable_config() = config;
+  cp.set_run_id(run_id);
+  cp.set_quarantined(quarantined);
   cp.set_epoch(epoch);
   cp.set_generation(generation);
   cp.set_evaluations(evaluations);

@@ -18,7 +18,9 @@ struct Experiment {
   TaskSpec spec;
   std::unique_ptr<Archive> archive;
   std::unique_ptr<Emitter> emitter;
+  int64_t run_id = 0;          // drawn when the run first starts, kept across resumes
   uint32_t epoch = 0;          // 0 for a fresh run, +1 per resume
+  uint64_t quarantined = 0;    // candidates whose unit ran out of attempts
   uint64_t generation = 0;     // generations completed
   uint64_t evaluations = 0;    // evaluations completed
   double loop_seconds = 0;     // optimisation-loop time of all epochs so far

@@ -29,7 +29,8 @@ int64_t new_run_id() {
 }
 
 SchedulerOptions scheduler_options(const config::SchedulerConfig& c) {
-  return SchedulerOptions{c.lease_floor_s(), c.lease_factor(), c.worker_timeout_s()};
+  return SchedulerOptions{c.lease_floor_s(), c.lease_factor(), c.worker_timeout_s(),
+                          static_cast<int>(c.max_attempts())};
 }
 
 std::string json_number(double x) {
@@ -49,7 +50,15 @@ std::string summary_json(const RunSummary& s) {
      << ",\"coverage\":" << json_number(s.metrics.coverage)
      << ",\"qd_score\":" << json_number(s.metrics.qd_score)
      << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
-     << ",\"completed\":" << (s.completed ? "true" : "false") << "}";
+     << ",\"completed\":" << (s.completed ? "true" : "false")
+     << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
+     << ",\"quarantined\":" << s.quarantined << ",\"rejected\":{";
+  bool first = true;
+  for (const auto& [reason, n] : s.rejected) {
+    os << (first ? "" : ",") << "\"" << reason << "\":" << n;
+    first = false;
+  }
+  os << "}}";
   return os.str();
 }
 
@@ -60,10 +69,11 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       exp_(experiment),
       options_(std::move(options)),
       channels_(experiment.config.channel_prefix()),
-      run_id_(new_run_id()),
+      run_id_(experiment.run_id != 0 ? experiment.run_id : new_run_id()),
       scheduler_(scheduler_options(experiment.config.scheduler()), run_id_),
       tick_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
+  exp_.run_id = run_id_;
   exp_.config.task().SerializeToString(&task_bytes_);
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
 }
@@ -138,7 +148,7 @@ void Master::on_result(const uint8_t* data, size_t size) {
     log_.warn("failed:" + r.worker_id,
               "worker " + r.worker_id + " could not evaluate a unit: " + r.error);
     scheduler_.on_failure(r.unit_id, r.worker_id);
-    dispatch();
+    if (!drop_quarantined()) dispatch();
     return;
   }
   const UnitSpan span = unit->second;
@@ -240,6 +250,25 @@ void Master::dispatch() {
   }
 }
 
+bool Master::drop_quarantined() {
+  const std::vector<UnitSpan> spans = scheduler_.take_quarantined();
+  if (spans.empty()) return false;
+  for (const UnitSpan& u : spans) {
+    // Its candidates stay invalid (never inserted) and are counted, never silently lost.
+    log_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" + std::to_string(u.count) +
+                                " candidates) failed " +
+                                std::to_string(exp_.config.scheduler().max_attempts()) +
+                                " times and is quarantined");
+    exp_.quarantined += static_cast<uint64_t>(u.count);
+    remaining_ -= u.count;
+  }
+  if (remaining_ == 0) {
+    complete_generation();
+    return true;
+  }
+  return false;
+}
+
 void Master::complete_generation() {
   in_generation_ = false;
   results_.genotypes = std::move(candidates_);
@@ -262,7 +291,7 @@ void Master::tick() {
   tick_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || finished_) return;
     const double t = now();
-    if (scheduler_.expire(t) > 0) dispatch();
+    if (scheduler_.expire(t) > 0 && !drop_quarantined()) dispatch();
     if (t >= next_progress_) {
       print_progress();
       next_progress_ = t + exp_.config.output().progress_period_s();
@@ -293,9 +322,14 @@ void Master::publish_status(bool done) {
   s.units_queued = scheduler_.queued();
   s.units_reissued = static_cast<int64_t>(scheduler_.reissued());
   s.results_duplicate = static_cast<int64_t>(scheduler_.duplicates());
-  uint64_t rejected = 0;
-  for (const auto& [reason, n] : rejected_) rejected += n;
-  s.messages_rejected = static_cast<int64_t>(rejected);
+  s.units_quarantined = static_cast<int64_t>(scheduler_.quarantined());
+  s.messages_rejected = 0;
+  for (const auto& [reason, n] : rejected_) {
+    s.reject_reasons.push_back(reason);
+    s.reject_counts.push_back(static_cast<int64_t>(n));
+    s.messages_rejected += static_cast<int64_t>(n);
+  }
+  s.n_reject_reasons = static_cast<int32_t>(s.reject_reasons.size());
   s.done = done;
   bus_.publish_message(channels_.status(), s);
 }
@@ -401,6 +435,10 @@ RunSummary Master::summary() const {
   s.eval_per_s = loop > 0 ? static_cast<double>(exp_.evaluations - evaluations_at_start_) / loop : 0;
   s.metrics = metrics_;
   s.completed = completed_;
+  s.units_reissued = scheduler_.reissued();
+  s.results_duplicate = scheduler_.duplicates();
+  s.quarantined = exp_.quarantined;
+  s.rejected = rejected_;
   return s;
 }
 

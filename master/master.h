@@ -38,6 +38,10 @@ struct RunSummary {
   double eval_per_s = 0;
   Metrics metrics;
   bool completed = false;
+  uint64_t units_reissued = 0;
+  uint64_t results_duplicate = 0;
+  uint64_t quarantined = 0;                  // candidates never evaluated
+  std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 
 // One JSON object on one line, with the keys promised in the README.
@@ -67,6 +71,8 @@ class Master {
   void reject(const std::string& reason);
   void begin_generation();
   void complete_generation();
+  // Accounts for units the scheduler gave up on; true if that completed the generation.
+  bool drop_quarantined();
   void dispatch();
   void tick();
   void finish(int exit_code);

@@ -20,7 +20,7 @@ void Scheduler::enqueue(const std::vector<UnitSpan>& units) {
   for (const UnitSpan& u : units) {
     if (u.unit_id <= last_unit_id_) throw std::logic_error("unit ids must increase");
     last_unit_id_ = u.unit_id;
-    open_units_[u.unit_id] = u;
+    open_units_[u.unit_id] = OpenUnit{u, 0};
     queue_.push_back(u.unit_id);
   }
 }
@@ -60,7 +60,7 @@ std::vector<Assignment> Scheduler::assign(double now) {
       queue_.pop_front();
       ++w.last_seq_sent;
       leases_[unit_id] = Lease{id, now + lease_seconds()};
-      out.push_back(Assignment{id, open_units_.at(unit_id), w.last_seq_sent});
+      out.push_back(Assignment{id, open_units_.at(unit_id).span, w.last_seq_sent});
       last_assigned_ = id;
       progress = true;
     }
@@ -95,25 +95,40 @@ void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
   const auto lease = leases_.find(unit_id);
   if (lease == leases_.end() || lease->second.worker_id != worker_id) return;
   leases_.erase(lease);
-  requeue_front(unit_id);
+  requeue_front(unit_id, true);
 }
 
-void Scheduler::requeue_front(int64_t unit_id) {
-  if (open_units_.count(unit_id) == 0) return;
+void Scheduler::requeue_front(int64_t unit_id, bool failed) {
+  const auto open = open_units_.find(unit_id);
+  if (open == open_units_.end()) return;
+  if (failed && ++open->second.attempts >= options_.max_attempts) {
+    quarantined_.push_back(open->second.span);
+    ++quarantined_count_;
+    open_units_.erase(open);
+    leases_.erase(unit_id);
+    const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
+    if (q != queue_.end()) queue_.erase(q);
+    return;
+  }
   if (std::find(queue_.begin(), queue_.end(), unit_id) == queue_.end()) queue_.push_front(unit_id);
   ++reissued_;
 }
 
+std::vector<UnitSpan> Scheduler::take_quarantined() {
+  std::vector<UnitSpan> out;
+  out.swap(quarantined_);
+  return out;
+}
+
 int Scheduler::expire(double now) {
   int requeued = 0;
+  std::vector<int64_t> lost;  // held by workers that went silent
   for (auto it = workers_.begin(); it != workers_.end();) {
     if (now - it->second.last_seen > options_.worker_timeout_s) {
       for (auto l = leases_.begin(); l != leases_.end();) {
         if (l->second.worker_id == it->first) {
-          const int64_t id = l->first;
+          lost.push_back(l->first);
           l = leases_.erase(l);
-          requeue_front(id);
-          ++requeued;
         } else {
           ++l;
         }
@@ -126,10 +141,16 @@ int Scheduler::expire(double now) {
   std::vector<int64_t> expired;
   for (const auto& [id, lease] : leases_)
     if (lease.deadline < now) expired.push_back(id);
-  std::sort(expired.begin(), expired.end());  // deterministic re-queue order
+  // Re-queue in descending id order at the front: the lowest id ends up first.
+  std::sort(lost.rbegin(), lost.rend());
+  std::sort(expired.rbegin(), expired.rend());
+  for (int64_t id : lost) {
+    requeue_front(id, true);
+    ++requeued;
+  }
   for (int64_t id : expired) {
     leases_.erase(id);
-    requeue_front(id);
+    requeue_front(id, false);
     ++requeued;
   }
   return requeued;

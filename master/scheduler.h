@@ -31,6 +31,9 @@ struct SchedulerOptions {
   double lease_floor_s = 2.0;
   double lease_factor = 10.0;
   double worker_timeout_s = 4.0;
+  // A unit whose worker failed on it or died holding it this many times is quarantined.
+  // Expired leases of live workers (lost messages, slow machines) do not count.
+  int max_attempts = 3;
 };
 
 class Scheduler {
@@ -54,12 +57,16 @@ class Scheduler {
   // A result for unit_id. The first one for a live unit wins, whoever sent it.
   Outcome on_result(int64_t unit_id, const std::string& worker_id, double eval_seconds,
                     double now);
-  // A worker could not evaluate the unit: it goes back to the queue.
+  // A worker could not evaluate the unit: it goes back to the queue (one attempt spent).
   void on_failure(int64_t unit_id, const std::string& worker_id);
 
   // Re-queues units whose lease expired and forgets silent workers (their units are
-  // re-queued at once). Returns the number of units re-queued.
+  // re-queued at once, one attempt spent). Returns the number of units re-queued.
   int expire(double now);
+
+  // Units that ran out of attempts since the last call; they are no longer open, and the
+  // caller decides what their candidates become.
+  std::vector<UnitSpan> take_quarantined();
 
   int queued() const { return static_cast<int>(queue_.size()); }
   int in_flight() const { return static_cast<int>(leases_.size()); }
@@ -69,6 +76,7 @@ class Scheduler {
   uint64_t reissued() const { return reissued_; }
   uint64_t duplicates() const { return duplicates_; }
   uint64_t unknown() const { return unknown_; }
+  uint64_t quarantined() const { return quarantined_count_; }
   double lease_seconds() const;
   // Worker ids with their last-seen times (monitoring).
   std::vector<std::pair<std::string, double>> workers() const;
@@ -86,20 +94,26 @@ class Scheduler {
     std::string worker_id;
     double deadline = 0;
   };
-  void requeue_front(int64_t unit_id);
+  struct OpenUnit {
+    UnitSpan span;
+    int attempts = 0;
+  };
+  // Puts the unit back at the head of the queue; `failed` spends one of its attempts.
+  void requeue_front(int64_t unit_id, bool failed);
 
   SchedulerOptions options_;
   int64_t run_id_;
   std::map<std::string, WorkerState> workers_;  // ordered: deterministic round-robin
   std::string last_assigned_;
   std::deque<int64_t> queue_;
-  std::unordered_map<int64_t, UnitSpan> open_units_;  // queued or leased, not yet done
+  std::unordered_map<int64_t, OpenUnit> open_units_;  // queued or leased, not yet done
   std::unordered_map<int64_t, Lease> leases_;
   int64_t first_unit_of_generation_ = 0;
   int64_t last_unit_id_ = 0;
   double mean_unit_seconds_ = 0;
   uint64_t results_seen_ = 0;
-  uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0;
+  std::vector<UnitSpan> quarantined_;
+  uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0, quarantined_count_ = 0;
 };
 
 }  // namespace qdfleet

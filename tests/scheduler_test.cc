@@ -113,3 +113,55 @@ TEST(Scheduler, FailedUnitIsQueuedAgain) {
 
 }  // namespace
 }  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(Scheduler, UnitIsQuarantinedAfterMaxAttemptsOfFailure) {
+  Scheduler s({2.0, 10.0, 4.0, 3}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    auto a = s.assign(0.0);
+    ASSERT_EQ(a.size(), 1u);
+    ASSERT_EQ(a[0].unit.unit_id, 1);
+    s.on_failure(1, "a");
+    s.on_credit("a", kRun, 1, a[0].worker_seq, 1, 0.0);
+  }
+  const auto q = s.take_quarantined();
+  ASSERT_EQ(q.size(), 1u);
+  EXPECT_EQ(q[0].unit_id, 1);
+  EXPECT_EQ(s.quarantined(), 1u);
+  EXPECT_TRUE(s.take_quarantined().empty());
+  // The other unit is unaffected, and a late answer for the quarantined one is a duplicate.
+  auto a = s.assign(0.0);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].unit.unit_id, 2);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kDuplicate);
+}
+
+TEST(Scheduler, ExpiredLeasesOfLiveWorkersSpendNoAttempts) {
+  Scheduler s({1.0, 10.0, 100.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  for (int round = 0; round < 5; ++round) {
+    const double t = 2.0 * round;
+    s.on_credit("a", kRun, 1, round, 1, t);  // got every earlier unit, one slot free
+    ASSERT_EQ(s.assign(t).size(), 1u) << round;
+    EXPECT_EQ(s.expire(t + 1.5), 1);
+  }
+  EXPECT_TRUE(s.take_quarantined().empty());
+  EXPECT_EQ(s.reissued(), 5u);
+}
+
+TEST(Scheduler, DeathOfTheHolderSpendsAnAttempt) {
+  Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.expire(2.0);  // "a" silent for 2 s > 1 s
+  EXPECT_EQ(s.take_quarantined().size(), 1u);
+  EXPECT_TRUE(s.generation_done());
+}
+
+}  // namespace
+}  // namespace qdfleet
