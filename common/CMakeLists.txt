@@ -5,6 +5,9 @@ add_library(qdfleet_common STATIC
   transport.cc
   cli.cc
   progress.cc
+  message_auth.cc
+  fault_injection.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qdfleet_common PUBLIC qdfleet_proto qdfleet_wire Eigen3::Eigen Boost::boost Threads::Threads)
+find_package(OpenSSL REQUIRED)
+target_link_libraries(qdfleet_common PUBLIC qdfleet_proto qdfleet_wire Eigen3::Eigen Boost::boost Threads::Threads PRIVATE OpenSSL::Crypto)

@@ -1,5 +1,6 @@
 #include "transport.h"
 
+#include <algorithm>
 #include <boost/asio/post.hpp>
 #include <chrono>
 #include <stdexcept>
@@ -12,7 +13,16 @@ struct LcmBus::Subscription {
   void on_message(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
     // Exceptions must not unwind through LCM's C code.
     try {
-      handler(channel, static_cast<const uint8_t*>(rbuf->data), rbuf->data_size);
+      const auto* data = static_cast<const uint8_t*>(rbuf->data);
+      size_t size = rbuf->data_size;
+      if (bus->auth_) {
+        if (!bus->auth_->verify(channel, data, size)) {
+          ++bus->auth_rejected_;
+          return;
+        }
+        size -= MessageAuth::kTagSize;
+      }
+      handler(channel, data, size);
     } catch (...) {
       if (!bus->pending_) bus->pending_ = std::current_exception();
     }
@@ -20,7 +30,13 @@ struct LcmBus::Subscription {
 };
 
 LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity)
-    : io_(io), url_(url), lcm_(url), queue_capacity_(queue_capacity), fd_(io), safety_timer_(io) {
+    : io_(io),
+      url_(url),
+      lcm_(url),
+      queue_capacity_(queue_capacity),
+      fd_(io),
+      safety_timer_(io),
+      faults_(FaultInjector::from_environment()) {
   if (!lcm_.good())
     throw std::runtime_error("cannot open LCM URL '" + url +
                              "' (for udpm, is there a multicast route? see deploy/README.md)");
@@ -44,6 +60,24 @@ void LcmBus::subscribe(const std::string& channel, Handler handler) {
 }
 
 bool LcmBus::publish(const std::string& channel, const void* data, size_t size) {
+  const auto* bytes = static_cast<const uint8_t*>(data);
+  if (auth_) {
+    thread_local std::vector<uint8_t> signed_message;
+    signed_message.resize(size + MessageAuth::kTagSize);
+    std::copy(bytes, bytes + size, signed_message.begin());
+    auth_->sign(channel, bytes, size, signed_message.data() + size);
+    bytes = signed_message.data();
+    size = signed_message.size();
+  }
+  if (faults_) {
+    faults_->publish(channel, bytes, size,
+                     [this](const std::string& c, const uint8_t* d, size_t n) { send(c, d, n); });
+    return true;
+  }
+  return send(channel, bytes, size);
+}
+
+bool LcmBus::send(const std::string& channel, const uint8_t* data, size_t size) {
   const int rc = lcm_.publish(channel, data, static_cast<unsigned int>(size));
   if (rc != 0) {
     ++publish_failures_;
@@ -63,6 +97,8 @@ void LcmBus::tick() {
   safety_timer_.expires_after(std::chrono::milliseconds(50));
   safety_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || !running_) return;
+    if (faults_)
+      faults_->flush([this](const std::string& c, const uint8_t* d, size_t n) { send(c, d, n); });
     drain();
     tick();
   });

@@ -6,6 +6,7 @@
 // and its embedded workers share one instance, which is what makes memq a bus).
 #pragma once
 
+#include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -16,6 +17,9 @@
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "fault_injection.h"
+#include "message_auth.h"
 
 namespace qdfleet {
 
@@ -36,7 +40,12 @@ class LcmBus {
   // rethrown from the io_context's run() on the io thread.
   void subscribe(const std::string& channel, Handler handler);
 
+  // Signs every outgoing message and drops every incoming one without a valid tag.
+  // Call before start().
+  void set_auth(std::shared_ptr<const MessageAuth> auth) { auth_ = std::move(auth); }
+
   // Thread-safe (LCM serialises transmission). Returns false when LCM reports a failure.
+  // Goes through the fault injector when $QDFLEET_FAULTS is set (tests only).
   bool publish(const std::string& channel, const void* data, size_t size);
   template <class Msg>
   bool publish_message(const std::string& channel, const Msg& msg);
@@ -48,12 +57,16 @@ class LcmBus {
 
   const std::string& url() const { return url_; }
   uint64_t publish_failures() const { return publish_failures_; }
+  // Incoming messages dropped for a missing or wrong HMAC tag (io thread).
+  uint64_t auth_rejected() const { return auth_rejected_; }
+  const FaultInjector* faults() const { return faults_.get(); }
 
  private:
   struct Subscription;
   void arm();
   void tick();
   void drain();
+  bool send(const std::string& channel, const uint8_t* data, size_t size);
 
   boost::asio::io_context& io_;
   std::string url_;
@@ -64,7 +77,10 @@ class LcmBus {
   std::vector<std::unique_ptr<Subscription>> subscriptions_;
   std::exception_ptr pending_;
   bool running_ = false;
-  uint64_t publish_failures_ = 0;
+  std::shared_ptr<const MessageAuth> auth_;
+  std::unique_ptr<FaultInjector> faults_;
+  std::atomic<uint64_t> publish_failures_{0};
+  uint64_t auth_rejected_ = 0;
 };
 
 // Decodes an LCM message and accepts it only if the fingerprint matches and the decode

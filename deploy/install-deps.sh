@@ -10,8 +10,8 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev
-  iproute2 util-linux
+  libcairo2-dev libssl-dev
+  iproute2 util-linux nftables protobuf-compiler
 )
 
 missing=()

@@ -25,6 +25,8 @@ std::vector<CliOption> experiment_cli_options() {
       {"print-config", "", "print the effective config with all defaults and exit"},
       {"quiet", "", "no progress line on stderr"},
       {"no-plot", "", "do not draw archive.png at the end"},
+      {"key-file", "FILE", "HMAC-SHA256 key shared with the workers: sign every message and "
+                           "drop every message without a valid tag"},
   };
 }
 
@@ -63,6 +65,11 @@ std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment
   if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
     throw ConfigError("--out: " + dir + " is not a directory");
   return dir;
+}
+
+void apply_key_file(const CommandLine& cli, LcmBus& bus) {
+  if (cli.has("key-file"))
+    bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
 }
 
 int run_master(boost::asio::io_context& io, Master& master, const Experiment& experiment,

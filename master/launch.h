@@ -25,6 +25,9 @@ Experiment load_experiment(const CommandLine& cli);
 // cannot be created.
 std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment);
 
+// --key-file FILE, if given, turns on message authentication. Throws ConfigError.
+void apply_key_file(const CommandLine& cli, LcmBus& bus);
+
 // Runs `master` on `io` until it finishes or SIGINT/SIGTERM, then draws
 // <out_dir>/archive.png (2-D descriptors, unless --no-plot) and prints the summary JSON on
 // stdout. Returns the exit code.

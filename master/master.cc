@@ -304,7 +304,16 @@ void Master::tick() {
   });
 }
 
+void Master::count_transport_rejects() {
+  const uint64_t auth = bus_.auth_rejected();
+  if (auth == 0) return;
+  uint64_t& known = rejected_["missing or wrong HMAC"];
+  if (auth > known) log_.warn("reject:hmac", "dropped messages without a valid HMAC tag");
+  known = auth;
+}
+
 void Master::publish_status(bool done) {
+  count_transport_rejects();
   qdwire::master_status_t s;
   s.utime = utime_now();
   s.run_id = run_id_;
@@ -424,7 +433,8 @@ void Master::interrupt(int signal_number) {
   finish(128 + signal_number);
 }
 
-RunSummary Master::summary() const {
+RunSummary Master::summary() {
+  count_transport_rejects();
   RunSummary s;
   s.evaluations = exp_.evaluations;
   s.generations = exp_.generation;

@@ -60,7 +60,7 @@ class Master {
   // Called once, on the io thread, when the run ends (0 = budget reached).
   std::function<void(int exit_code)> on_finished;
 
-  RunSummary summary() const;
+  RunSummary summary();
   int64_t run_id() const { return run_id_; }
   const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
 
@@ -77,6 +77,7 @@ class Master {
   void tick();
   void finish(int exit_code);
   void publish_status(bool done);
+  void count_transport_rejects();
   void print_progress();
   void open_metrics_csv();
   void append_metrics_row();

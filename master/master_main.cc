@@ -28,6 +28,7 @@ static int qd_master(int argc, char** argv) {
   mo.process_start = process_start;
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
+  apply_key_file(cli, bus);
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
     std::cerr << "qd-master: run " << master.run_id() << " epoch " << experiment.epoch << " on "

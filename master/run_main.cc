@@ -31,6 +31,7 @@ static int qd_run(int argc, char** argv) {
 
   boost::asio::io_context io;
   LcmBus bus(io, "memq://");
+  apply_key_file(cli, bus);
   WorkerOptions wo;
   wo.id = "embedded";
   wo.threads = workers;

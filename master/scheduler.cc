@@ -59,7 +59,7 @@ std::vector<Assignment> Scheduler::assign(double now) {
       const int64_t unit_id = queue_.front();
       queue_.pop_front();
       ++w.last_seq_sent;
-      leases_[unit_id] = Lease{id, now + lease_seconds()};
+      leases_[unit_id] = Lease{id, now + lease_seconds(), w.last_seq_sent};
       out.push_back(Assignment{id, open_units_.at(unit_id).span, w.last_seq_sent});
       last_assigned_ = id;
       progress = true;
@@ -79,7 +79,10 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
   }
   on_seen(worker_id, now);
   open_units_.erase(open);
-  leases_.erase(unit_id);
+  if (const auto lease = leases_.find(unit_id); lease != leases_.end()) {
+    if (lease->second.worker_id == worker_id) settle_transit(lease->second);
+    leases_.erase(lease);
+  }
   // A re-queued copy that nobody has taken yet is no longer needed.
   const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
   if (q != queue_.end()) queue_.erase(q);
@@ -112,6 +115,12 @@ void Scheduler::requeue_front(int64_t unit_id, bool failed) {
   }
   if (std::find(queue_.begin(), queue_.end(), unit_id) == queue_.end()) queue_.push_front(unit_id);
   ++reissued_;
+}
+
+void Scheduler::settle_transit(const Lease& lease) {
+  const auto w = workers_.find(lease.worker_id);
+  if (w != workers_.end())
+    w->second.last_seq_received = std::max(w->second.last_seq_received, lease.worker_seq);
 }
 
 std::vector<UnitSpan> Scheduler::take_quarantined() {
@@ -149,6 +158,7 @@ int Scheduler::expire(double now) {
     ++requeued;
   }
   for (int64_t id : expired) {
+    settle_transit(leases_.at(id));
     leases_.erase(id);
     requeue_front(id, false);
     ++requeued;

@@ -93,7 +93,12 @@ class Scheduler {
   struct Lease {
     std::string worker_id;
     double deadline = 0;
+    int64_t worker_seq = 0;
   };
+  // The holder of `lease` has certainly received it (it answered) or will never answer
+  // for it (lease expired): either way it is no longer in transit. Without this, credits
+  // lost with their messages, or skewed by a hostile unit, could starve a worker forever.
+  void settle_transit(const Lease& lease);
   struct OpenUnit {
     UnitSpan span;
     int attempts = 0;

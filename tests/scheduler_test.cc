@@ -165,3 +165,34 @@ TEST(Scheduler, DeathOfTheHolderSpendsAnAttempt) {
 
 }  // namespace
 }  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(Scheduler, CreditLostWithItsMessagesIsRecoveredWhenTheLeaseExpires) {
+  Scheduler s({1.0, 10.0, 100.0, 3}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);  // both messages lost: the worker never sees them
+  s.on_credit("a", 0, 2, 0, 1, 0.5);    // idle, reports no unit received
+  EXPECT_TRUE(s.assign(0.5).empty());   // both still look in transit
+  EXPECT_EQ(s.expire(1.5), 2);
+  s.on_credit("a", 0, 2, 0, 1, 1.5);
+  EXPECT_EQ(s.assign(1.5).size(), 2u);  // not starved
+}
+
+TEST(Scheduler, AResultProvesItsUnitWasReceived) {
+  Scheduler s({100.0, 10.0, 100.0, 3}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);
+  // The worker's reports come from another run (e.g. after a hostile unit) and are ignored,
+  // but its results still free its credit.
+  s.on_credit("a", 999, 2, 1, 1, 0.1);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.on_result(2, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.assign(0.1).size(), 1u);
+}
+
+}  // namespace
+}  // namespace qdfleet

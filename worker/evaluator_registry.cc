@@ -4,6 +4,7 @@
 #include "arm_evaluator.h"
 #include "config_error.h"
 #include "evaluator.h"
+#include "task_spec.h"
 
 namespace qdfleet {
 
@@ -30,6 +31,8 @@ std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
   const auto it = registry().find(config.name());
   if (it == registry().end())
     throw ConfigError("this worker has no evaluator for task '" + config.name() + "'");
+  // The task config arrives over the network: the same checks as the master's.
+  make_task_spec(config);
   return it->second(config);
 }
 

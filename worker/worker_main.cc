@@ -20,6 +20,7 @@ static int qd_worker(int argc, char** argv) {
                       {"prefix", "PREFIX", "channel prefix of the experiment (default QD)"},
                       {"heartbeat", "SECONDS", "heartbeat period (default 1)"},
                       {"exit-on-done", "", "exit when a master announces the end of its run"},
+                      {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
                       {"quiet", "", "no log lines on stderr"},
                   });
   if (!cli.parse(argc, argv)) return 0;
@@ -35,6 +36,8 @@ static int qd_worker(int argc, char** argv) {
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
+  if (cli.has("key-file"))
+    bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
   Worker worker(io, bus, wo);
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code& ec, int) {

@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# The fault-injection suite: one case per run (faults.sh CASE). Real qd-master and qd-worker
+# processes in a private network namespace. Every case must complete with the exact
+# evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
+source "$(dirname "$0")/lib.sh"
+case_name=${1:?usage: faults.sh CASE}
+enter_private_netns "$@"
+: "${QD_INJECT:?}"
+
+url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+cfg="$WORK/faults.pbtxt"
+cat >"$cfg" <<'CFG'
+name: "faults"
+seed: 21
+task { name: "arm" arm { dof: 30 } }
+archive { cvt { cells: 128 samples: 4000 } }
+emitter { map_elites { batch_size: 120 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
+budget { max_evaluations: 24000 }
+scheduler { lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
+output { checkpoint_every: 20 progress_period_s: 0.2 }
+CFG
+budget=24000
+extra=()
+slow="delay_ms=10"
+
+start_worker() {  # start_worker ID [QDFLEET_FAULTS]
+  QDFLEET_FAULTS=${2:-$slow} "$QD_WORKER" --lcm-url "$url" --id "$1" --heartbeat 0.3 \
+    --exit-on-done "${key[@]}" 2>"$WORK/$1.err" &
+  PIDS+=("$!")
+  eval "pid_$1=$!"
+}
+
+start_master() {  # start_master [qd-master args...]
+  "$QD_MASTER" --lcm-url "$url" --out "$WORK/fleet" --quiet "${key[@]}" "$@" \
+    >"$WORK/fleet.json" 2>"$WORK/master.err" &
+  master_pid=$!
+  PIDS+=("$master_pid")
+}
+
+wait_generation() {  # wait_generation N: until metrics.csv has N rows (bounded)
+  for _ in $(seq 1 600); do
+    local rows=0
+    [ -f "$WORK/fleet/metrics.csv" ] && rows=$(($(wc -l <"$WORK/fleet/metrics.csv") - 1))
+    [ "$rows" -ge "$1" ] && return 0
+    kill -0 "$master_pid" 2>/dev/null || fail "master exited before generation $1: $(cat "$WORK/master.err")"
+    sleep 0.05
+  done
+  fail "generation $1 not reached in 30 s"
+}
+
+wait_master() {  # wait_master: the master must finish within 120 s with exit 0
+  for _ in $(seq 1 1200); do
+    kill -0 "$master_pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  kill -0 "$master_pid" 2>/dev/null && fail "master did not finish in 120 s"
+  set +e
+  wait "$master_pid"
+  local code=$?
+  set -e
+  [ "$code" = 0 ] || fail "master exit $code: $(cat "$WORK/master.err")"
+}
+
+check_result() {
+  [ "$(json_field "$WORK/fleet.json" evaluations)" = "$budget" ] \
+    || fail "evaluations: $(cat "$WORK/fleet.json")"
+  [ "$(json_field "$WORK/fleet.json" quarantined)" = 0 ] || fail "quarantined candidates: $(cat "$WORK/fleet.json")"
+  "$QD_RUN" "$cfg" --workers 2 --out "$WORK/reference" --quiet --no-plot "${extra[@]}" >/dev/null
+  local want got
+  want=$(digest_of "$WORK/reference/checkpoint.pb")
+  got=$(digest_of "$WORK/fleet/checkpoint.pb")
+  [ "$want" = "$got" ] || fail "archive $got differs from the fault-free reference $want"
+  echo "faults/$case_name: ok, $(sed -n 's/.*"units_reissued":\([0-9]*\).*"results_duplicate":\([0-9]*\).*"rejected":\({[^}]*}\).*/reissued \1, duplicates \2, rejected \3/p' "$WORK/fleet.json")"
+}
+
+key=()
+case "$case_name" in
+  kill_one_worker)  # kill -9 one of three workers mid-generation
+    start_worker w1; start_worker w2; start_worker w3
+    start_master "$cfg"
+    wait_generation 60
+    kill -9 "$pid_w2"
+    wait_master ;;
+  kill_all_workers)  # all workers die, new ones take over
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 60
+    kill -9 "$pid_w1" "$pid_w2"
+    sleep 0.5
+    start_worker w3; start_worker w4
+    wait_master ;;
+  stop_worker)  # SIGSTOP past the lease and the liveness timeout, then SIGCONT
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 60
+    kill -STOP "$pid_w1"
+    sleep 2
+    kill -CONT "$pid_w1"
+    wait_master
+    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "nothing was re-issued" ;;
+  loss10 | loss30)  # kernel drops 10% / 30% of UDP datagrams inside the namespace
+    pct=${case_name#loss}
+    budget=12000
+    extra=(--set "budget { max_evaluations: $budget }")
+    nft add table inet qdfault
+    nft add chain inet qdfault in '{ type filter hook input priority 0; }'
+    nft add rule inet qdfault in meta l4proto udp numgen random mod 100 lt "$pct" drop
+    start_worker w1 "delay_ms=1"; start_worker w2 "delay_ms=1"
+    start_master "$cfg" "${extra[@]}"
+    wait_master
+    nft list ruleset | grep -q "numgen random mod 100" || fail "loss rule vanished"
+    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "no unit was lost at $pct% loss?" ;;
+  duplicate_reorder)  # every process duplicates and reorders 20% of what it sends
+    start_worker w1 "duplicate=0.2,reorder=0.2,delay_ms=5,seed=1"
+    start_worker w2 "duplicate=0.2,reorder=0.2,delay_ms=5,seed=2"
+    QDFLEET_FAULTS="duplicate=0.2,reorder=0.2,seed=3" start_master "$cfg"
+    wait_master
+    [ "$(json_field "$WORK/fleet.json" results_duplicate)" -ge 1 ] || fail "no duplicate seen" ;;
+  kill_master)  # kill -9 the master, restart it with --resume; workers stay up
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 70
+    kill -9 "$master_pid"
+    wait "$master_pid" 2>/dev/null || true
+    gen=$("$QD_ARCHIVE" info "$WORK/fleet/checkpoint.pb" | sed -n 's/^generation: //p')
+    [ "$gen" -ge 60 ] || fail "checkpoint at generation $gen, expected >= 60"
+    start_master --resume "$WORK/fleet/checkpoint.pb"
+    wait_master
+    "$QD_ARCHIVE" info "$WORK/fleet/checkpoint.pb" | grep -q "^epoch: 1$" || fail "epoch not 1" ;;
+  rogue)  # a publisher without manners: garbage on every channel
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 10
+    timeout 30 "$QD_INJECT" --lcm-url "$url" --seconds 2 --rate 3000 >"$WORK/inject.out"
+    wait_master
+    grep -q '"rejected":{"' "$WORK/fleet.json" || fail "no rejects counted: $(cat "$WORK/fleet.json")"
+    # The workers survived the hostile work units: they left on the master's end and said so.
+    for w in w1 w2; do
+      for _ in $(seq 1 50); do grep -q "evaluations" "$WORK/$w.err" && break; sleep 0.1; done
+      grep -q "evaluations" "$WORK/$w.err" || fail "worker $w did not finish cleanly: $(cat "$WORK/$w.err")"
+    done ;;
+  rogue_hmac)  # with a key, even well-formed forged results are dropped
+    head -c 32 /dev/urandom >"$WORK/fleet.key"
+    key=(--key-file "$WORK/fleet.key")
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 10
+    timeout 30 "$QD_INJECT" --lcm-url "$url" --seconds 2 --rate 3000 --forge >"$WORK/inject.out"
+    wait_master
+    grep -q '"missing or wrong HMAC":[1-9]' "$WORK/fleet.json" || fail "forgeries not counted: $(cat "$WORK/fleet.json")" ;;
+  join_midrun)  # a worker started mid-run joins and takes work
+    start_worker w1
+    start_master "$cfg"
+    wait_generation 40
+    start_worker w2
+    wait_master
+    for _ in $(seq 1 50); do kill -0 "$pid_w2" 2>/dev/null || break; sleep 0.1; done
+    units=$(sed -n 's/.*: \([0-9]*\) units.*/\1/p' "$WORK/w2.err")
+    [ "${units:-0}" -gt 0 ] || fail "the late worker took no work: $(cat "$WORK/w2.err")" ;;
+  *) fail "unknown case $case_name" ;;
+esac
+check_result
