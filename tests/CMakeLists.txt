@@ -36,6 +36,13 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)
 endforeach()
 
+# Physics tasks and operator tools keep their tests in their own folders.
+foreach(sub physics tools_tests)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()
+
 if(QDFLEET_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(qd-bench-master bench/master_bench.cc)
