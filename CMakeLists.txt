@@ -12,6 +12,7 @@ option(QDFLEET_BUILD_TESTS "Build the GoogleTest suite and the integration tests
 option(QDFLEET_BUILD_BENCHMARKS "Build qd-bench (Google Benchmark)" ON)
 # Off by default: master and workers of one fleet must share the same floating-point code,
 # and -march=native can differ between machines of a cluster.
+option(QDFLEET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 
 # All programs land in the build root: build/qd-run, build/qd-master, ...
@@ -22,6 +23,10 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(QDFLEET_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(QDFLEET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(PkgConfig REQUIRED)

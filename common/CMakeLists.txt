@@ -7,6 +7,7 @@ add_library(qdfleet_common STATIC
   progress.cc
   message_auth.cc
   fault_injection.cc
+  wire_guard.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)

@@ -20,6 +20,7 @@
 
 #include "fault_injection.h"
 #include "message_auth.h"
+#include "wire_guard.h"
 
 namespace qdfleet {
 
@@ -83,12 +84,19 @@ class LcmBus {
   uint64_t auth_rejected_ = 0;
 };
 
-// Decodes an LCM message and accepts it only if the fingerprint matches and the decode
-// consumes exactly `size` bytes ("decoding is validation").
+// Decodes an LCM message and accepts it only if its declared lengths fit the bytes (see
+// wire_guard.h), the fingerprint matches, and the decode consumes exactly `size` bytes
+// ("decoding is validation"). Never throws.
 template <class Msg>
 bool decode_exact(const uint8_t* data, size_t size, Msg& out) {
   if (size > static_cast<size_t>(INT32_MAX)) return false;
-  return out.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size);
+  static const char* const layout = wire_layout(Msg::getTypeName());
+  if (!wire_fits(layout, data, size)) return false;
+  try {
+    return out.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size);
+  } catch (...) {
+    return false;
+  }
 }
 
 template <class Msg>
