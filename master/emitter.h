@@ -16,7 +16,8 @@ class Emitter {
   // Candidates of `generation`, genotype_dim x n. Deterministic: a pure function of the
   // emitter state, the archive and the generation number (the RNG is keyed by it).
   virtual Eigen::MatrixXf ask(uint64_t generation, const Archive& archive) = 0;
-  // The evaluated candidates of ask(generation), possibly truncated to the budget.
+  // The evaluated candidates of ask(generation), possibly truncated to the budget; in
+  // asynchronous mode one work unit's share of them at a time.
   virtual InsertStats tell(uint64_t generation, const EvaluatedBatch& batch, Archive& archive) = 0;
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }

@@ -74,6 +74,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       tick_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
+  async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
   exp_.config.task().SerializeToString(&task_bytes_);
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
 }
@@ -108,7 +109,8 @@ void Master::start() {
     finish(0);
     return;
   }
-  begin_generation();
+  next_batch_ = exp_.generation;
+  refill();
 }
 
 void Master::reject(const std::string& reason) {
@@ -139,7 +141,7 @@ void Master::on_result(const uint8_t* data, size_t size) {
   const double t = now();
   const auto unit = units_.find(r.unit_id);
   if (unit == units_.end()) {
-    // Not of this generation: a late duplicate of an earlier one, or never issued.
+    // Not of a batch in flight: a late duplicate of an earlier one, or never issued.
     if (scheduler_.on_result(r.unit_id, r.worker_id, -1, t) == Scheduler::Outcome::kUnknown)
       reject("result for an unknown unit");
     return;
@@ -148,10 +150,12 @@ void Master::on_result(const uint8_t* data, size_t size) {
     log_.warn("failed:" + r.worker_id,
               "worker " + r.worker_id + " could not evaluate a unit: " + r.error);
     scheduler_.on_failure(r.unit_id, r.worker_id);
-    if (!drop_quarantined()) dispatch();
+    drop_quarantined();
+    dispatch();
     return;
   }
-  const UnitSpan span = unit->second;
+  const UnitSpan span = unit->second.span;
+  const uint64_t index = unit->second.batch;
   const int d = exp_.spec.descriptor_dim;
   if (r.count != span.count || r.descriptor_dim != d ||
       r.n_descriptor_values != static_cast<int64_t>(r.count) * d ||
@@ -159,16 +163,34 @@ void Master::on_result(const uint8_t* data, size_t size) {
     return reject("result with wrong sizes");
   if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
       Scheduler::Outcome::kAccepted)
-    return;  // a duplicate within this generation (counted by the scheduler)
+    return;  // a duplicate of a unit already answered (counted by the scheduler)
+  Batch& batch = batches_.at(index);
   for (int i = 0; i < r.count; ++i) {
     const int j = span.first + i;
-    results_.fitness[j] = r.fitness[i];
-    for (int k = 0; k < d; ++k) results_.descriptors(k, j) = r.descriptors[i * d + k];
-    results_.valid[j] = r.valid[i] ? 1 : 0;
+    batch.results.fitness[j] = r.fitness[i];
+    for (int k = 0; k < d; ++k) batch.results.descriptors(k, j) = r.descriptors[i * d + k];
+    batch.results.valid[j] = r.valid[i] ? 1 : 0;
   }
-  remaining_ -= r.count;
-  if (remaining_ == 0) complete_generation();
-  else dispatch();
+  if (async_) {
+    // Steady state: this unit's candidates go into the archive now.
+    EvaluatedBatch part;
+    part.genotypes = batch.candidates.middleCols(span.first, span.count);
+    part.fitness = batch.results.fitness.segment(span.first, span.count);
+    part.descriptors = batch.results.descriptors.middleCols(span.first, span.count);
+    part.valid.assign(batch.results.valid.begin() + span.first,
+                      batch.results.valid.begin() + span.first + span.count);
+    exp_.emitter->tell(index, part, *exp_.archive);
+  }
+  account(index, span.count);
+  dispatch();
+}
+
+void Master::account(uint64_t index, int count) {
+  Batch& batch = batches_.at(index);
+  batch.remaining -= count;
+  outstanding_ -= static_cast<uint64_t>(count);
+  if (async_) exp_.evaluations += static_cast<uint64_t>(count);
+  if (batch.remaining == 0) complete_batch(index);
 }
 
 int Master::unit_size(int candidates) const {
@@ -187,36 +209,47 @@ int Master::unit_size(int candidates) const {
   return std::max(1, std::min(size, by_bytes));
 }
 
-void Master::begin_generation() {
-  const uint64_t g = exp_.generation;
-  candidates_ = exp_.emitter->ask(g, *exp_.archive);
-  const uint64_t remaining = exp_.remaining_evaluations();
-  if (static_cast<uint64_t>(candidates_.cols()) > remaining)
-    candidates_.conservativeResize(Eigen::NoChange, static_cast<Eigen::Index>(remaining));
-  const int n = static_cast<int>(candidates_.cols());
-  seeds_.resize(n);
-  const uint64_t gen_key = derive_key(exp_.config.seed(), static_cast<uint64_t>(Stream::kEpisode), g);
+void Master::refill() {
+  const size_t in_flight =
+      async_ ? std::max<uint32_t>(1, exp_.config.scheduler().async_batches_in_flight()) : 1;
+  while (!finished_ && batches_.size() < in_flight) {
+    const uint64_t remaining = exp_.remaining_evaluations();
+    if (remaining <= outstanding_) break;
+    new_batch(remaining - outstanding_);
+  }
+  dispatch();
+}
+
+void Master::new_batch(uint64_t budget) {
+  // In synchronous mode the batch index is the generation number.
+  const uint64_t index = next_batch_++;
+  Batch& batch = batches_[index];
+  batch.candidates = exp_.emitter->ask(index, *exp_.archive);
+  if (static_cast<uint64_t>(batch.candidates.cols()) > budget)
+    batch.candidates.conservativeResize(Eigen::NoChange, static_cast<Eigen::Index>(budget));
+  const int n = static_cast<int>(batch.candidates.cols());
+  batch.seeds.resize(n);
+  const uint64_t key = derive_key(exp_.config.seed(), static_cast<uint64_t>(Stream::kEpisode), index);
   for (int i = 0; i < n; ++i)
-    seeds_[i] = static_cast<int64_t>(stream_value(gen_key, static_cast<uint64_t>(i)) >> 1);
-  results_.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
-  results_.descriptors.setZero(exp_.spec.descriptor_dim, n);
-  results_.valid.assign(n, 0);
-  remaining_ = n;
-  units_.clear();
+    batch.seeds[i] = static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(i)) >> 1);
+  batch.results.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
+  batch.results.descriptors.setZero(exp_.spec.descriptor_dim, n);
+  batch.results.valid.assign(n, 0);
+  batch.remaining = n;
+  outstanding_ += static_cast<uint64_t>(n);
   std::vector<UnitSpan> spans;
   const int size = unit_size(n);
   for (int first = 0; first < n; first += size) {
     UnitSpan u{next_unit_id_++, first, std::min(size, n - first)};
-    units_[u.unit_id] = u;
+    units_[u.unit_id] = UnitRef{index, u};
     spans.push_back(u);
   }
-  in_generation_ = true;
   scheduler_.enqueue(spans);
-  dispatch();
+  if (n == 0) complete_batch(index);
 }
 
 void Master::dispatch() {
-  if (!in_generation_) return;
+  if (batches_.empty() || finished_) return;
   const std::vector<Assignment> assignments = scheduler_.assign(now());
   if (assignments.empty()) return;
   if (!loop_started_) {
@@ -230,60 +263,63 @@ void Master::dispatch() {
   qdwire::eval_batch_t unit;
   unit.run_id = run_id_;
   unit.epoch = static_cast<int32_t>(exp_.epoch);
-  unit.generation = static_cast<int64_t>(exp_.generation);
   unit.task_config_size = static_cast<int32_t>(task_bytes_.size());
   unit.task_config.assign(task_bytes_.begin(), task_bytes_.end());
   unit.genotype_dim = exp_.spec.genotype_dim;
   for (const Assignment& a : assignments) {
     const int g = exp_.spec.genotype_dim;
+    const UnitRef& ref = units_.at(a.unit.unit_id);
+    const Batch& batch = batches_.at(ref.batch);
     unit.utime = utime_now();
+    unit.generation = static_cast<int64_t>(ref.batch);
     unit.unit_id = a.unit.unit_id;
     unit.worker_seq = a.worker_seq;
     unit.first_index = a.unit.first;
     unit.count = a.unit.count;
-    unit.episode_seeds.assign(seeds_.begin() + a.unit.first,
-                              seeds_.begin() + a.unit.first + a.unit.count);
+    unit.episode_seeds.assign(batch.seeds.begin() + a.unit.first,
+                              batch.seeds.begin() + a.unit.first + a.unit.count);
     unit.n_values = a.unit.count * g;
-    const float* begin = candidates_.data() + static_cast<size_t>(a.unit.first) * g;
+    const float* begin = batch.candidates.data() + static_cast<size_t>(a.unit.first) * g;
     unit.genotypes.assign(begin, begin + unit.n_values);
     bus_.publish_message(channels_.work(a.worker_id), unit);
   }
 }
 
-bool Master::drop_quarantined() {
-  const std::vector<UnitSpan> spans = scheduler_.take_quarantined();
-  if (spans.empty()) return false;
-  for (const UnitSpan& u : spans) {
+void Master::drop_quarantined() {
+  for (const UnitSpan& u : scheduler_.take_quarantined()) {
     // Its candidates stay invalid (never inserted) and are counted, never silently lost.
     log_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" + std::to_string(u.count) +
                                 " candidates) failed " +
                                 std::to_string(exp_.config.scheduler().max_attempts()) +
                                 " times and is quarantined");
     exp_.quarantined += static_cast<uint64_t>(u.count);
-    remaining_ -= u.count;
+    const auto ref = units_.find(u.unit_id);
+    if (ref != units_.end()) account(ref->second.batch, u.count);
   }
-  if (remaining_ == 0) {
-    complete_generation();
-    return true;
-  }
-  return false;
 }
 
-void Master::complete_generation() {
-  in_generation_ = false;
-  results_.genotypes = std::move(candidates_);
-  exp_.emitter->tell(exp_.generation, results_, *exp_.archive);
-  exp_.evaluations += static_cast<uint64_t>(results_.size());
+void Master::complete_batch(uint64_t index) {
+  auto node = batches_.extract(index);
+  Batch& batch = node.mapped();
+  for (auto it = units_.begin(); it != units_.end();) {
+    if (it->second.batch == index) it = units_.erase(it);
+    else ++it;
+  }
+  if (!async_) {
+    batch.results.genotypes = std::move(batch.candidates);
+    exp_.emitter->tell(index, batch.results, *exp_.archive);
+    exp_.evaluations += static_cast<uint64_t>(batch.results.size());
+  }
   exp_.generation += 1;
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
   append_metrics_row();
-  const uint32_t every = exp_.config.output().checkpoint_every();
-  if (exp_.finished()) {
+  if (exp_.finished() && outstanding_ == 0) {
     finish(0);
     return;
   }
+  const uint32_t every = exp_.config.output().checkpoint_every();
   if (every > 0 && exp_.generation % every == 0) save_checkpoint();
-  begin_generation();
+  refill();
 }
 
 void Master::tick() {
@@ -291,7 +327,10 @@ void Master::tick() {
   tick_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || finished_) return;
     const double t = now();
-    if (scheduler_.expire(t) > 0 && !drop_quarantined()) dispatch();
+    if (scheduler_.expire(t) > 0) {
+      drop_quarantined();
+      dispatch();
+    }
     if (t >= next_progress_) {
       print_progress();
       next_progress_ = t + exp_.config.output().progress_period_s();
@@ -415,7 +454,6 @@ void Master::finish(int exit_code) {
   finish_time_ = now();
   finished_ = true;
   completed_ = exit_code == 0;
-  in_generation_ = false;
   tick_timer_.cancel();
   print_progress();
   progress_.finish();

@@ -69,10 +69,14 @@ class Master {
   void on_heartbeat(const uint8_t* data, size_t size);
   void on_result(const uint8_t* data, size_t size);
   void reject(const std::string& reason);
-  void begin_generation();
-  void complete_generation();
-  // Accounts for units the scheduler gave up on; true if that completed the generation.
-  bool drop_quarantined();
+  // Asks for batches until the mode's number is in flight (1 when synchronous).
+  void refill();
+  void new_batch(uint64_t budget);
+  // `count` candidates of batch `index` are back (or given up on).
+  void account(uint64_t index, int count);
+  void complete_batch(uint64_t index);
+  // Accounts for units the scheduler gave up on.
+  void drop_quarantined();
   void dispatch();
   void tick();
   void finish(int exit_code);
@@ -100,13 +104,22 @@ class Master {
   double loop_base_ = 0;         // loop seconds of earlier epochs
   uint64_t evaluations_at_start_ = 0;
 
-  // The generation in flight.
-  Eigen::MatrixXf candidates_;
-  std::vector<int64_t> seeds_;
-  EvaluatedBatch results_;
-  int remaining_ = 0;
-  bool in_generation_ = false;
-  std::unordered_map<int64_t, UnitSpan> units_;
+  // Batches in flight: one generation when synchronous, several in asynchronous mode.
+  struct Batch {
+    Eigen::MatrixXf candidates;
+    std::vector<int64_t> seeds;
+    EvaluatedBatch results;
+    int remaining = 0;  // candidates not yet back
+  };
+  struct UnitRef {
+    uint64_t batch;
+    UnitSpan span;
+  };
+  bool async_ = false;
+  std::map<uint64_t, Batch> batches_;
+  std::unordered_map<int64_t, UnitRef> units_;  // units of the batches in flight
+  uint64_t next_batch_ = 0;
+  uint64_t outstanding_ = 0;  // candidates asked for and not yet back
   int64_t next_unit_id_ = 1;
 
   Metrics metrics_;

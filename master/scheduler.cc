@@ -14,9 +14,7 @@ int Scheduler::WorkerState::available() const {
 }
 
 void Scheduler::enqueue(const std::vector<UnitSpan>& units) {
-  if (!generation_done()) throw std::logic_error("enqueue before the previous generation ended");
   if (units.empty()) return;
-  first_unit_of_generation_ = units.front().unit_id;
   for (const UnitSpan& u : units) {
     if (u.unit_id <= last_unit_id_) throw std::logic_error("unit ids must increase");
     last_unit_id_ = u.unit_id;

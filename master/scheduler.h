@@ -40,8 +40,7 @@ class Scheduler {
  public:
   explicit Scheduler(SchedulerOptions options, int64_t run_id);
 
-  // Queues the units of a new generation (in order). Units of the previous generation
-  // must all be done.
+  // Queues the units of a new batch (in order), behind any still queued.
   void enqueue(const std::vector<UnitSpan>& units);
 
   // A heartbeat or request from a worker. `threads` < 0 leaves the known value.
@@ -113,7 +112,6 @@ class Scheduler {
   std::deque<int64_t> queue_;
   std::unordered_map<int64_t, OpenUnit> open_units_;  // queued or leased, not yet done
   std::unordered_map<int64_t, Lease> leases_;
-  int64_t first_unit_of_generation_ = 0;
   int64_t last_unit_id_ = 0;
   double mean_unit_seconds_ = 0;
   uint64_t results_seen_ = 0;

@@ -144,3 +144,22 @@ TEST(EmbeddedRun, ResumeRefusesToChangeTheSearch) {
 
 }  // namespace
 }  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(EmbeddedRun, AsynchronousModeSpendsExactlyTheBudget) {
+  auto cfg = parse_config_text(kConfig, "test");
+  cfg.mutable_scheduler()->set_mode(config::SchedulerConfig::ASYNCHRONOUS);
+  cfg.mutable_scheduler()->set_async_batches_in_flight(3);
+  Experiment e = Experiment::create(cfg);
+  const RunResult r = run_embedded(e, 3, 16);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.summary.evaluations, 2000u);
+  EXPECT_EQ(r.checkpoint.evaluations(), 2000u);
+  EXPECT_EQ(r.summary.generations, 32u);  // batches, the last one cut to the budget
+  EXPECT_GT(r.summary.metrics.coverage, 20.0);
+}
+
+}  // namespace
+}  // namespace qdfleet
