@@ -79,6 +79,10 @@ void Worker::on_work(const uint8_t* data, size_t size) {
   if (!decode_exact(data, size, unit) || unit.count < 0 || unit.genotype_dim < 0 ||
       unit.n_values != static_cast<int64_t>(unit.count) * unit.genotype_dim) {
     ++units_rejected_;
+    if (!options_.quiet) {
+      std::lock_guard<std::mutex> lock(log_mutex_);
+      log_.warn("unit", "worker " + options_.id + ": rejected a malformed work unit");
+    }
     return;
   }
   {
@@ -182,6 +186,11 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     result.fitness.clear();
     result.descriptors.clear();
     result.valid.clear();
+  }
+  if (result.status != qdwire::eval_result_t::STATUS_OK && !options_.quiet) {
+    std::lock_guard<std::mutex> lock(log_mutex_);
+    log_.warn("eval", "worker " + options_.id + ": cannot evaluate unit " +
+                          std::to_string(unit.unit_id) + ": " + result.error);
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "qdwire/eval_batch_t.hpp"
+#include "progress.h"
 #include "transport.h"
 
 namespace qdfleet {
@@ -80,6 +81,8 @@ class Worker {
   std::atomic<int64_t> evaluations_done_{0};
   std::atomic<int64_t> units_rejected_{0};
   std::atomic<int64_t> busy_us_{0};
+  std::mutex log_mutex_;  // log_ is shared by the io thread and the pool
+  RateLimitedLog log_;
   int64_t done_run_id_ = 0;
   int64_t announced_run_id_ = 0;
   int64_t seq_run_id_ = 0;  // guarded by mutex_, with last_seq_
