@@ -25,7 +25,10 @@ if(QDFLEET_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(QDFLEET_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  # -fno-sanitize=vptr: the vptr check fires inside LCM's own header (lcm-cpp-impl.hpp,
+  # LCMMHUntypedSubscription::cb_func) on every delivered message, before any of our code.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
