@@ -10,7 +10,7 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev libssl-dev
+  libcairo2-dev libssl-dev libnanoflann-dev
   iproute2 util-linux nftables protobuf-compiler
 )
 

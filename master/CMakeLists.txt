@@ -10,6 +10,8 @@ add_library(qdfleet_master STATIC
   experiment.cc
   launch.cc
   archive_plot.cc
+  es_optimizer.cc
+  novelty_archive.cc
 )
 target_include_directories(qdfleet_master PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
