@@ -398,10 +398,11 @@ void Master::print_progress() {
     eta = format_duration(static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_);
   std::snprintf(buf, sizeof buf,
                 "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
-                "workers %d | ETA %s",
+                "workers %d (%d threads) | ETA %s",
                 static_cast<unsigned long long>(exp_.generation), evals.c_str(),
                 format_count(recent_rate_).c_str(), metrics_.coverage, metrics_.qd_score,
-                metrics_.max_fitness, scheduler_.workers_alive(), eta.c_str());
+                metrics_.max_fitness, scheduler_.workers_alive(), scheduler_.total_threads(),
+                eta.c_str());
   std::string line = buf;
   if (scheduler_.workers_alive() == 0) line += " (waiting for workers)";
   progress_.update(line);
