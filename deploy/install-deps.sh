@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcairo2-dev libssl-dev libnanoflann-dev
   iproute2 util-linux nftables protobuf-compiler
+  liblcm-java libjchart2d-java default-jdk-headless xvfb python3-numpy
 )
 
 missing=()

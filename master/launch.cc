@@ -10,6 +10,7 @@
 
 #include "archive_plot.h"
 #include "checkpoint.h"
+#include "curves_plot.h"
 #include "config.h"
 #include "config_error.h"
 
@@ -86,11 +87,15 @@ int run_master(boost::asio::io_context& io, Master& master, const Experiment& ex
   };
   master.start();
   io.run();
-  if (!cli.has("no-plot") && experiment.spec.descriptor_dim == 2) {
-    const std::string png = out_dir + "/archive.png";
+  if (!cli.has("no-plot")) {
+    // Pictures are a convenience: a failure to draw is reported, never fatal.
     try {
-      plot_archive(*experiment.archive, experiment.spec, experiment.config.name(), png);
-      if (!cli.has("quiet")) std::cerr << "archive: " << out_dir << "/checkpoint.pb, plot: " << png << "\n";
+      plot_archive(*experiment.archive, experiment.spec, experiment.config.name(),
+                   out_dir + "/archive.png");
+      plot_curves(out_dir + "/metrics.csv", out_dir + "/curves.png");
+      if (!cli.has("quiet"))
+        std::cerr << "archive: " << out_dir << "/checkpoint.pb, plots: " << out_dir
+                  << "/archive.png, " << out_dir << "/curves.png\n";
     } catch (const std::exception& e) {
       std::cerr << "warning: " << e.what() << "\n";
     }

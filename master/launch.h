@@ -29,8 +29,8 @@ std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment
 void apply_key_file(const CommandLine& cli, LcmBus& bus);
 
 // Runs `master` on `io` until it finishes or SIGINT/SIGTERM, then draws
-// <out_dir>/archive.png (2-D descriptors, unless --no-plot) and prints the summary JSON on
-// stdout. Returns the exit code.
+// <out_dir>/archive.png and <out_dir>/curves.png (unless --no-plot) and prints the summary
+// JSON on stdout. Returns the exit code.
 int run_master(boost::asio::io_context& io, Master& master, const Experiment& experiment,
                const CommandLine& cli, const std::string& out_dir);
 
