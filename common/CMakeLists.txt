@@ -1,6 +1,8 @@
 add_library(qdfleet_common STATIC
   rng.cc
   task_spec.cc
+  policy_mlp.cc
+  robot_tasks.cc
   config.cc
   transport.cc
   cli.cc

@@ -30,8 +30,8 @@ enum class RewardKind {
 
 struct RobotTaskInfo {
   std::string name;
-  RobotKind robot;
-  ControllerKind controller;
+  RobotKind robot = RobotKind::kAnt;
+  ControllerKind controller = ControllerKind::kMlp;
   bool trap = false;          // the U-shaped capsule trap of SPEC §5
   bool obs_xy = false;        // the torso (x, y) is part of the observation
   int obs_dim = 0;            // MLP input size (0 for open loop)
@@ -39,7 +39,7 @@ struct RobotTaskInfo {
   int default_episode_length = 0;  // control steps
   RewardKind reward = RewardKind::kLocomotion;
   double forward_weight = 0, survive_bonus = 0, ctrl_cost = 0;
-  DescriptorKind descriptor;
+  DescriptorKind descriptor = DescriptorKind::kFinalXY;
   std::vector<double> descriptor_lower, descriptor_upper;
   double offset_per_step = 0;  // qd_offset = offset_per_step * episode length ...
   double offset_total = 0;     // ... + offset_total

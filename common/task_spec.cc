@@ -3,6 +3,7 @@
 #include <map>
 
 #include "config_error.h"
+#include "robot_tasks.h"
 
 namespace qdfleet {
 
@@ -34,6 +35,12 @@ using SpecFactory = std::function<TaskSpec(const config::TaskConfig&)>;
 const std::map<std::string, SpecFactory>& registry() {
   static const std::map<std::string, SpecFactory> tasks = {
       {"arm", arm_spec},
+      {"ant_omni", robot_task_spec},
+      {"ant_uni", robot_task_spec},
+      {"anttrap", robot_task_spec},
+      {"walker2d_uni", robot_task_spec},
+      {"halfcheetah_uni", robot_task_spec},
+      {"hexapod_omni", robot_task_spec},
   };
   return tasks;
 }

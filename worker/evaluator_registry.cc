@@ -4,6 +4,7 @@
 #include "arm_evaluator.h"
 #include "config_error.h"
 #include "evaluator.h"
+#include "robot_evaluator.h"
 #include "task_spec.h"
 
 namespace qdfleet {
@@ -12,9 +13,19 @@ namespace {
 
 using EvaluatorFactory = std::function<std::unique_ptr<Evaluator>(const config::TaskConfig&)>;
 
+std::unique_ptr<Evaluator> robot(const config::TaskConfig& c) {
+  return std::make_unique<RobotEvaluator>(c);
+}
+
 const std::map<std::string, EvaluatorFactory>& registry() {
   static const std::map<std::string, EvaluatorFactory> evaluators = {
       {"arm", [](const config::TaskConfig& c) { return std::make_unique<ArmEvaluator>(c.arm()); }},
+      {"ant_omni", robot},
+      {"ant_uni", robot},
+      {"anttrap", robot},
+      {"walker2d_uni", robot},
+      {"halfcheetah_uni", robot},
+      {"hexapod_omni", robot},
   };
   return evaluators;
 }

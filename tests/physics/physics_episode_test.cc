@@ -1,0 +1,257 @@
+#include <gtest/gtest.h>
+
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+#include "episode.h"
+#include "evaluator.h"
+#include "rng.h"
+#include "robot_evaluator.h"
+
+namespace qdfleet {
+namespace {
+
+config::TaskConfig task_config(const std::string& name, bool uncertain = false) {
+  config::TaskConfig c;
+  c.set_name(name);
+  c.mutable_robot()->set_uncertain(uncertain);
+  return c;
+}
+
+std::vector<float> random_genotypes(const RobotTaskInfo& t, int dim, int n, uint64_t key,
+                                    float scale = 1.0f) {
+  std::vector<float> g(static_cast<size_t>(dim) * n);
+  Rng rng(key);
+  for (float& x : g)
+    x = t.controller == ControllerKind::kSinusoid ? static_cast<float>(rng.uniform())
+                                                  : scale * static_cast<float>(2 * rng.uniform() - 1);
+  return g;
+}
+
+const char* const kMlpTasks[] = {"ant_omni", "ant_uni", "anttrap", "walker2d_uni",
+                                 "halfcheetah_uni"};
+const char* const kAllTasks[] = {"ant_omni",        "ant_uni",     "anttrap", "walker2d_uni",
+                                 "halfcheetah_uni", "hexapod_omni"};
+
+TEST(RobotEpisode, ZeroActionStaysFiniteAndHealthyOrTerminatesAsDefined) {
+  for (const char* name : kMlpTasks) {
+    const RobotTaskInfo& t = *find_robot_task(name);
+    RobotEpisode ep(t, robot_task_params(t, task_config(name)));
+    std::vector<float> g(ep.genotype_dim(), 0.0f);
+    EpisodeTrace trace;
+    const EpisodeResult r = ep.run(g.data(), 0, &trace);
+    ASSERT_TRUE(r.valid) << name;
+    EXPECT_TRUE(std::isfinite(r.fitness)) << name;
+    if (t.robot == RobotKind::kAnt) {
+      // The Ant settles on its legs and stays healthy: 1.0 per step, no control cost.
+      EXPECT_FALSE(r.terminated) << name;
+      EXPECT_EQ(r.steps, 100);
+      EXPECT_NEAR(r.fitness, 100.0 * t.survive_bonus, 1.0) << name;
+      for (const auto& p : trace.root) EXPECT_GT(p.z(), 0.2);
+    } else if (r.terminated) {
+      EXPECT_FALSE(trace.healthy[r.steps - 1]) << name;
+      for (int s = 0; s + 1 < r.steps; ++s) EXPECT_TRUE(trace.healthy[s]) << name;
+    } else {
+      EXPECT_EQ(r.steps, ep.params().episode_length) << name;
+    }
+  }
+}
+
+TEST(RobotEpisode, RandomPoliciesGiveFiniteResultsInsideTheBounds) {
+  for (const char* name : kAllTasks) {
+    config::TaskConfig c = task_config(name);
+    c.mutable_robot()->set_genotype_bound(3.0);
+    RobotEvaluator eval(c);
+    const RobotTaskInfo& t = eval.episode().task();
+    const int n = 200, d = eval.descriptor_dim();
+    const auto g = random_genotypes(t, eval.genotype_dim(), n, 11, 3.0f);
+    std::vector<int64_t> seeds(n, 0);
+    std::vector<double> f(n), desc(static_cast<size_t>(n) * d);
+    std::vector<uint8_t> v(n);
+    eval.evaluate(g.data(), n, seeds.data(), f.data(), desc.data(), v.data());
+    int valid = 0;
+    for (int i = 0; i < n; ++i) {
+      ASSERT_TRUE(std::isfinite(f[i])) << name;
+      valid += v[i];
+      for (int k = 0; k < d; ++k) {
+        const double x = desc[static_cast<size_t>(i) * d + k];
+        ASSERT_TRUE(std::isfinite(x));
+        EXPECT_GE(x, t.descriptor_lower[k]) << name;
+        EXPECT_LE(x, t.descriptor_upper[k]) << name;
+      }
+    }
+    EXPECT_GE(valid, n * 95 / 100) << name << ": too many blow-ups";
+  }
+}
+
+TEST(RobotEpisode, ContactFractionsAreFractionsOfCountedSteps) {
+  for (const char* name : {"ant_uni", "walker2d_uni", "halfcheetah_uni"}) {
+    const RobotTaskInfo& t = *find_robot_task(name);
+    RobotEpisode ep(t, robot_task_params(t, task_config(name)));
+    const auto g = random_genotypes(t, ep.genotype_dim(), 5, 3);
+    for (int i = 0; i < 5; ++i) {
+      EpisodeTrace trace;
+      const EpisodeResult r = ep.run(g.data() + static_cast<size_t>(i) * ep.genotype_dim(), 0, &trace);
+      ASSERT_TRUE(r.valid);
+      for (int k = 0; k < ep.descriptor_dim(); ++k) {
+        double sum = 0;
+        for (int s = 0; s < r.steps; ++s) sum += trace.contacts[s][k];
+        EXPECT_DOUBLE_EQ(r.descriptor[k], sum / r.steps) << name;
+        EXPECT_GE(r.descriptor[k], 0.0);
+        EXPECT_LE(r.descriptor[k], 1.0);
+      }
+    }
+  }
+}
+
+TEST(RobotEpisode, AntAtRestTouchesTheGroundWithAllFeet) {
+  const RobotTaskInfo& t = *find_robot_task("ant_uni");
+  RobotEpisode ep(t, robot_task_params(t, task_config("ant_uni")));
+  std::vector<float> g(ep.genotype_dim(), 0.0f);
+  const EpisodeResult r = ep.run(g.data(), 0);
+  for (double c : r.descriptor) EXPECT_GT(c, 0.8);
+}
+
+TEST(RobotEpisode, FitnessAndDescriptorStopAtTheFirstTermination) {
+  // Random Walker2d policies fall within the episode: fitness sums the rewards up to and
+  // including the first unhealthy step, the descriptor averages those steps only.
+  const RobotTaskInfo& t = *find_robot_task("walker2d_uni");
+  RobotEpisode ep(t, robot_task_params(t, task_config("walker2d_uni")));
+  const auto g = random_genotypes(t, ep.genotype_dim(), 10, 5);
+  int terminated = 0;
+  for (int i = 0; i < 10; ++i) {
+    EpisodeTrace trace;
+    const EpisodeResult r = ep.run(g.data() + static_cast<size_t>(i) * ep.genotype_dim(), 0, &trace);
+    ASSERT_TRUE(r.valid);
+    if (!r.terminated) continue;
+    ++terminated;
+    int first = 0;
+    while (trace.healthy[first]) ++first;
+    EXPECT_EQ(r.steps, first + 1);
+    double sum = 0;
+    for (int s = 0; s <= first; ++s) sum += trace.reward[s];
+    EXPECT_DOUBLE_EQ(r.fitness, sum);
+    // The untraced run stops at the same point with the same result.
+    const EpisodeResult q = ep.run(g.data() + static_cast<size_t>(i) * ep.genotype_dim(), 0);
+    EXPECT_EQ(q.fitness, r.fitness);
+    EXPECT_EQ(q.descriptor, r.descriptor);
+  }
+  EXPECT_GT(terminated, 0);
+  // Final-position descriptors take the position after the last counted step.
+  const RobotTaskInfo& a = *find_robot_task("ant_omni");
+  RobotEpisode ant(a, robot_task_params(a, task_config("ant_omni")));
+  const auto ga = random_genotypes(a, ant.genotype_dim(), 1, 9);
+  EpisodeTrace trace;
+  const EpisodeResult r = ant.run(ga.data(), 0, &trace);
+  EXPECT_DOUBLE_EQ(r.descriptor[0], trace.root[r.steps - 1].x());
+  EXPECT_DOUBLE_EQ(r.descriptor[1], trace.root[r.steps - 1].y());
+}
+
+TEST(RobotEpisode, NonFiniteOrHugeGenotypesNeverCrash) {
+  for (const char* name : kAllTasks) {
+    RobotEvaluator eval(task_config(name));
+    const int gd = eval.genotype_dim();
+    std::vector<float> g(3 * static_cast<size_t>(gd), 0.5f);
+    g[1] = std::numeric_limits<float>::quiet_NaN();
+    for (int k = gd; k < 2 * gd; ++k) g[k] = 1e30f;
+    g[2 * gd + 2] = std::numeric_limits<float>::infinity();
+    int64_t seeds[3] = {1, 2, 3};
+    double f[3], d[3 * 4];
+    uint8_t v[3];
+    eval.evaluate(g.data(), 3, seeds, f, d, v);
+    EXPECT_EQ(v[0], 0) << name;
+    EXPECT_EQ(v[2], 0) << name;
+    for (double x : f) EXPECT_TRUE(std::isfinite(x));
+  }
+}
+
+TEST(RobotEpisode, TrapWallsBlockARobotDrivenStraightAtThem) {
+  for (const char* name : {"ant_uni", "anttrap"}) {
+    const RobotTaskInfo& t = *find_robot_task(name);
+    RobotEpisode ep(t, robot_task_params(t, task_config(name)));
+    ep.reset_world(0);
+    PhysicsWorld& w = ep.world();
+    for (int s = 0; s < 600; ++s) {
+      btMultiBody* mb = w.multibody();
+      btVector3 v = mb->getBaseVel();
+      mb->setBaseVel(btVector3(3.0, 0.0, v.z()));  // pushed along +x at 3 m/s
+      w.step();
+    }
+    const double x = w.root_position().x();
+    if (t.trap)
+      EXPECT_LT(x, 12.0 - 0.5 - 0.2) << "the back wall of the trap stops the torso";
+    else
+      EXPECT_GT(x, 14.0) << "nothing stops the torso without the trap";
+  }
+}
+
+// Runs `n` genotypes through a fresh evaluator in the given order.
+void evaluate_order(const config::TaskConfig& c, const std::vector<float>& g,
+                    const std::vector<int64_t>& seeds, const std::vector<int>& order,
+                    std::vector<double>& f, std::vector<double>& d) {
+  RobotEvaluator eval(c);
+  const int gd = eval.genotype_dim(), dd = eval.descriptor_dim();
+  f.assign(seeds.size(), 0);
+  d.assign(seeds.size() * dd, 0);
+  for (int i : order) {
+    uint8_t v;
+    eval.evaluate(g.data() + static_cast<size_t>(i) * gd, 1, &seeds[i], &f[i], &d[i * dd], &v);
+  }
+}
+
+TEST(RobotEpisode, BitIdenticalAcrossThreadsOrdersAndResets) {
+  for (const char* name : {"ant_uni", "walker2d_uni", "hexapod_omni"}) {
+    for (bool uncertain : {false, true}) {
+      const config::TaskConfig c = task_config(name, uncertain);
+      const RobotTaskInfo& t = *find_robot_task(name);
+      const int n = 6;
+      const auto g = random_genotypes(t, robot_genotype_dim(t), n, 21);
+      const std::vector<int64_t> seeds = {1, 2, 3, 4, 5, 6};
+      std::vector<double> f1, d1, f2, d2, f3, d3;
+      evaluate_order(c, g, seeds, {0, 1, 2, 3, 4, 5}, f1, d1);
+      std::thread other([&] { evaluate_order(c, g, seeds, {5, 3, 1, 0, 2, 4}, f2, d2); });
+      other.join();
+      // One evaluator per candidate: a freshly built world every time.
+      f3.assign(n, 0);
+      d3.assign(d1.size(), 0);
+      const int dd = static_cast<int>(d1.size()) / n;
+      for (int i = 0; i < n; ++i) {
+        std::vector<double> fi, di;
+        evaluate_order(c, g, seeds, {i}, fi, di);
+        f3[i] = fi[i];
+        for (int k = 0; k < dd; ++k) d3[i * dd + k] = di[i * dd + k];
+      }
+      for (int i = 0; i < n; ++i) {
+        EXPECT_EQ(f1[i], f2[i]) << name << " " << i;
+        EXPECT_EQ(f1[i], f3[i]) << name << " " << i;
+      }
+      EXPECT_EQ(d1, d2);
+      EXPECT_EQ(d1, d3);
+    }
+  }
+}
+
+TEST(RobotEpisode, UncertainVariantDependsOnTheSeedOnly) {
+  const config::TaskConfig c = task_config("ant_omni", true);
+  RobotEvaluator eval(c);
+  const RobotTaskInfo& t = eval.episode().task();
+  auto g = random_genotypes(t, eval.genotype_dim(), 1, 2);
+  g.insert(g.end(), g.begin(), g.end());
+  g.insert(g.end(), g.begin(), g.begin() + eval.genotype_dim());
+  int64_t seeds[3] = {7, 7, 8};
+  double f[3], d[6];
+  uint8_t v[3];
+  eval.evaluate(g.data(), 3, seeds, f, d, v);
+  EXPECT_EQ(f[0], f[1]);
+  EXPECT_NE(f[0], f[2]);
+  // The deterministic task ignores the seed.
+  RobotEvaluator plain(task_config("ant_omni"));
+  plain.evaluate(g.data(), 3, seeds, f, d, v);
+  EXPECT_EQ(f[0], f[2]);
+}
+
+}  // namespace
+}  // namespace qdfleet

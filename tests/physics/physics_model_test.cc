@@ -1,0 +1,130 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "config_error.h"
+#include "evaluator.h"
+#include "policy_mlp.h"
+#include "robot_model.h"
+#include "robot_tasks.h"
+#include "task_spec.h"
+
+namespace qdfleet {
+namespace {
+
+double body_mass(const RobotModel& m, const std::string& name) {
+  for (const Body& b : m.bodies)
+    if (b.name == name) return mass_properties(b).mass;
+  ADD_FAILURE() << "no body " << name;
+  return 0;
+}
+
+TEST(RobotModels, AntMassesAndLengthsAreMuJoCos) {
+  const RobotModel m = ant_model();
+  ASSERT_EQ(m.num_joints(), 8);
+  ASSERT_EQ(m.feet.size(), 4u);
+  // density 5: sphere r 0.25 plus four aux capsules; hip and ankle capsules r 0.08.
+  EXPECT_NEAR(body_mass(m, "torso"), 0.48388, 1e-4);
+  EXPECT_NEAR(body_mass(m, "hip_1"), 0.039158, 1e-5);
+  EXPECT_NEAR(body_mass(m, "ankle_3"), 0.067592, 1e-5);
+  EXPECT_NEAR(total_mass(m), 0.48388 + 4 * (0.039158 + 0.067592), 1e-4);
+  for (int i = 1; i <= 8; ++i) {
+    const double want = (i % 2 == 1 ? 0.2 : 0.4) * std::sqrt(2.0);
+    EXPECT_NEAR(m.bodies[i].geoms[0].length(), want, 1e-12) << m.bodies[i].name;
+  }
+}
+
+TEST(RobotModels, Walker2dMassesAndLengthsAreMuJoCos) {
+  const RobotModel m = walker2d_model();
+  ASSERT_EQ(m.num_joints(), 6);
+  EXPECT_NEAR(body_mass(m, "torso"), 3.66519, 1e-4);
+  EXPECT_NEAR(body_mass(m, "thigh"), 4.05789, 1e-4);
+  EXPECT_NEAR(body_mass(m, "leg_left"), 2.78136, 1e-4);
+  EXPECT_NEAR(body_mass(m, "foot"), 3.16673, 1e-4);
+  const double lengths[7] = {0.4, 0.45, 0.5, 0.2, 0.45, 0.5, 0.2};
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(m.bodies[i].geoms[0].length(), lengths[i], 1e-12);
+}
+
+TEST(RobotModels, HalfCheetahWeighs14kgWithMuJoCoProportions) {
+  const RobotModel m = halfcheetah_model();
+  ASSERT_EQ(m.num_joints(), 6);
+  EXPECT_NEAR(total_mass(m), 14.0, 1e-9);
+  EXPECT_NEAR(body_mass(m, "torso"), 6.2502, 1e-3);
+  EXPECT_NEAR(body_mass(m, "bthigh"), 1.5435, 1e-3);
+  EXPECT_NEAR(body_mass(m, "ffoot"), 0.8845, 1e-3);
+  EXPECT_NEAR(m.bodies[0].geoms[0].length(), 1.0, 1e-12);
+}
+
+TEST(RobotModels, HexapodHas18JointsAndSixFeet) {
+  const RobotModel m = hexapod_model();
+  EXPECT_EQ(m.num_joints(), 18);
+  EXPECT_EQ(m.feet.size(), 6u);
+  EXPECT_NEAR(body_mass(m, "body"), 1.5, 1e-9);
+}
+
+TEST(MlpPolicy, ParameterCountAndLayout) {
+  MlpPolicy p(27, 8);
+  EXPECT_EQ(p.parameter_count(), 27 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
+  std::vector<float> g(p.parameter_count(), 0.0f);
+  std::vector<float> obs(27, 1.0f), act(8);
+  ASSERT_TRUE(p.load(g.data()));
+  p.forward(obs.data(), act.data());
+  for (float a : act) EXPECT_EQ(a, 0.0f);
+  // The last gene is the bias of the last action, in units of 1/sqrt(64).
+  g.back() = 1.0f;
+  ASSERT_TRUE(p.load(g.data()));
+  p.forward(obs.data(), act.data());
+  EXPECT_FLOAT_EQ(act[7], std::tanh(1.0f / 8.0f));
+  EXPECT_EQ(act[6], 0.0f);
+  // Weight from input 3 to hidden unit 0 of layer 1 sits at offset 3; its scale is
+  // sqrt(6 / (27 + 64)). With only that weight and the output-0 path set, check one path.
+  std::fill(g.begin(), g.end(), 0.0f);
+  g[3] = 1.0f;
+  ASSERT_TRUE(p.load(g.data()));
+  obs.assign(27, 0.0f);
+  obs[3] = 2.0f;
+  const int l2 = 27 * 64 + 64;  // layer 2 starts here
+  g[l2 + 0] = 1.0f;             // hidden1 unit 0 -> hidden2 unit 0
+  const int l3 = l2 + 64 * 64 + 64;
+  g[l3 + 0] = 1.0f;  // hidden2 unit 0 -> action 0
+  ASSERT_TRUE(p.load(g.data()));
+  p.forward(obs.data(), act.data());
+  const float h1 = std::tanh(2.0f * std::sqrt(6.0f / 91.0f));
+  const float h2 = std::tanh(h1 * std::sqrt(6.0f / 128.0f));
+  EXPECT_NEAR(act[0], std::tanh(h2 * std::sqrt(6.0f / 72.0f)), 1e-6);
+}
+
+TEST(MlpPolicy, NonFiniteGenotypeIsRejected) {
+  MlpPolicy p(17, 6);
+  std::vector<float> g(p.parameter_count(), 0.1f);
+  g[100] = std::nanf("");
+  EXPECT_FALSE(p.load(g.data()));
+}
+
+TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
+  for (const RobotTaskInfo& t : robot_tasks()) {
+    config::TaskConfig c;
+    c.set_name(t.name);
+    const TaskSpec spec = make_task_spec(c);
+    const auto eval = make_evaluator(c);
+    EXPECT_EQ(spec.genotype_dim, eval->genotype_dim()) << t.name;
+    EXPECT_EQ(spec.descriptor_dim, eval->descriptor_dim()) << t.name;
+    EXPECT_DOUBLE_EQ(spec.qd_offset,
+                     t.offset_per_step * t.default_episode_length + t.offset_total);
+    c.mutable_robot()->set_episode_length(40);
+    EXPECT_DOUBLE_EQ(make_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
+  }
+  config::TaskConfig c;
+  c.set_name("ant_omni");
+  EXPECT_EQ(make_task_spec(c).genotype_dim, 29 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
+  EXPECT_DOUBLE_EQ(make_task_spec(c).qd_offset, 300.0);
+  c.set_name("hexapod_omni");
+  EXPECT_EQ(make_task_spec(c).genotype_dim, 36);
+  c.set_name("ant_uni");
+  c.mutable_robot()->set_init_noise(-1);
+  EXPECT_THROW(make_task_spec(c), ConfigError);
+}
+
+}  // namespace
+}  // namespace qdfleet

@@ -1,0 +1,86 @@
+// One physics task's rollout: builds the world for the task once, then runs episodes
+// (genotype, seed) -> (fitness, descriptor, valid) on it, resetting it in between.
+//
+// Per control step: observation -> controller -> actions in [-1, 1] -> `substeps` physics
+// steps with the actions held -> reward -> termination check. Fitness is the sum of the
+// rewards of steps 1..T, where T is the first step after which the robot is unhealthy
+// (that step's reward included) or the episode length. Feet-contact descriptors average
+// the contacts of steps 1..T; final-position descriptors take the root (x, y) after step
+// T, clipped to the descriptor bounds. An episode whose state becomes non-finite or
+// absurd, or whose actions are not finite, is invalid.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "policy_mlp.h"
+#include "robot_tasks.h"
+#include "world.h"
+
+namespace qdfleet {
+
+// Worker-side physics settings of a robot.
+struct RobotSetup {
+  RobotModel model;
+  WorldOptions world;
+  int substeps = 5;              // physics steps per control step
+  double min_z = -1e9, max_z = 1e9;        // healthy root height
+  double max_abs_pitch = 1e9;    // healthy |pitch| (planar robots)
+  bool terminates = false;       // whether unhealthy ends the episode
+  double gait_period = 1.0;      // open-loop sinusoid period, s
+  double gait_amplitude = 0.0;   // open-loop amplitude at gene 1, rad
+};
+RobotSetup robot_setup(const RobotTaskInfo& task);
+
+// The static capsules of the trap (SPEC §5) for the Ant.
+std::vector<WorldOptions::Capsule> ant_trap_walls();
+
+struct EpisodeResult {
+  double fitness = 0;
+  std::vector<double> descriptor;
+  bool valid = false;
+  int steps = 0;            // control steps counted (T)
+  bool terminated = false;  // ended by the healthy range before the episode length
+};
+
+// Optional per-step record, for tests and tools.
+struct EpisodeTrace {
+  std::vector<double> reward;
+  std::vector<uint8_t> healthy;
+  std::vector<std::vector<uint8_t>> contacts;
+  std::vector<Eigen::Vector3d> root;
+};
+
+class RobotEpisode {
+ public:
+  RobotEpisode(const RobotTaskInfo& task, const RobotTaskParams& params);
+  const RobotTaskInfo& task() const { return task_; }
+  const RobotTaskParams& params() const { return params_; }
+  int genotype_dim() const { return genotype_dim_; }
+  int descriptor_dim() const { return static_cast<int>(task_.descriptor_lower.size()); }
+  PhysicsWorld& world() { return *world_; }
+  const RobotSetup& setup() const { return setup_; }
+
+  // Runs one episode. The seed matters only for the uncertain variant. If `trace` is given
+  // the whole episode length is recorded (steps after termination too).
+  EpisodeResult run(const float* genotype, int64_t seed, EpisodeTrace* trace = nullptr);
+
+  // Resets the world to the episode's initial state (rest pose; uncertain: noisy joints).
+  void reset_world(int64_t seed);
+  // The current observation (task().obs_dim values).
+  void observe(float* obs) const;
+
+ private:
+  const RobotTaskInfo task_;
+  const RobotTaskParams params_;
+  RobotSetup setup_;
+  int genotype_dim_;
+  std::unique_ptr<PhysicsWorld> world_;
+  std::unique_ptr<MlpPolicy> policy_;
+  std::vector<float> obs_, action_;
+  std::vector<double> torque_, q0_, qd0_;
+  std::vector<uint8_t> contact_;
+};
+
+}  // namespace qdfleet
