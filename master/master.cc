@@ -441,6 +441,13 @@ void Master::append_metrics_row() {
                 loop > 0 ? static_cast<double>(exp_.evaluations) / loop : 0.0, metrics_.coverage,
                 metrics_.qd_score, metrics_.max_fitness);
   metrics_csv_ << buf;
+  // Slow generations (physics tasks) should be visible in the file as they finish; fast
+  // ones are flushed at most twice a second.
+  const double t = now();
+  if (t - last_csv_flush_ >= 0.5) {
+    metrics_csv_.flush();
+    last_csv_flush_ = t;
+  }
 }
 
 void Master::save_checkpoint() {

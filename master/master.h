@@ -131,6 +131,7 @@ class Master {
   uint64_t last_progress_evals_ = 0;
   double recent_rate_ = 0;
   std::ofstream metrics_csv_;
+  double last_csv_flush_ = 0;
   bool loop_started_ = false;
   bool finished_ = false;
   bool completed_ = false;
