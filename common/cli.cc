@@ -52,6 +52,7 @@ bool CommandLine::parse(int argc, char** argv) {
       value = argv[++i];
     }
     auto& slot = values_[name];
+    if (!slot.empty() && opt->metavar.empty()) continue;  // a switch twice is still on
     if (!slot.empty() && !opt->repeatable)
       throw ConfigError("option --" + name + " given more than once");
     slot.push_back(value);
