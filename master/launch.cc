@@ -68,6 +68,21 @@ std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment
   return dir;
 }
 
+bool print_config_requested(const CommandLine& cli, const Experiment& experiment) {
+  if (!cli.has("print-config")) return false;
+  std::cout << config_to_text(experiment.config);
+  return true;
+}
+
+MasterOptions master_options(const CommandLine& cli, const Experiment& experiment,
+                             std::chrono::steady_clock::time_point process_start) {
+  MasterOptions mo;
+  mo.out_dir = prepare_out_dir(cli, experiment);
+  mo.quiet = cli.has("quiet");
+  mo.process_start = process_start;
+  return mo;
+}
+
 void apply_key_file(const CommandLine& cli, LcmBus& bus) {
   if (cli.has("key-file"))
     bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));

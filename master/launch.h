@@ -25,6 +25,13 @@ Experiment load_experiment(const CommandLine& cli);
 // cannot be created.
 std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment);
 
+// Prints the effective config and returns true when --print-config was given.
+bool print_config_requested(const CommandLine& cli, const Experiment& experiment);
+
+// Output directory (created), --quiet, and the process start time for wall_s.
+MasterOptions master_options(const CommandLine& cli, const Experiment& experiment,
+                             std::chrono::steady_clock::time_point process_start);
+
 // --key-file FILE, if given, turns on message authentication. Throws ConfigError.
 void apply_key_file(const CommandLine& cli, LcmBus& bus);
 

@@ -18,14 +18,8 @@ static int qd_master(int argc, char** argv) {
                   options);
   if (!cli.parse(argc, argv)) return 0;
   Experiment experiment = load_experiment(cli);
-  if (cli.has("print-config")) {
-    std::cout << config_to_text(experiment.config);
-    return 0;
-  }
-  MasterOptions mo;
-  mo.out_dir = prepare_out_dir(cli, experiment);
-  mo.quiet = cli.has("quiet");
-  mo.process_start = process_start;
+  if (print_config_requested(cli, experiment)) return 0;
+  const MasterOptions mo = master_options(cli, experiment, process_start);
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
   apply_key_file(cli, bus);

@@ -20,14 +20,8 @@ static int qd_run(int argc, char** argv) {
   const long cores = std::max(1u, std::thread::hardware_concurrency());
   const int workers = static_cast<int>(cli.get_int("workers", cores, 1, 4096));
   Experiment experiment = load_experiment(cli);
-  if (cli.has("print-config")) {
-    std::cout << config_to_text(experiment.config);
-    return 0;
-  }
-  MasterOptions mo;
-  mo.out_dir = prepare_out_dir(cli, experiment);
-  mo.quiet = cli.has("quiet");
-  mo.process_start = process_start;
+  if (print_config_requested(cli, experiment)) return 0;
+  const MasterOptions mo = master_options(cli, experiment, process_start);
 
   boost::asio::io_context io;
   LcmBus bus(io, "memq://");
