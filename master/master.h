@@ -3,6 +3,8 @@
 // and collects the results, and, once the whole generation is back, tells the emitter
 // (which inserts into the archive). Generation-synchronous: the archive after N
 // generations does not depend on how many workers there were or which of them failed.
+// In asynchronous mode (scheduler.mode) several batches are out at once and each unit is
+// told to the emitter as it returns.
 //
 // Everything runs on the io_context's thread; there are no locks.
 #pragma once
