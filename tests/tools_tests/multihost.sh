@@ -51,7 +51,7 @@ top=$!
 PIDS+=("$top")
 for h in 2 3; do
   on_host "$h" timeout 90 bash "$run_worker" --threads 1 --id "w$h" --key-file "$WORK/fleet.key" --exit-on-done \
-    --quiet 2>"$WORK/worker$h.err" &
+    2>"$WORK/worker$h.err" &
   PIDS+=("$!")
 done
 expect_exit 0 on_host 1 timeout 90 bash "$run_master" "$WORK/lan.pbtxt" --out "$WORK/lan" --key-file "$WORK/fleet.key" \
@@ -62,8 +62,12 @@ grep -q '"rejected":{}' "$WORK/lan.json" || fail "the master rejected messages: 
 grep -q "ttl=1" "$WORK/stderr" || fail "run-master.sh did not use ttl=1: $(cat "$WORK/stderr")"
 wait_gone "$top" 50 || fail "qd-top did not see the run end"
 for h in 2 3; do
+  # Each worker says how much it did when it leaves (on the master's final status).
+  for _ in $(seq 1 50); do grep -q " units, " "$WORK/worker$h.err" && break; sleep 0.1; done
+  units=$(sed -n 's/.*: \([0-9]*\) units, .*/\1/p' "$WORK/worker$h.err")
+  [ "${units:-0}" -gt 0 ] || fail "the worker on host$h served no unit: $(cat "$WORK/worker$h.err")"
   rx=$(awk -v i="qdveth$h:" '$1 == i { print $2 }' /proc/net/dev)  # this namespace's counters
-  [ "$rx" -gt 100000 ] || fail "little traffic from host$h ($rx bytes): did its worker serve?"
+  [ "$rx" -gt 0 ] || fail "no traffic from host$h"
 done
 
 grep -q "\[done\]" "$WORK/top.txt" || fail "qd-top: $(tail -20 "$WORK/top.txt")"
