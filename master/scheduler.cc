@@ -129,12 +129,14 @@ std::vector<UnitSpan> Scheduler::take_quarantined() {
 
 int Scheduler::expire(double now) {
   int requeued = 0;
-  std::vector<int64_t> lost;  // held by workers that went silent
+  // Held by workers that went silent; `true` when the worker had acknowledged the unit, so
+  // that its death counts against the unit (a poison unit), not just against the network.
+  std::vector<std::pair<int64_t, bool>> lost;
   for (auto it = workers_.begin(); it != workers_.end();) {
     if (now - it->second.last_seen > options_.worker_timeout_s) {
       for (auto l = leases_.begin(); l != leases_.end();) {
         if (l->second.worker_id == it->first) {
-          lost.push_back(l->first);
+          lost.emplace_back(l->first, l->second.worker_seq <= it->second.last_seq_received);
           l = leases_.erase(l);
         } else {
           ++l;
@@ -151,8 +153,8 @@ int Scheduler::expire(double now) {
   // Re-queue in descending id order at the front: the lowest id ends up first.
   std::sort(lost.rbegin(), lost.rend());
   std::sort(expired.rbegin(), expired.rend());
-  for (int64_t id : lost) {
-    requeue_front(id, true);
+  for (const auto& [id, acknowledged] : lost) {
+    requeue_front(id, acknowledged);
     ++requeued;
   }
   for (int64_t id : expired) {

@@ -31,8 +31,9 @@ struct SchedulerOptions {
   double lease_floor_s = 2.0;
   double lease_factor = 10.0;
   double worker_timeout_s = 4.0;
-  // A unit whose worker failed on it or died holding it this many times is quarantined.
-  // Expired leases of live workers (lost messages, slow machines) do not count.
+  // A unit whose worker failed on it, or died after acknowledging it, this many times is
+  // quarantined. Expired leases of live workers (lost messages, slow machines) and deaths
+  // of workers that never acknowledged the unit do not count.
   int max_attempts = 3;
 };
 

@@ -153,14 +153,25 @@ TEST(Scheduler, ExpiredLeasesOfLiveWorkersSpendNoAttempts) {
   EXPECT_EQ(s.reissued(), 5u);
 }
 
-TEST(Scheduler, DeathOfTheHolderSpendsAnAttempt) {
+TEST(Scheduler, DeathOfTheHolderAfterItsAcknowledgementSpendsAnAttempt) {
   Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
   s.enqueue(units(1, 1));
   s.on_credit("a", 0, 1, 0, 1, 0.0);
   ASSERT_EQ(s.assign(0.0).size(), 1u);
-  s.expire(2.0);  // "a" silent for 2 s > 1 s
+  s.on_credit("a", kRun, 0, 1, 1, 0.1);  // acknowledged seq 1
+  s.expire(2.0);  // "a" silent for 1.9 s > 1 s
   EXPECT_EQ(s.take_quarantined().size(), 1u);
   EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, DeathOfAWorkerThatNeverAcknowledgedSpendsNoAttempt) {
+  Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("impostor", 0, 1, 0, 1, 0.0);  // takes work, never confirms it
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.expire(2.0);
+  EXPECT_TRUE(s.take_quarantined().empty());
+  EXPECT_EQ(s.queued(), 1);
 }
 
 }  // namespace

@@ -98,6 +98,9 @@ void Worker::on_work(const uint8_t* data, size_t size) {
     queue_.push_back(std::move(unit));
   }
   cv_.notify_one();
+  // Acknowledge at once: the master then knows this unit arrived (credits, and whether a
+  // crash while holding it says something about the unit).
+  send_request();
 }
 
 void Worker::on_status(const uint8_t* data, size_t size) {
