@@ -108,7 +108,9 @@ case "$case_name" in
     start_worker w1 "delay_ms=1"; start_worker w2 "delay_ms=1"
     start_master "$cfg" "${extra[@]}"
     wait_master
-    nft list ruleset | grep -q "numgen random mod 100" || fail "loss rule vanished"
+    # (No pipe into grep -q: with pipefail, grep closing early can fail the pipeline.)
+    rules=$(nft list ruleset)
+    [[ "$rules" == *"numgen random mod 100"* ]] || fail "loss rule vanished: $rules"
     [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "no unit was lost at $pct% loss?" ;;
   duplicate_reorder)  # every process duplicates and reorders 20% of what it sends
     start_worker w1 "duplicate=0.2,reorder=0.2,delay_ms=5,seed=1"
