@@ -99,6 +99,14 @@ bool decode_exact(const uint8_t* data, size_t size, Msg& out) {
   }
 }
 
+// The LCM encoding of `msg` (fingerprint included), as it goes on the wire.
+template <class Msg>
+std::vector<uint8_t> encode_message(const Msg& msg) {
+  std::vector<uint8_t> bytes(static_cast<size_t>(msg.getEncodedSize()));
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
 template <class Msg>
 bool LcmBus::publish_message(const std::string& channel, const Msg& msg) {
   thread_local std::vector<uint8_t> buffer;

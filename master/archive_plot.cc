@@ -147,13 +147,7 @@ void plot_2d(const Archive& archive, const TaskSpec& spec, const std::string& ti
   plot::vertical_text(cr, 24, kTop + kPlot / 2.0, label(1), 14);
   draw_frame(cr, archive, spec, title, range, width);
   cairo_destroy(cr);
-  try {
-    plot::write_png(surface, png_path);
-  } catch (...) {
-    cairo_surface_destroy(surface);
-    throw;
-  }
-  cairo_surface_destroy(surface);
+  plot::write_png_and_destroy(surface, png_path);
 }
 
 // Nested grids: descriptors paired (0,1) innermost, (2,3) next, ...; bins of the outer
@@ -332,13 +326,7 @@ void plot_nested(const Archive& archive, const TaskSpec& spec, const std::string
   }
   draw_frame(cr, archive, spec, title, range, width);
   cairo_destroy(cr);
-  try {
-    plot::write_png(surface, png_path);
-  } catch (...) {
-    cairo_surface_destroy(surface);
-    throw;
-  }
-  cairo_surface_destroy(surface);
+  plot::write_png_and_destroy(surface, png_path);
 }
 
 }  // namespace

@@ -189,13 +189,7 @@ void plot_curves(const MetricsTable& t, const std::string& title, const std::str
       draw_panel(cr, col * kPanelW, kTitleH + row * kPanelH, Series{xs[col], ys[row]}, xlabels[col],
                  ylabels[row]);
   cairo_destroy(cr);
-  try {
-    plot::write_png(surface, png_path);
-  } catch (...) {
-    cairo_surface_destroy(surface);
-    throw;
-  }
-  cairo_surface_destroy(surface);
+  plot::write_png_and_destroy(surface, png_path);
 }
 
 void plot_curves(const std::string& metrics_csv, const std::string& png_path) {

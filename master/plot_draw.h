@@ -91,8 +91,10 @@ inline std::vector<double> nice_ticks(double lo, double hi, int target) {
 }
 
 // Writes the surface to `path`; throws std::runtime_error naming the file on failure.
-inline void write_png(cairo_surface_t* surface, const std::string& path) {
+// Writes the surface as PNG and destroys it, whether or not the write succeeds.
+inline void write_png_and_destroy(cairo_surface_t* surface, const std::string& path) {
   const cairo_status_t st = cairo_surface_write_to_png(surface, path.c_str());
+  cairo_surface_destroy(surface);
   if (st != CAIRO_STATUS_SUCCESS)
     throw std::runtime_error("cannot write " + path + ": " + cairo_status_to_string(st));
 }

@@ -19,6 +19,7 @@
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 #include "rng.h"
+#include "transport.h"
 #include "worker.h"
 
 namespace qdfleet {
@@ -35,13 +36,6 @@ scheduler { lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
 output { checkpoint_every: 0 }
 )";
 
-template <class Msg>
-std::vector<uint8_t> encode(const Msg& m) {
-  std::vector<uint8_t> b(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(b.data(), 0, static_cast<int>(b.size()));
-  return b;
-}
-
 // One valid message of each type; ids chosen so that even an intact copy must be rejected
 // or be harmless (another run, unknown units, a worker id nobody uses).
 std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channels& ch) {
@@ -56,20 +50,20 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   r.n_descriptor_values = 6;
   r.descriptors = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6};
   r.valid = {1, 1, 1};
-  t.emplace_back(ch.result(), encode(r));
+  t.emplace_back(ch.result(), encode_message(r));
   qdwire::work_request_t q{};
   q.worker_id = "intruder";
   q.free_slots = 2;
-  t.emplace_back(ch.request(), encode(q));
+  t.emplace_back(ch.request(), encode_message(q));
   qdwire::worker_heartbeat_t h{};
   h.worker_id = "intruder";
   h.host = "h";
   h.threads = 2;
-  t.emplace_back(ch.heartbeat(), encode(h));
+  t.emplace_back(ch.heartbeat(), encode_message(h));
   qdwire::master_status_t s{};
   s.run_id = 999;
   s.experiment = "x";
-  t.emplace_back(ch.status(), encode(s));
+  t.emplace_back(ch.status(), encode_message(s));
   qdwire::eval_batch_t u{};
   u.run_id = 999;
   u.unit_id = 1;
@@ -84,7 +78,7 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   task.SerializeToString(&tb);
   u.task_config.assign(tb.begin(), tb.end());
   u.task_config_size = static_cast<int32_t>(tb.size());
-  t.emplace_back(ch.work("w"), encode(u));
+  t.emplace_back(ch.work("w"), encode_message(u));
   return t;
 }
 

@@ -37,13 +37,6 @@ TEST(WireGuard, LayoutsMatchTheLcmFiles) {
   EXPECT_EQ(wire_layout("no_such_t"), nullptr);
 }
 
-template <class Msg>
-std::vector<uint8_t> encode(const Msg& m) {
-  std::vector<uint8_t> b(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(b.data(), 0, static_cast<int>(b.size()));
-  return b;
-}
-
 qdwire::eval_result_t sample_result() {
   qdwire::eval_result_t r{};
   r.worker_id = "w";
@@ -63,7 +56,7 @@ TEST(WireGuard, AcceptsEveryValidEncodingAndRejectsEveryTruncation) {
   s.reject_reasons = {"a", "bb"};
   s.reject_counts = {1, 2};
   const std::vector<std::pair<const char*, std::vector<uint8_t>>> cases = {
-      {"eval_result_t", encode(sample_result())}, {"master_status_t", encode(s)}};
+      {"eval_result_t", encode_message(sample_result())}, {"master_status_t", encode_message(s)}};
   for (const auto& [name, bytes] : cases) {
     EXPECT_TRUE(wire_fits(wire_layout(name), bytes.data(), bytes.size())) << name;
     for (size_t n = 0; n < bytes.size(); ++n)
@@ -75,7 +68,7 @@ TEST(WireGuard, AcceptsEveryValidEncodingAndRejectsEveryTruncation) {
 }
 
 TEST(WireGuard, HugeDeclaredLengthIsRejectedBeforeAnyAllocation) {
-  std::vector<uint8_t> b = encode(sample_result());
+  std::vector<uint8_t> b = encode_message(sample_result());
   qdwire::eval_result_t r;
   ASSERT_TRUE(decode_exact(b.data(), b.size(), r));
   // The count field follows: 8 hash + 8 + 8 + 4 + 8 + (4+2) + 4 + (4+1) bytes.

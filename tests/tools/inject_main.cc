@@ -26,13 +26,6 @@ using namespace qdfleet;
 
 namespace {
 
-template <class Msg>
-std::vector<uint8_t> encode(const Msg& m) {
-  std::vector<uint8_t> b(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(b.data(), 0, static_cast<int>(b.size()));
-  return b;
-}
-
 qdwire::eval_result_t result(int64_t run, int32_t epoch, int64_t unit, int count, int dd, double f) {
   qdwire::eval_result_t r;
   r.utime = utime_now();
@@ -98,22 +91,22 @@ int qd_inject(int argc, char** argv) {
     std::vector<uint8_t> bytes;
     std::string channel = ch.result();
     if (forge) {
-      bytes = encode(result(run_id, epoch, forged_unit, 1, 2, NAN));
+      bytes = encode_message(result(run_id, epoch, forged_unit, 1, 2, NAN));
       forged_unit = forged_unit % 20000 + 1;
     } else {
       switch (kind) {
-        case 0: bytes = encode(result(run_id, epoch, 1000000000 + static_cast<int64_t>(rng.index(1000)), 4, 2, 0.0)); break;
-        case 1: bytes = encode(result(run_id + 1, epoch, 1, 4, 2, 0.0)); break;
-        case 2: bytes = encode(result(run_id, epoch + 7, 1, 4, 2, 0.0)); break;
-        case 3: bytes = encode(result(run_id, epoch, 1 + static_cast<int64_t>(rng.index(5000)), 3, 5, 0.0)); break;  // wrong sizes
-        case 4: bytes = encode(result(run_id, epoch, 900000000, 2, 2, NAN)); break;
+        case 0: bytes = encode_message(result(run_id, epoch, 1000000000 + static_cast<int64_t>(rng.index(1000)), 4, 2, 0.0)); break;
+        case 1: bytes = encode_message(result(run_id + 1, epoch, 1, 4, 2, 0.0)); break;
+        case 2: bytes = encode_message(result(run_id, epoch + 7, 1, 4, 2, 0.0)); break;
+        case 3: bytes = encode_message(result(run_id, epoch, 1 + static_cast<int64_t>(rng.index(5000)), 3, 5, 0.0)); break;  // wrong sizes
+        case 4: bytes = encode_message(result(run_id, epoch, 900000000, 2, 2, NAN)); break;
         case 5: {  // truncated valid result
-          bytes = encode(result(run_id, epoch, 1, 4, 2, 0.0));
+          bytes = encode_message(result(run_id, epoch, 1, 4, 2, 0.0));
           bytes.resize(rng.index(bytes.size()));
           break;
         }
         case 6: {  // oversized: a valid result with trailing bytes
-          bytes = encode(result(run_id, epoch, 1, 4, 2, 0.0));
+          bytes = encode_message(result(run_id, epoch, 1, 4, 2, 0.0));
           const auto extra = random_bytes(1 + rng.index(64));
           bytes.insert(bytes.end(), extra.begin(), extra.end());
           break;
@@ -141,7 +134,7 @@ int qd_inject(int argc, char** argv) {
           u.episode_seeds.assign(u.count, 1);
           u.n_values = u.count * u.genotype_dim;
           u.genotypes.assign(u.n_values, NAN);
-          bytes = encode(u);
+          bytes = encode_message(u);
           if (rng.index(2)) bytes.resize(rng.index(bytes.size()));
           break;
         }
@@ -152,7 +145,7 @@ int qd_inject(int argc, char** argv) {
           h.threads = 1;
           h.free_slots = static_cast<int32_t>(rng.index(2)) ? -5 : 3;
           channel = ch.heartbeat();
-          bytes = encode(h);
+          bytes = encode_message(h);
           break;
         }
         case 10: {  // requests with absurd counters
@@ -161,14 +154,14 @@ int qd_inject(int argc, char** argv) {
           r.free_slots = static_cast<int32_t>(rng.next_u64());
           r.last_seq_received = static_cast<int64_t>(rng.next_u64());
           channel = ch.request();
-          bytes = encode(r);
+          bytes = encode_message(r);
           break;
         }
         default: {  // a result whose declared counts disagree with its arrays
           auto r = result(run_id, epoch, 1, 4, 2, 0.0);
           r.n_descriptor_values = 3;
           r.descriptors.resize(3);
-          bytes = encode(r);
+          bytes = encode_message(r);
           break;
         }
       }

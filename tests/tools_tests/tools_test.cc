@@ -17,6 +17,7 @@
 #include "curves_plot.h"
 #include "fleet_view.h"
 #include "message_auth.h"
+#include "transport.h"
 #include "wire_catalog.h"
 
 namespace qdfleet {
@@ -207,13 +208,6 @@ TEST(Curves, BadFilesAreBadInput) {
 
 // --- wire catalog and fleet view -------------------------------------------------------------
 
-template <class Msg>
-std::vector<uint8_t> encode(const Msg& m) {
-  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  return buf;
-}
-
 qdwire::master_status_t status(int64_t evaluations) {
   qdwire::master_status_t s;
   s.utime = 1;
@@ -260,7 +254,7 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, int64_t utime, int64
 }
 
 TEST(WireCatalog, IdentifiesTypesAndAcceptsAnHmacTag) {
-  std::vector<uint8_t> m = encode(status(10));
+  std::vector<uint8_t> m = encode_message(status(10));
   WireType t;
   EXPECT_EQ(decode_any(m.data(), m.size(), &t), Decoded::kExact);
   EXPECT_EQ(t, WireType::kMasterStatus);
@@ -279,18 +273,18 @@ TEST(WireCatalog, IdentifiesTypesAndAcceptsAnHmacTag) {
   const uint8_t junk[4] = {1, 2, 3, 4};
   EXPECT_EQ(identify_wire_type(junk, 4), WireType::kUnknown);
 
-  const std::vector<uint8_t> hb = encode(heartbeat("w1", 1, 2, 3));
+  const std::vector<uint8_t> hb = encode_message(heartbeat("w1", 1, 2, 3));
   EXPECT_EQ(identify_wire_type(hb.data(), hb.size()), WireType::kWorkerHeartbeat);
 }
 
 TEST(FleetView, RendersMasterProgressWorkersAndRejects) {
   FleetView view("QD");
   const int64_t t0 = 1000000000;
-  std::vector<uint8_t> s = encode(status(2500));
+  std::vector<uint8_t> s = encode_message(status(2500));
   EXPECT_TRUE(view.on_message("QD/STATUS", s.data(), s.size(), t0));
-  std::vector<uint8_t> a1 = encode(heartbeat("w1", 100000000, 1000, 1.0));
-  std::vector<uint8_t> a2 = encode(heartbeat("w1", 101000000, 3000, 2.8));  // 2000 eval/s, 90 % busy
-  std::vector<uint8_t> b1 = encode(heartbeat("w2", 100000000, 500, 0.0));
+  std::vector<uint8_t> a1 = encode_message(heartbeat("w1", 100000000, 1000, 1.0));
+  std::vector<uint8_t> a2 = encode_message(heartbeat("w1", 101000000, 3000, 2.8));  // 2000 eval/s, 90 % busy
+  std::vector<uint8_t> b1 = encode_message(heartbeat("w2", 100000000, 500, 0.0));
   EXPECT_TRUE(view.on_message("QD/HEARTBEAT", a1.data(), a1.size(), t0));
   EXPECT_TRUE(view.on_message("QD/HEARTBEAT", b1.data(), b1.size(), t0));
   EXPECT_TRUE(view.on_message("QD/HEARTBEAT", a2.data(), a2.size(), t0 + 1000000));
@@ -342,7 +336,7 @@ TEST(FleetView, DoneRunAndTaggedAndBrokenMessages) {
   FleetView view("EXP");
   qdwire::master_status_t s = status(10000);
   s.done = true;
-  std::vector<uint8_t> m = encode(s);
+  std::vector<uint8_t> m = encode_message(s);
   const MessageAuth auth("0123456789abcdef-key");
   const size_t n = m.size();
   m.resize(n + MessageAuth::kTagSize);

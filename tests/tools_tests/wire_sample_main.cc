@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "message_auth.h"
+#include "transport.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -19,13 +20,6 @@
 namespace {
 
 constexpr int64_t kStart = 1700000000000000;  // fixed times: reproducible output
-
-template <class Msg>
-std::vector<uint8_t> encode(const Msg& m) {
-  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
-  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  return buf;
-}
 
 void write(lcm::LogFile& log, int64_t t, const std::string& channel, std::vector<uint8_t> data) {
   lcm::LogEvent ev;
@@ -66,8 +60,8 @@ int main(int argc, char** argv) {
     lcm::LogFile log(argv[1], "w");
     if (!log.good()) throw std::runtime_error(std::string("cannot create ") + argv[1]);
 
-    write(log, kStart, "QD/HEARTBEAT", encode(heartbeat("w1", "hostA", kStart, 1000, 1.0)));
-    write(log, kStart + 1000, "QD/HEARTBEAT", encode(heartbeat("w2", "hostB", kStart, 500, 0.5)));
+    write(log, kStart, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart, 1000, 1.0)));
+    write(log, kStart + 1000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w2", "hostB", kStart, 500, 0.5)));
 
     qdwire::work_request_t req;
     req.utime = kStart + 2000;
@@ -75,7 +69,7 @@ int main(int argc, char** argv) {
     req.run_id = 0x5eed;
     req.free_slots = 2;
     req.last_seq_received = 7;
-    write(log, req.utime, "QD/REQUEST", encode(req));
+    write(log, req.utime, "QD/REQUEST", qdfleet::encode_message(req));
 
     qdwire::eval_batch_t batch;
     batch.utime = kStart + 3000;
@@ -92,7 +86,7 @@ int main(int argc, char** argv) {
     batch.episode_seeds = {11, 12};
     batch.genotypes = {0.25f, 0.5f, 0.75f, 0.125f, 0.375f, 0.625f};
     batch.n_values = 6;
-    write(log, batch.utime, "QD/WORK/w1", encode(batch));
+    write(log, batch.utime, "QD/WORK/w1", qdfleet::encode_message(batch));
 
     qdwire::eval_result_t res;
     res.utime = kStart + 4000;
@@ -108,7 +102,7 @@ int main(int argc, char** argv) {
     res.n_descriptor_values = 4;
     res.valid = {true, false};
     res.eval_seconds = 0.002;
-    write(log, res.utime, "QD/RESULT", encode(res));
+    write(log, res.utime, "QD/RESULT", qdfleet::encode_message(res));
 
     qdwire::master_status_t st;
     st.utime = kStart + 5000;
@@ -133,15 +127,15 @@ int main(int argc, char** argv) {
     st.n_reject_reasons = 2;
     st.messages_rejected = 9;
     st.done = false;
-    write(log, st.utime, "QD/STATUS", encode(st));
+    write(log, st.utime, "QD/STATUS", qdfleet::encode_message(st));
 
     // A second round of heartbeats one second later (rates), and a signed STATUS.
-    write(log, kStart + 1000000, "QD/HEARTBEAT", encode(heartbeat("w1", "hostA", kStart + 1000000, 2000, 2.5)));
-    write(log, kStart + 1001000, "QD/HEARTBEAT", encode(heartbeat("w2", "hostB", kStart + 1000000, 1000, 1.5)));
+    write(log, kStart + 1000000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart + 1000000, 2000, 2.5)));
+    write(log, kStart + 1001000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w2", "hostB", kStart + 1000000, 1000, 1.5)));
     st.utime = kStart + 1005000;
     st.generation = 13;
     st.evaluations = 2600;
-    std::vector<uint8_t> signed_status = encode(st);
+    std::vector<uint8_t> signed_status = qdfleet::encode_message(st);
     const qdfleet::MessageAuth auth("sample-key-0123456789abcdef");
     const size_t n = signed_status.size();
     signed_status.resize(n + qdfleet::MessageAuth::kTagSize);
