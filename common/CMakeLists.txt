@@ -10,6 +10,7 @@ add_library(qdfleet_common STATIC
   message_auth.cc
   fault_injection.cc
   wire_guard.cc
+  es_noise.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)

@@ -11,8 +11,10 @@ const char* wire_layout(const std::string& type_name) {
       {"eval_batch_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; int64_t worker_seq; "
        "int64_t generation; int64_t first_index; int32_t task_config_size; "
-       "byte task_config[task_config_size]; int32_t count; int32_t genotype_dim; "
-       "int64_t episode_seeds[count]; int32_t n_values; float genotypes[n_values];"},
+       "byte task_config[task_config_size]; int32_t genotype_dim; int32_t n_bases; "
+       "int32_t n_base_values; float bases[n_base_values]; int32_t count; "
+       "int16_t base_index[count]; float noise_scale[count]; int64_t noise_key[count]; "
+       "int64_t episode_seeds[count];"},
       {"eval_result_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
        "int32_t status; string error; int32_t count; int32_t descriptor_dim; "
@@ -20,7 +22,8 @@ const char* wire_layout(const std::string& type_name) {
        "double descriptors[n_descriptor_values]; boolean valid[count]; double eval_seconds;"},
       {"master_status_t",
        "int64_t utime; int64_t run_id; int32_t epoch; string experiment; int64_t generation; "
-       "int64_t evaluations; int64_t max_evaluations; double eval_per_s; double coverage; "
+       "int64_t evaluations; int64_t max_evaluations; double eval_per_s; "
+       "double work_bytes_per_eval; double result_bytes_per_eval; double coverage; "
        "double qd_score; double max_fitness; int32_t workers_alive; int32_t units_in_flight; "
        "int32_t units_queued; int64_t units_reissued; int64_t results_duplicate; "
        "int64_t units_quarantined; int64_t messages_rejected; int32_t n_reject_reasons; "

@@ -4,6 +4,8 @@ add_library(qdfleet_master STATIC
   metrics.cc
   isoline.cc
   map_elites.cc
+  candidate_batch.cc
+  emitter.cc
   scheduler.cc
   checkpoint.cc
   master.cc

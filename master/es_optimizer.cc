@@ -8,6 +8,7 @@
 
 #include "checkpoint.pb.h"
 #include "config_error.h"
+#include "es_noise.h"
 #include "rng.h"
 
 namespace qdfleet {
@@ -38,11 +39,13 @@ uint64_t EsOptimizer::noise_key(uint64_t step, int pair) const {
   return derive_key(key_, step, static_cast<uint64_t>(pair));
 }
 
+float EsOptimizer::sample_scale(int i) const { return (i % 2 == 0) ? p_.sigma : -p_.sigma; }
+
 Eigen::VectorXf EsOptimizer::sample(uint64_t step, int i) const {
-  Eigen::VectorXf eps(mean_.size());
-  fill_normal(noise_key(step, i / 2), 0, eps.data(), static_cast<size_t>(eps.size()));
-  const float sign = (i % 2 == 0) ? 1.0f : -1.0f;
-  return mean_ + (sign * p_.sigma) * eps;
+  Eigen::VectorXf x(mean_.size());
+  perturb(mean_.data(), static_cast<size_t>(mean_.size()), noise_key(step, i / 2), sample_scale(i),
+          x.data());
+  return x;
 }
 
 Eigen::MatrixXf EsOptimizer::samples(uint64_t step) const {
@@ -73,6 +76,11 @@ void EsOptimizer::update(uint64_t step, const Eigen::VectorXf& scores) {
   const float a = p_.learning_rate * std::sqrt(1 - std::pow(p_.adam_beta2, t)) /
                   (1 - std::pow(p_.adam_beta1, t));
   mean_ -= a * (m_.array() / (v_.array().sqrt() + p_.adam_epsilon)).matrix();
+}
+
+void EsOptimizer::set_mean(Eigen::VectorXf mean) {
+  if (mean.size() != mean_.size()) throw std::invalid_argument("ES set_mean: wrong dimension");
+  mean_ = std::move(mean);
 }
 
 void EsOptimizer::restart(Eigen::VectorXf mean) {

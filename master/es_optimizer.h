@@ -42,8 +42,12 @@ class EsOptimizer {
 
   // Key of the noise shared by samples 2p (+eps) and 2p+1 (-eps) of step `step`.
   uint64_t noise_key(uint64_t step, int pair) const;
-  // Sample i of step `step`: mean + sigma * (+/-) eps. dim x 1.
+  // Sample i of step `step` is perturb(mean, noise_key(step, i / 2), sample_scale(i)), i.e.
+  // mean + sigma * eps for even i and mean - sigma * eps for odd i. dim x 1.
+  float sample_scale(int i) const;
   Eigen::VectorXf sample(uint64_t step, int i) const;
+  // Moves the mean (e.g. projecting it into the genotype box) without touching Adam's state.
+  void set_mean(Eigen::VectorXf mean);
   // All samples of step `step`, dim x population.
   Eigen::MatrixXf samples(uint64_t step) const;
 

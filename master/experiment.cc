@@ -24,10 +24,6 @@ std::unique_ptr<Emitter> make_emitter(const config::ExperimentConfig& config, co
   throw ConfigError("config: no emitter configured");
 }
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 }  // namespace
 
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,

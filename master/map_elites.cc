@@ -1,5 +1,7 @@
 #include "map_elites.h"
 
+#include <chrono>
+
 #include "isoline.h"
 #include "rng.h"
 
@@ -17,7 +19,14 @@ MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSp
       upper_(spec.genotype_upper),
       seed_(seed) {}
 
-Eigen::MatrixXf MapElitesEmitter::ask(uint64_t generation, const Archive& archive) {
+CandidateBatch MapElitesEmitter::ask(uint64_t generation, const Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CandidateBatch batch = CandidateBatch::from_genotypes(children(generation, archive));
+  times_.ask_s += seconds_since(t0);
+  return batch;
+}
+
+Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& archive) {
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
   const int g = archive.genotype_dim();
   if (archive.filled() == 0) {
@@ -37,9 +46,12 @@ Eigen::MatrixXf MapElitesEmitter::ask(uint64_t generation, const Archive& archiv
   return isoline_variation(p1, p2, iso_sigma_, line_sigma_, lower_, upper_, rng);
 }
 
-InsertStats MapElitesEmitter::tell(uint64_t /*generation*/, const EvaluatedBatch& batch,
-                                   Archive& archive) {
-  return archive.add(batch);
+InsertStats MapElitesEmitter::tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                                   const Evaluations& evaluations, Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const InsertStats stats = archive.add(offers(candidates, evaluations));
+  times_.tell_s += seconds_since(t0);
+  return stats;
 }
 
 }  // namespace qdfleet

@@ -12,8 +12,13 @@ namespace qdfleet {
 class MapElitesEmitter final : public Emitter {
  public:
   MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec, uint64_t seed);
-  Eigen::MatrixXf ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const EvaluatedBatch& batch, Archive& archive) override;
+  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
+  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
+                   const Evaluations& evaluations, Archive& archive) override;
+  bool accepts_partial_batches() const override { return true; }
+
+  // The genotypes ask() proposes, for emitters built on MAP-Elites (ME-Sampling).
+  Eigen::MatrixXf children(uint64_t generation, const Archive& archive);
 
  private:
   int batch_size_;

@@ -52,7 +52,9 @@ std::string summary_json(const RunSummary& s) {
      << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
      << ",\"completed\":" << (s.completed ? "true" : "false")
      << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
-     << ",\"quarantined\":" << s.quarantined << ",\"rejected\":{";
+     << ",\"quarantined\":" << s.quarantined
+     << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
+     << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval) << ",\"rejected\":{";
   bool first = true;
   for (const auto& [reason, n] : s.rejected) {
     os << (first ? "" : ",") << "\"" << reason << "\":" << n;
@@ -164,6 +166,7 @@ void Master::on_result(const uint8_t* data, size_t size) {
   if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
       Scheduler::Outcome::kAccepted)
     return;  // a duplicate of a unit already answered (counted by the scheduler)
+  result_bytes_ += size;
   Batch& batch = batches_.at(index);
   for (int i = 0; i < r.count; ++i) {
     const int j = span.first + i;
@@ -173,13 +176,8 @@ void Master::on_result(const uint8_t* data, size_t size) {
   }
   if (async_) {
     // Steady state: this unit's candidates go into the archive now.
-    EvaluatedBatch part;
-    part.genotypes = batch.candidates.middleCols(span.first, span.count);
-    part.fitness = batch.results.fitness.segment(span.first, span.count);
-    part.descriptors = batch.results.descriptors.middleCols(span.first, span.count);
-    part.valid.assign(batch.results.valid.begin() + span.first,
-                      batch.results.valid.begin() + span.first + span.count);
-    exp_.emitter->tell(index, part, *exp_.archive);
+    exp_.emitter->tell(index, batch.candidates.slice(span.first, span.count),
+                       batch.results.slice(span.first, span.count), *exp_.archive);
   }
   account(index, span.count);
   dispatch();
@@ -193,20 +191,12 @@ void Master::account(uint64_t index, int count) {
   if (batch.remaining == 0) complete_batch(index);
 }
 
-int Master::unit_size(int candidates) const {
-  const config::SchedulerConfig& s = exp_.config.scheduler();
-  // Bytes per candidate on the wire: genotype floats plus its episode seed.
-  const int per_candidate = 4 * exp_.spec.genotype_dim + 8;
-  const int overhead = 256 + static_cast<int>(task_bytes_.size());
-  const int by_bytes =
-      std::max(1, (static_cast<int>(s.max_unit_bytes()) - overhead) / per_candidate);
-  int size = static_cast<int>(s.unit_size());
-  if (size == 0) {
-    // One unit per worker thread: the fewest messages that still keep every thread busy.
-    const int threads = std::max(1, scheduler_.total_threads());
-    size = (candidates + threads - 1) / threads;
-  }
-  return std::max(1, std::min(size, by_bytes));
+int Master::unit_count_limit(int candidates) const {
+  const int size = static_cast<int>(exp_.config.scheduler().unit_size());
+  if (size > 0) return size;
+  // One unit per worker thread: the fewest messages that still keep every thread busy.
+  const int threads = std::max(1, scheduler_.total_threads());
+  return std::max(1, (candidates + threads - 1) / threads);
 }
 
 void Master::refill() {
@@ -225,9 +215,9 @@ void Master::new_batch(uint64_t budget) {
   const uint64_t index = next_batch_++;
   Batch& batch = batches_[index];
   batch.candidates = exp_.emitter->ask(index, *exp_.archive);
-  if (static_cast<uint64_t>(batch.candidates.cols()) > budget)
-    batch.candidates.conservativeResize(Eigen::NoChange, static_cast<Eigen::Index>(budget));
-  const int n = static_cast<int>(batch.candidates.cols());
+  if (static_cast<uint64_t>(batch.candidates.size()) > budget)
+    batch.candidates.truncate(static_cast<int>(budget));
+  const int n = batch.candidates.size();
   batch.seeds.resize(n);
   const uint64_t key = derive_key(exp_.config.seed(), static_cast<uint64_t>(Stream::kEpisode), index);
   for (int i = 0; i < n; ++i)
@@ -238,9 +228,11 @@ void Master::new_batch(uint64_t budget) {
   batch.remaining = n;
   outstanding_ += static_cast<uint64_t>(n);
   std::vector<UnitSpan> spans;
-  const int size = unit_size(n);
-  for (int first = 0; first < n; first += size) {
-    UnitSpan u{next_unit_id_++, first, std::min(size, n - first)};
+  const int overhead = 256 + static_cast<int>(task_bytes_.size());
+  for (const CandidateSpan& c :
+       split_into_units(batch.candidates, unit_count_limit(n),
+                        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), overhead)) {
+    UnitSpan u{next_unit_id_++, c.first, c.count};
     units_[u.unit_id] = UnitRef{index, u};
     spans.push_back(u);
   }
@@ -265,22 +257,37 @@ void Master::dispatch() {
   unit.epoch = static_cast<int32_t>(exp_.epoch);
   unit.task_config_size = static_cast<int32_t>(task_bytes_.size());
   unit.task_config.assign(task_bytes_.begin(), task_bytes_.end());
-  unit.genotype_dim = exp_.spec.genotype_dim;
+  const int g = exp_.spec.genotype_dim;
+  unit.genotype_dim = g;
+  std::unordered_map<int, int16_t> slot;  // batch base -> unit base
   for (const Assignment& a : assignments) {
-    const int g = exp_.spec.genotype_dim;
     const UnitRef& ref = units_.at(a.unit.unit_id);
     const Batch& batch = batches_.at(ref.batch);
+    const CandidateBatch& c = batch.candidates;
     unit.utime = utime_now();
     unit.generation = static_cast<int64_t>(ref.batch);
     unit.unit_id = a.unit.unit_id;
     unit.worker_seq = a.worker_seq;
     unit.first_index = a.unit.first;
     unit.count = a.unit.count;
+    unit.base_index.resize(a.unit.count);
+    unit.noise_scale.resize(a.unit.count);
+    unit.noise_key.resize(a.unit.count);
+    unit.bases.clear();
+    slot.clear();
+    for (int j = 0; j < a.unit.count; ++j) {
+      const int i = a.unit.first + j;
+      const auto [it, added] = slot.emplace(c.base_of(i), static_cast<int16_t>(slot.size()));
+      if (added) unit.bases.insert(unit.bases.end(), c.base(c.base_of(i)), c.base(c.base_of(i)) + g);
+      unit.base_index[j] = it->second;
+      unit.noise_scale[j] = c.scale_of(i);
+      unit.noise_key[j] = static_cast<int64_t>(c.noise_key_of(i));
+    }
+    unit.n_bases = static_cast<int32_t>(slot.size());
+    unit.n_base_values = static_cast<int32_t>(unit.bases.size());
     unit.episode_seeds.assign(batch.seeds.begin() + a.unit.first,
                               batch.seeds.begin() + a.unit.first + a.unit.count);
-    unit.n_values = a.unit.count * g;
-    const float* begin = batch.candidates.data() + static_cast<size_t>(a.unit.first) * g;
-    unit.genotypes.assign(begin, begin + unit.n_values);
+    work_bytes_ += static_cast<uint64_t>(unit.getEncodedSize());
     bus_.publish_message(channels_.work(a.worker_id), unit);
   }
 }
@@ -306,8 +313,7 @@ void Master::complete_batch(uint64_t index) {
     else ++it;
   }
   if (!async_) {
-    batch.results.genotypes = std::move(batch.candidates);
-    exp_.emitter->tell(index, batch.results, *exp_.archive);
+    exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
   }
   exp_.generation += 1;
@@ -362,6 +368,8 @@ void Master::publish_status(bool done) {
   s.evaluations = static_cast<int64_t>(exp_.evaluations);
   s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
   s.eval_per_s = recent_rate_;
+  s.work_bytes_per_eval = work_bytes_per_eval();
+  s.result_bytes_per_eval = result_bytes_per_eval();
   s.coverage = metrics_.coverage;
   s.qd_score = metrics_.qd_score;
   s.max_fitness = std::isfinite(metrics_.max_fitness) ? metrics_.max_fitness : 0.0;
@@ -380,6 +388,16 @@ void Master::publish_status(bool done) {
   s.n_reject_reasons = static_cast<int32_t>(s.reject_reasons.size());
   s.done = done;
   bus_.publish_message(channels_.status(), s);
+}
+
+double Master::work_bytes_per_eval() const {
+  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
+  return evals > 0 ? static_cast<double>(work_bytes_) / static_cast<double>(evals) : 0.0;
+}
+
+double Master::result_bytes_per_eval() const {
+  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
+  return evals > 0 ? static_cast<double>(result_bytes_) / static_cast<double>(evals) : 0.0;
 }
 
 void Master::print_progress() {
@@ -424,7 +442,8 @@ void Master::open_metrics_csv() {
   }
   metrics_csv_.open(path, std::ios::trunc);
   if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
-  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness\n";
+  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
+                  "work_bytes_per_eval,result_bytes_per_eval\n";
   for (const auto& row : kept) metrics_csv_ << row << "\n";
   metrics_csv_.flush();
 }
@@ -435,11 +454,12 @@ void Master::append_metrics_row() {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() -
                                                     options_.process_start).count();
   char buf[320];
-  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g\n",
+  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f\n",
                 static_cast<unsigned long long>(exp_.generation),
                 static_cast<unsigned long long>(exp_.evaluations), wall, loop,
                 loop > 0 ? static_cast<double>(exp_.evaluations) / loop : 0.0, metrics_.coverage,
-                metrics_.qd_score, metrics_.max_fitness);
+                metrics_.qd_score, metrics_.max_fitness, work_bytes_per_eval(),
+                result_bytes_per_eval());
   metrics_csv_ << buf;
   // Slow generations (physics tasks) should be visible in the file as they finish; fast
   // ones are flushed at most twice a second.
@@ -494,6 +514,8 @@ RunSummary Master::summary() {
   s.units_reissued = scheduler_.reissued();
   s.results_duplicate = scheduler_.duplicates();
   s.quarantined = exp_.quarantined;
+  s.work_bytes_per_eval = work_bytes_per_eval();
+  s.result_bytes_per_eval = result_bytes_per_eval();
   s.rejected = rejected_;
   return s;
 }

@@ -43,6 +43,8 @@ struct RunSummary {
   uint64_t units_reissued = 0;
   uint64_t results_duplicate = 0;
   uint64_t quarantined = 0;                  // candidates never evaluated
+  double work_bytes_per_eval = 0;            // master -> workers, this epoch
+  double result_bytes_per_eval = 0;          // workers -> master, this epoch
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 
@@ -85,10 +87,13 @@ class Master {
   void publish_status(bool done);
   void count_transport_rejects();
   void print_progress();
+  double work_bytes_per_eval() const;
+  double result_bytes_per_eval() const;
   void open_metrics_csv();
   void append_metrics_row();
   void save_checkpoint();
-  int unit_size(int candidates) const;
+  // Most candidates per unit for a batch of `candidates` (bytes aside).
+  int unit_count_limit(int candidates) const;
   double now() const;
   double loop_seconds() const;
 
@@ -105,12 +110,14 @@ class Master {
   double loop_start_ = 0;        // now() when this process's loop began (first unit sent)
   double loop_base_ = 0;         // loop seconds of earlier epochs
   uint64_t evaluations_at_start_ = 0;
+  uint64_t work_bytes_ = 0;    // encoded work units published this epoch (re-issues included)
+  uint64_t result_bytes_ = 0;  // encoded results accepted this epoch
 
   // Batches in flight: one generation when synchronous, several in asynchronous mode.
   struct Batch {
-    Eigen::MatrixXf candidates;
+    CandidateBatch candidates;
     std::vector<int64_t> seeds;
-    EvaluatedBatch results;
+    Evaluations results;
     int remaining = 0;  // candidates not yet back
   };
   struct UnitRef {

@@ -70,8 +70,12 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   u.count = 2;
   u.genotype_dim = 10;
   u.episode_seeds = {1, 2};
-  u.n_values = 20;
-  u.genotypes.assign(20, 0.5f);
+  u.n_bases = 1;
+  u.n_base_values = 10;
+  u.bases.assign(10, 0.5f);
+  u.base_index = {0, 0};
+  u.noise_scale = {0.0f, 0.02f};
+  u.noise_key = {0, 9};
   config::TaskConfig task;
   task.mutable_arm()->set_dof(10);
   std::string tb;

@@ -4,11 +4,13 @@
 
 #include <boost/asio/post.hpp>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <stdexcept>
 
 #include "config.pb.h"
 #include "config_error.h"
+#include "es_noise.h"
 #include "evaluator.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -24,6 +26,17 @@ std::string hostname() {
   return buf;
 }
 }  // namespace
+
+bool well_formed(const qdwire::eval_batch_t& unit) {
+  if (unit.count < 0 || unit.genotype_dim < 0 || unit.n_bases < 0 ||
+      unit.n_base_values != static_cast<int64_t>(unit.n_bases) * unit.genotype_dim)
+    return false;
+  for (int i = 0; i < unit.count; ++i)
+    if (unit.base_index[i] < 0 || unit.base_index[i] >= unit.n_bases ||
+        !std::isfinite(unit.noise_scale[i]))
+      return false;
+  return true;
+}
 
 std::string default_worker_id() { return hostname() + "-" + std::to_string(getpid()); }
 
@@ -76,8 +89,7 @@ Worker::Credit Worker::credit() {
 
 void Worker::on_work(const uint8_t* data, size_t size) {
   qdwire::eval_batch_t unit;
-  if (!decode_exact(data, size, unit) || unit.count < 0 || unit.genotype_dim < 0 ||
-      unit.n_values != static_cast<int64_t>(unit.count) * unit.genotype_dim) {
+  if (!decode_exact(data, size, unit) || !well_formed(unit)) {
     ++units_rejected_;
     if (!options_.quiet) {
       std::lock_guard<std::mutex> lock(log_mutex_);
@@ -174,8 +186,24 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     result.fitness.resize(n);
     result.descriptors.resize(static_cast<size_t>(n) * dd);
     std::vector<uint8_t> valid(n);
-    evaluator->evaluate(unit.genotypes.data(), n, unit.episode_seeds.data(), result.fitness.data(),
-                        result.descriptors.data(), valid.data());
+    // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
+    // samples of a large policy never needs all of them in memory at once.
+    const size_t g = static_cast<size_t>(unit.genotype_dim);
+    const int chunk = static_cast<int>(std::max<size_t>(1, (size_t{4} << 20) / std::max<size_t>(1, 4 * g)));
+    std::vector<float> genotypes(static_cast<size_t>(std::min(n, chunk)) * g);
+    for (int first = 0; first < n; first += chunk) {
+      const int m = std::min(chunk, n - first);
+      for (int j = 0; j < m; ++j) {
+        const int i = first + j;
+        perturb(unit.bases.data() + static_cast<size_t>(unit.base_index[i]) * g, g,
+                static_cast<uint64_t>(unit.noise_key[i]), unit.noise_scale[i],
+                genotypes.data() + static_cast<size_t>(j) * g);
+      }
+      evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first,
+                          result.fitness.data() + first,
+                          result.descriptors.data() + static_cast<size_t>(first) * dd,
+                          valid.data() + first);
+    }
     result.valid.assign(valid.begin(), valid.end());
     evaluations_done_ += n;
   } catch (const std::exception& e) {

@@ -131,9 +131,13 @@ int qd_inject(int argc, char** argv) {
           u.task_config_size = static_cast<int32_t>(u.task_config.size());
           u.count = static_cast<int32_t>(rng.index(3));
           u.genotype_dim = static_cast<int32_t>(rng.index(3));
+          u.n_bases = static_cast<int32_t>(rng.index(2));
+          u.n_base_values = u.n_bases * u.genotype_dim;
+          u.bases.assign(u.n_base_values, NAN);
+          u.base_index.assign(u.count, static_cast<int16_t>(rng.index(3)) - 1);
+          u.noise_scale.assign(u.count, rng.index(2) ? NAN : 1e30f);
+          u.noise_key.assign(u.count, 7);
           u.episode_seeds.assign(u.count, 1);
-          u.n_values = u.count * u.genotype_dim;
-          u.genotypes.assign(u.n_values, NAN);
           bytes = encode_message(u);
           if (rng.index(2)) bytes.resize(rng.index(bytes.size()));
           break;

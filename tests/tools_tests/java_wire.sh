@@ -34,7 +34,7 @@ for want in "QD/STATUS qdwire.master_status_t" "QD/HEARTBEAT qdwire.worker_heart
             "QD/WORK/w1 qdwire.eval_batch_t" "QD/RESULT qdwire.eval_result_t" \
             'host = "hostA"' "pid = 4242" "busy_seconds = 1.0" 'experiment = "sample_run"' \
             'reject_reasons = ["malformed result", "result from another run or epoch"]' "reject_counts = [2, 7]" \
-            "genotypes = [0.25, 0.5, 0.75, 0.125, ... (6)]" "episode_seeds = [11, 12]" "valid = [true, false]" \
+            "bases = [0.25, 0.5, 0.75]" "noise_key = [0, 99]" "base_index = [0, 0]" "episode_seeds = [11, 12]" "valid = [true, false]" \
             "fitness = [-0.5, -0.25]" "coverage = 42.5"; do
   grep -qF -- "$want" "$out" || fail "Java decode lacks '$want': $(cat "$out")"
 done

@@ -84,8 +84,12 @@ int main(int argc, char** argv) {
     batch.count = 2;
     batch.genotype_dim = 3;
     batch.episode_seeds = {11, 12};
-    batch.genotypes = {0.25f, 0.5f, 0.75f, 0.125f, 0.375f, 0.625f};
-    batch.n_values = 6;
+    batch.n_bases = 1;
+    batch.bases = {0.25f, 0.5f, 0.75f};
+    batch.n_base_values = 3;
+    batch.base_index = {0, 0};
+    batch.noise_scale = {0.0f, 0.02f};
+    batch.noise_key = {0, 99};
     write(log, batch.utime, "QD/WORK/w1", qdfleet::encode_message(batch));
 
     qdwire::eval_result_t res;
