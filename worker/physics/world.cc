@@ -58,6 +58,135 @@ LinkFrame link_frame(const Body& body) {
   return f;
 }
 
+// The collision shape of a one-geom body whose geom sits on the link frame's origin and
+// axes, or nullptr.
+btCollisionShape* direct_shape(const Body& body, const LinkFrame& f,
+                               std::vector<std::unique_ptr<btCollisionShape>>& owned) {
+  if (body.geoms.size() != 1) return nullptr;
+  const Geom& g = body.geoms[0];
+  const Eigen::Quaterniond inv = f.rot.inverse();
+  if ((inv * (0.5 * (g.from + g.to) - f.com)).norm() > 1e-12) return nullptr;
+  std::unique_ptr<btCollisionShape> shape;
+  switch (g.type) {
+    case Geom::Type::kCapsule: {
+      const Eigen::Vector3d u = inv * ((g.to - g.from) / g.length());
+      int k = 0;
+      if (u.cwiseAbs().maxCoeff(&k) < 1 - 1e-12) return nullptr;
+      if (k == 0) shape = std::make_unique<btCapsuleShapeX>(g.radius, g.length());
+      if (k == 1) shape = std::make_unique<btCapsuleShape>(g.radius, g.length());
+      if (k == 2) shape = std::make_unique<btCapsuleShapeZ>(g.radius, g.length());
+      break;
+    }
+    case Geom::Type::kSphere:
+      shape = std::make_unique<btSphereShape>(g.radius);
+      break;
+    case Geom::Type::kBox:
+      if (f.rot.angularDistance(Eigen::Quaterniond::Identity()) > 1e-12) return nullptr;
+      shape = std::make_unique<btBoxShape>(bt(g.half_extents));
+      shape->setMargin(0.001);
+      break;
+  }
+  owned.push_back(std::move(shape));
+  return owned.back().get();
+}
+
+// A compound of the body's geoms placed in its link frame.
+btCollisionShape* compound_shape(const Body& body, const LinkFrame& f,
+                                 std::vector<std::unique_ptr<btCollisionShape>>& owned) {
+  const Eigen::Quaterniond inv = f.rot.inverse();
+  auto compound = std::make_unique<btCompoundShape>();
+  for (const Geom& g : body.geoms) {
+    std::unique_ptr<btCollisionShape> shape;
+    btTransform tr;
+    tr.setIdentity();
+    tr.setOrigin(bt(inv * (0.5 * (g.from + g.to) - f.com)));
+    switch (g.type) {
+      case Geom::Type::kCapsule: {
+        shape = std::make_unique<btCapsuleShapeX>(g.radius, g.length());
+        const Eigen::Vector3d u = inv * ((g.to - g.from) / g.length());
+        tr.setRotation(shortestArcQuat(btVector3(1, 0, 0), bt(u)));
+        break;
+      }
+      case Geom::Type::kSphere:
+        shape = std::make_unique<btSphereShape>(g.radius);
+        break;
+      case Geom::Type::kBox:
+        shape = std::make_unique<btBoxShape>(bt(g.half_extents));
+        shape->setMargin(0.001);
+        tr.setRotation(bt(inv));
+        break;
+    }
+    compound->addChildShape(tr, shape.get());
+    owned.push_back(std::move(shape));
+  }
+  owned.push_back(std::move(compound));
+  return owned.back().get();
+}
+
+// A hinge's range as a one-sided joint-space constraint on one multibody. Bullet's
+// btMultiBodyJointLimitConstraint makes the same rows (a row only for a side at or past its
+// bound, velocity error plus erp times the penetration), but names the robot as both of its
+// bodies with the upper row's jacobian on the second one, so every row pays two
+// unit-impulse responses in the setup and two delta-velocity updates per solver iteration,
+// one of them on an all-zero jacobian. Here the second body is the fixed solver body.
+class JointLimit : public btMultiBodyConstraint {
+ public:
+  JointLimit(btMultiBody* body, int link, double lower, double upper)
+      : btMultiBodyConstraint(body, nullptr, link, -1, 2, true, MULTIBODY_CONSTRAINT_LIMIT),
+        lower_(lower),
+        upper_(upper) {}
+
+  void finalizeMultiDof() override {
+    allocateJacobiansMultiDof();
+    const int dof = 6 + m_bodyA->getLink(m_linkA).m_dofOffset;
+    jacobianA(0)[dof] = 1;   // q - lower >= 0
+    jacobianA(1)[dof] = -1;  // upper - q >= 0
+    m_numDofsFinalized = m_jacSizeBoth;
+  }
+
+  int getIslandIdA() const override {
+    if (const btMultiBodyLinkCollider* col = m_bodyA->getBaseCollider()) return col->getIslandTag();
+    for (int i = 0; i < m_bodyA->getNumLinks(); ++i)
+      if (m_bodyA->getLink(i).m_collider) return m_bodyA->getLink(i).m_collider->getIslandTag();
+    return -1;
+  }
+  int getIslandIdB() const override { return getIslandIdA(); }
+
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override {
+    if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
+    const double q = m_bodyA->getJointPos(m_linkA);
+    setPosition(0, q - lower_);
+    setPosition(1, upper_ - q);
+    const btVector3 zero(0, 0, 0);
+    for (int r = 0; r < 2; ++r) {
+      const double penetration = getPosition(r);
+      if (penetration > 0) continue;  // inside the range on this side
+      btMultiBodySolverConstraint& row = rows.expandNonInitializing();
+      row.m_orgConstraint = this;
+      row.m_orgDofIndex = r;
+      row.m_multiBodyA = m_bodyA;
+      row.m_multiBodyB = nullptr;
+      row.m_solverBodyIdA = data.m_fixedBodyId;
+      row.m_solverBodyIdB = data.m_fixedBodyId;
+      row.m_relpos1CrossNormal = row.m_contactNormal1 = zero;
+      row.m_relpos2CrossNormal = row.m_contactNormal2 = zero;
+      row.m_angularComponentA = row.m_angularComponentB = zero;
+      const double rel_vel = fillMultiBodyConstraint(row, data, jacobianA(r), nullptr, zero, zero,
+                                                     zero, zero, 0, info, 0, m_maxAppliedImpulse);
+      // Split impulse is off in these worlds: position and velocity errors share the rhs.
+      const double positional = -penetration * info.m_erp / info.m_timeStep;
+      row.m_rhs = (positional - rel_vel) * row.m_jacDiagABInv;
+      row.m_rhsPenetration = 0;
+    }
+  }
+
+  void debugDraw(btIDebugDraw*) override {}
+
+ private:
+  double lower_, upper_;
+};
+
 }  // namespace
 
 struct PhysicsWorld::Impl {
@@ -74,7 +203,7 @@ struct PhysicsWorld::Impl {
 
   std::unique_ptr<btMultiBody> mb;
   std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
-  std::vector<std::unique_ptr<btMultiBodyJointLimitConstraint>> limits;
+  std::vector<std::unique_ptr<JointLimit>> limits;
   std::vector<std::unique_ptr<btMultiBodyJointMotor>> motors;
 
   int link_offset = 0;           // multibody link of joint j = j + link_offset
@@ -178,44 +307,22 @@ PhysicsWorld::PhysicsWorld(RobotModel model, WorldOptions options)
   w.rest_base_pos = w.mb->getBasePos();
   w.rest_world_to_base = w.mb->getWorldToBaseRot();
 
-  // Colliders: one compound shape per body, children placed in the link frame.
+  // Colliders: a body of one geom centred on its link frame (a capsule along a link axis, a
+  // sphere, an axis-aligned box) uses that shape itself, any other body a compound shape
+  // with the geoms placed in the link frame. Both collide alike; the compound costs an extra
+  // dispatch and bounding box per pair and step. Light links without geoms get no collider.
   w.foot_of_link.assign(num_links + 1, -1);
   for (size_t i = 0; i < model_.feet.size(); ++i)
     w.foot_of_link[link_of_body(model_.feet[i]) + 1] = static_cast<int>(i);
   for (int b = 0; b < nb; ++b) {
     const Body& body = model_.bodies[b];
-    const LinkFrame& f = frames[b];
-    const Eigen::Quaterniond inv = f.rot.inverse();
-    auto compound = std::make_unique<btCompoundShape>();
-    for (const Geom& g : body.geoms) {
-      std::unique_ptr<btCollisionShape> shape;
-      btTransform tr;
-      tr.setIdentity();
-      tr.setOrigin(bt(inv * (0.5 * (g.from + g.to) - f.com)));
-      switch (g.type) {
-        case Geom::Type::kCapsule: {
-          shape = std::make_unique<btCapsuleShapeX>(g.radius, g.length());
-          const Eigen::Vector3d u = inv * ((g.to - g.from) / g.length());
-          tr.setRotation(shortestArcQuat(btVector3(1, 0, 0), bt(u)));
-          break;
-        }
-        case Geom::Type::kSphere:
-          shape = std::make_unique<btSphereShape>(g.radius);
-          break;
-        case Geom::Type::kBox:
-          shape = std::make_unique<btBoxShape>(bt(g.half_extents));
-          shape->setMargin(0.001);
-          tr.setRotation(bt(inv));
-          break;
-      }
-      compound->addChildShape(tr, shape.get());
-      w.shapes.push_back(std::move(shape));
-    }
+    if (body.geoms.empty()) continue;
+    btCollisionShape* shape = direct_shape(body, frames[b], w.shapes);
+    if (shape == nullptr) shape = compound_shape(body, frames[b], w.shapes);
     const int link = link_of_body(b);
     auto col = std::make_unique<btMultiBodyLinkCollider>(w.mb.get(), link);
-    col->setCollisionShape(compound.get());
+    col->setCollisionShape(shape);
     col->setFriction(body.friction);
-    w.shapes.push_back(std::move(compound));
     w.world->addCollisionObject(col.get(), kRobotGroup, kStaticGroup);
     if (link < 0)
       w.mb->setBaseCollider(col.get());
@@ -228,8 +335,7 @@ PhysicsWorld::PhysicsWorld(RobotModel model, WorldOptions options)
   for (int j = 0; j < model_.num_joints(); ++j) {
     const Body& body = model_.bodies[j + 1];
     const int link = j + w.link_offset;
-    auto lim = std::make_unique<btMultiBodyJointLimitConstraint>(w.mb.get(), link, body.lower,
-                                                                 body.upper);
+    auto lim = std::make_unique<JointLimit>(w.mb.get(), link, body.lower, body.upper);
     w.world->addMultiBodyConstraint(lim.get());
     w.limits.push_back(std::move(lim));
     if (options_.position_servos) {
