@@ -96,6 +96,27 @@ std::vector<RobotTaskInfo> make_tasks() {
   hexapod.descriptor_upper = {1.5, 1.5};
   hexapod.offset_total = kPi;  // the heading error is at most pi
   t.push_back(hexapod);
+
+  // Humanoid observation (gym's Humanoid without the cinert/cvel/qfrc/cfrc terms): torso
+  // z, torso quaternion (w, x, y, z), 17 joint angles, torso linear and angular velocity
+  // (world frame), 17 joint velocities = 45; humanoidtrap appends (xy - (15, 0)) / (15, 8).
+  RobotTaskInfo humanoid;
+  humanoid.name = "humanoidtrap";
+  humanoid.robot = RobotKind::kHumanoid;
+  humanoid.controller = ControllerKind::kMlp;
+  humanoid.trap = true;
+  humanoid.obs_dim = 47;
+  humanoid.action_dim = 17;
+  humanoid.default_episode_length = 250;  // 3.75 s at 0.015 s per step
+  humanoid.forward_weight = 1.25;
+  humanoid.survive_bonus = 5.0;
+  humanoid.ctrl_cost = 0.01;
+  humanoid.descriptor = DescriptorKind::kFinalXY;
+  humanoid.descriptor_lower = {0, -8};
+  humanoid.descriptor_upper = {30, 8};
+  humanoid.offset_per_step = 0.0;  // SPEC §5: offset 0
+  humanoid.default_init_noise = 0.01;  // gym's reset noise for Humanoid
+  t.push_back(humanoid);
   return t;
 }
 

@@ -11,7 +11,7 @@
 
 namespace qdfleet {
 
-enum class RobotKind { kAnt, kWalker2d, kHalfCheetah, kHexapod };
+enum class RobotKind { kAnt, kWalker2d, kHalfCheetah, kHexapod, kHumanoid };
 enum class ControllerKind {
   kMlp,       // MlpPolicy on the observation vector, actions in [-1, 1]
   kSinusoid,  // open loop: amplitude and phase per joint, genes in [0, 1]
@@ -32,7 +32,7 @@ struct RobotTaskInfo {
   std::string name;
   RobotKind robot = RobotKind::kAnt;
   ControllerKind controller = ControllerKind::kMlp;
-  bool trap = false;          // the U-shaped capsule trap of SPEC §5
+  bool trap = false;          // the U-shaped capsule trap of SPEC §5 (Humanoid: 3 m nearer)
   bool obs_xy = false;        // the torso (x, y) is part of the observation
   int obs_dim = 0;            // MLP input size (0 for open loop)
   int action_dim = 0;         // actuated joints

@@ -31,10 +31,10 @@ std::vector<float> random_genotypes(const RobotTaskInfo& t, int dim, int n, uint
   return g;
 }
 
-const char* const kMlpTasks[] = {"ant_omni", "ant_uni", "anttrap", "walker2d_uni",
-                                 "halfcheetah_uni"};
-const char* const kAllTasks[] = {"ant_omni",        "ant_uni",     "anttrap", "walker2d_uni",
-                                 "halfcheetah_uni", "hexapod_omni"};
+const char* const kMlpTasks[] = {"ant_omni",        "ant_uni",     "anttrap", "walker2d_uni",
+                                 "halfcheetah_uni", "humanoidtrap"};
+const char* const kAllTasks[] = {"ant_omni",        "ant_uni",      "anttrap",     "walker2d_uni",
+                                 "halfcheetah_uni", "hexapod_omni", "humanoidtrap"};
 
 TEST(RobotEpisode, ZeroActionStaysFiniteAndHealthyOrTerminatesAsDefined) {
   for (const char* name : kMlpTasks) {
@@ -60,32 +60,39 @@ TEST(RobotEpisode, ZeroActionStaysFiniteAndHealthyOrTerminatesAsDefined) {
   }
 }
 
-TEST(RobotEpisode, RandomPoliciesGiveFiniteResultsInsideTheBounds) {
-  for (const char* name : kAllTasks) {
-    config::TaskConfig c = task_config(name);
-    c.mutable_robot()->set_genotype_bound(3.0);
-    RobotEvaluator eval(c);
-    const RobotTaskInfo& t = eval.episode().task();
-    const int n = 200, d = eval.descriptor_dim();
-    const auto g = random_genotypes(t, eval.genotype_dim(), n, 11, 3.0f);
-    std::vector<int64_t> seeds(n, 0);
-    std::vector<double> f(n), desc(static_cast<size_t>(n) * d);
-    std::vector<uint8_t> v(n);
-    eval.evaluate(g.data(), n, seeds.data(), f.data(), desc.data(), v.data());
-    int valid = 0;
-    for (int i = 0; i < n; ++i) {
-      ASSERT_TRUE(std::isfinite(f[i])) << name;
-      valid += v[i];
-      for (int k = 0; k < d; ++k) {
-        const double x = desc[static_cast<size_t>(i) * d + k];
-        ASSERT_TRUE(std::isfinite(x));
-        EXPECT_GE(x, t.descriptor_lower[k]) << name;
-        EXPECT_LE(x, t.descriptor_upper[k]) << name;
-      }
+// One test per task (each a few seconds), so ctest can spread them over cores.
+class RandomPolicies : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(RandomPolicies, GiveFiniteResultsInsideTheBounds) {
+  const char* name = GetParam();
+  config::TaskConfig c = task_config(name);
+  c.mutable_robot()->set_genotype_bound(3.0);
+  RobotEvaluator eval(c);
+  const RobotTaskInfo& t = eval.episode().task();
+  const int n = 200, d = eval.descriptor_dim();
+  const auto g = random_genotypes(t, eval.genotype_dim(), n, 11, 3.0f);
+  std::vector<int64_t> seeds(n, 0);
+  std::vector<double> f(n), desc(static_cast<size_t>(n) * d);
+  std::vector<uint8_t> v(n);
+  eval.evaluate(g.data(), n, seeds.data(), f.data(), desc.data(), v.data());
+  int valid = 0;
+  for (int i = 0; i < n; ++i) {
+    ASSERT_TRUE(std::isfinite(f[i])) << name;
+    valid += v[i];
+    for (int k = 0; k < d; ++k) {
+      const double x = desc[static_cast<size_t>(i) * d + k];
+      ASSERT_TRUE(std::isfinite(x));
+      EXPECT_GE(x, t.descriptor_lower[k]) << name;
+      EXPECT_LE(x, t.descriptor_upper[k]) << name;
     }
-    EXPECT_GE(valid, n * 95 / 100) << name << ": too many blow-ups";
   }
+  EXPECT_GE(valid, n * 95 / 100) << name << ": too many blow-ups";
 }
+
+INSTANTIATE_TEST_SUITE_P(AllTasks, RandomPolicies, ::testing::ValuesIn(kAllTasks),
+                         [](const ::testing::TestParamInfo<const char*>& info) {
+                           return std::string(info.param);
+                         });
 
 TEST(RobotEpisode, ContactFractionsAreFractionsOfCountedSteps) {
   for (const char* name : {"ant_uni", "walker2d_uni", "halfcheetah_uni"}) {
@@ -188,6 +195,39 @@ TEST(RobotEpisode, TrapWallsBlockARobotDrivenStraightAtThem) {
   }
 }
 
+TEST(RobotEpisode, HumanoidTrapWallsAre3mNearerAndBlockAHumanoidPushedAtThem) {
+  const auto ant = ant_trap_walls(), humanoid = humanoid_trap_walls();
+  ASSERT_EQ(ant.size(), humanoid.size());
+  for (size_t i = 0; i < ant.size(); ++i) {
+    EXPECT_EQ(humanoid[i].a - ant[i].a, Eigen::Vector3d(-3, 0, 0));
+    EXPECT_EQ(humanoid[i].b - ant[i].b, Eigen::Vector3d(-3, 0, 0));
+    EXPECT_EQ(humanoid[i].radius, ant[i].radius);
+  }
+  // The torso dragged along +x at 3 m/s for 3.6 s (the humanoid falls over on the way):
+  // with the trap it stays in front of the back wall (centre x 9, radius 0.5); without it
+  // it travels about 11 m.
+  const RobotSetup setup = robot_setup(*find_robot_task("humanoidtrap"));
+  ASSERT_EQ(setup.world.obstacles.size(), 3u);
+  for (bool trap : {true, false}) {
+    WorldOptions options = setup.world;
+    if (!trap) options.obstacles.clear();
+    PhysicsWorld w(setup.model, options);
+    w.reset();
+    for (int s = 0; s < 1200; ++s) {
+      btMultiBody* mb = w.multibody();
+      const btVector3 v = mb->getBaseVel();
+      mb->setBaseVel(btVector3(3.0, 0.0, v.z()));
+      w.step();
+      ASSERT_TRUE(w.sane());
+    }
+    const double x = w.root_position().x();
+    if (trap)
+      EXPECT_LT(x, 9.0 - 0.3) << "the back wall of the trap stops the torso";
+    else
+      EXPECT_GT(x, 10.0) << "nothing stops the torso without the trap";
+  }
+}
+
 // Runs `n` genotypes through a fresh evaluator in the given order.
 void evaluate_order(const config::TaskConfig& c, const std::vector<float>& g,
                     const std::vector<int64_t>& seeds, const std::vector<int>& order,
@@ -203,7 +243,7 @@ void evaluate_order(const config::TaskConfig& c, const std::vector<float>& g,
 }
 
 TEST(RobotEpisode, BitIdenticalAcrossThreadsOrdersAndResets) {
-  for (const char* name : {"ant_uni", "walker2d_uni", "hexapod_omni"}) {
+  for (const char* name : {"ant_uni", "walker2d_uni", "hexapod_omni", "humanoidtrap"}) {
     for (bool uncertain : {false, true}) {
       const config::TaskConfig c = task_config(name, uncertain);
       const RobotTaskInfo& t = *find_robot_task(name);

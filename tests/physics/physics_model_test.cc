@@ -1,11 +1,13 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
 #include "config_error.h"
 #include "evaluator.h"
 #include "policy_mlp.h"
+#include "robot_evaluator.h"
 #include "robot_model.h"
 #include "robot_tasks.h"
 #include "task_spec.h"
@@ -63,6 +65,52 @@ TEST(RobotModels, HexapodHas18JointsAndSixFeet) {
   EXPECT_NEAR(body_mass(m, "body"), 1.5, 1e-9);
 }
 
+TEST(RobotModels, HumanoidMassesAndLengthsAreMuJoCos) {
+  const RobotModel m = humanoid_model();
+  ASSERT_EQ(m.num_joints(), 17);  // gym's 17 actuators
+  ASSERT_EQ(m.feet.size(), 2u);
+  // Density 1000, capsule = cylinder + two hemispheres. Torso: capsule r 0.07 (0.14 long),
+  // head sphere r 0.09, upper waist capsule r 0.06 (0.12 long).
+  EXPECT_NEAR(body_mass(m, "torso"), 8.9075, 1e-3);
+  EXPECT_NEAR(body_mass(m, "lwaist"), 2.2619, 1e-3);
+  EXPECT_NEAR(body_mass(m, "pelvis"), 6.6162, 1e-3);
+  EXPECT_NEAR(body_mass(m, "right_thigh"), 4.7518, 1e-3);
+  EXPECT_NEAR(body_mass(m, "left_thigh"), 4.7518, 1e-3);
+  // Shin capsule r 0.049 (0.3 long) plus the welded foot sphere r 0.075.
+  EXPECT_NEAR(body_mass(m, "right_shin"), 2.7557 + 1.7671, 1e-3);
+  EXPECT_NEAR(body_mass(m, "left_upper_arm"), 1.6611, 1e-3);
+  // Lower arm capsule r 0.031 plus the hand sphere r 0.04.
+  EXPECT_NEAR(body_mass(m, "right_lower_arm"), 0.9615 + 0.2681, 1e-3);
+  // Seven light links (abdomen z, hips x and z, shoulders 1) of 10 g between the hinges.
+  int light = 0;
+  for (const Body& b : m.bodies)
+    if (b.geoms.empty()) {
+      ++light;
+      EXPECT_NEAR(mass_properties(b).mass, 0.01, 1e-12) << b.name;
+    }
+  EXPECT_EQ(light, 7);
+  EXPECT_NEAR(total_mass(m), 42.186, 2e-3);
+  auto length = [&](const std::string& name) {
+    for (const Body& b : m.bodies)
+      if (b.name == name) return b.geoms[0].length();
+    ADD_FAILURE() << "no body " << name;
+    return 0.0;
+  };
+  EXPECT_NEAR(length("right_thigh"), std::sqrt(0.01 * 0.01 + 0.34 * 0.34), 1e-12);
+  EXPECT_NEAR(length("left_shin"), 0.3, 1e-12);
+  EXPECT_NEAR(length("right_upper_arm"), 0.16 * std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(length("left_lower_arm"), 0.16 * std::sqrt(3.0), 1e-12);
+  // Torso frame at z 1.4, feet spheres at z 0.182 (the robot starts 0.107 m above ground).
+  EXPECT_NEAR(m.bodies[0].geoms[0].from.z(), 1.4, 1e-12);
+  for (int f : m.feet) EXPECT_NEAR(m.bodies[f].geoms[1].from.z(), 0.182, 1e-12);
+  // gym's gears times its control range 0.4: hip y 120 N m, knee 80, arm joints 10.
+  for (const Body& b : m.bodies) {
+    if (b.name == "right_thigh") { EXPECT_NEAR(b.gear, 120, 1e-9); }
+    if (b.name == "left_shin") { EXPECT_NEAR(b.gear, 80, 1e-9); }
+    if (b.name == "left_lower_arm") { EXPECT_NEAR(b.gear, 10, 1e-9); }
+  }
+}
+
 TEST(MlpPolicy, ParameterCountAndLayout) {
   MlpPolicy p(27, 8);
   EXPECT_EQ(p.parameter_count(), 27 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
@@ -103,17 +151,35 @@ TEST(MlpPolicy, NonFiniteGenotypeIsRejected) {
 }
 
 TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
+  const std::vector<std::string> registered = task_names();
   for (const RobotTaskInfo& t : robot_tasks()) {
     config::TaskConfig c;
     c.set_name(t.name);
-    const TaskSpec spec = make_task_spec(c);
-    const auto eval = make_evaluator(c);
-    EXPECT_EQ(spec.genotype_dim, eval->genotype_dim()) << t.name;
-    EXPECT_EQ(spec.descriptor_dim, eval->descriptor_dim()) << t.name;
+    const TaskSpec spec = robot_task_spec(c);
+    RobotEvaluator eval(c);
+    EXPECT_EQ(spec.genotype_dim, eval.genotype_dim()) << t.name;
+    EXPECT_EQ(spec.descriptor_dim, eval.descriptor_dim()) << t.name;
+    EXPECT_EQ(eval.episode().task().obs_dim, t.obs_dim) << t.name;
     EXPECT_DOUBLE_EQ(spec.qd_offset,
                      t.offset_per_step * t.default_episode_length + t.offset_total);
+    // Through the task and evaluator registries, where the task is registered there.
+    if (std::find(registered.begin(), registered.end(), t.name) != registered.end()) {
+      EXPECT_EQ(make_task_spec(c).genotype_dim, spec.genotype_dim) << t.name;
+      EXPECT_EQ(make_evaluator(c)->genotype_dim(), spec.genotype_dim) << t.name;
+    }
     c.mutable_robot()->set_episode_length(40);
-    EXPECT_DOUBLE_EQ(make_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
+    EXPECT_DOUBLE_EQ(robot_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
+  }
+  {
+    // humanoidtrap (SPEC §5): 47 inputs (45 + trap), 17 actions, offset 0, 250 steps.
+    config::TaskConfig c;
+    c.set_name("humanoidtrap");
+    const TaskSpec spec = robot_task_spec(c);
+    EXPECT_EQ(spec.genotype_dim, 47 * 64 + 64 + 64 * 64 + 64 + 64 * 17 + 17);
+    EXPECT_DOUBLE_EQ(spec.qd_offset, 0.0);
+    EXPECT_EQ(find_robot_task("humanoidtrap")->default_episode_length, 250);
+    EXPECT_EQ(spec.descriptor_lower, Eigen::Vector2d(0, -8));
+    EXPECT_EQ(spec.descriptor_upper, Eigen::Vector2d(30, 8));
   }
   config::TaskConfig c;
   c.set_name("ant_omni");

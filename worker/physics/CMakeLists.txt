@@ -9,6 +9,7 @@ add_library(qdfleet_physics STATIC
   walker2d_model.cc
   halfcheetah_model.cc
   hexapod_model.cc
+  humanoid_model.cc
   world.cc
   episode.cc
   robot_evaluator.cc

@@ -99,7 +99,8 @@ Timing run_bare(const RobotTaskInfo& task, const RobotTaskParams& params, int ep
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string tasks = "ant_omni,ant_uni,anttrap,walker2d_uni,halfcheetah_uni,hexapod_omni";
+  std::string tasks =
+      "ant_omni,ant_uni,anttrap,walker2d_uni,halfcheetah_uni,hexapod_omni,humanoidtrap";
   int episodes = 200, threads = 2, length = 100;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

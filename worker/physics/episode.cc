@@ -33,6 +33,15 @@ std::vector<WorldOptions::Capsule> ant_trap_walls() {
   };
 }
 
+std::vector<WorldOptions::Capsule> humanoid_trap_walls() {
+  std::vector<WorldOptions::Capsule> walls = ant_trap_walls();
+  for (auto& c : walls) {
+    c.a.x() -= 3;
+    c.b.x() -= 3;
+  }
+  return walls;
+}
+
 RobotSetup robot_setup(const RobotTaskInfo& task) {
   RobotSetup s;
   switch (task.robot) {
@@ -58,6 +67,15 @@ RobotSetup robot_setup(const RobotTaskInfo& task) {
       s.model = halfcheetah_model();
       s.world.dt = 0.01;
       s.substeps = 5;  // 0.05 s, as gym
+      break;
+    case RobotKind::kHumanoid:
+      s.model = humanoid_model();
+      s.world.dt = 0.003;
+      s.substeps = 5;  // 0.015 s control step, as gym
+      s.min_z = 0.8;
+      s.max_z = 2.1;
+      s.terminates = true;
+      if (task.trap) s.world.obstacles = humanoid_trap_walls();
       break;
     case RobotKind::kHexapod:
       s.model = hexapod_model();
@@ -108,7 +126,7 @@ void RobotEpisode::observe(float* obs) const {
   int k = 0;
   auto put = [&](double v) { obs[k++] = static_cast<float>(v); };
   const Eigen::Vector3d p = w.root_position();
-  if (task_.robot == RobotKind::kAnt) {
+  if (task_.robot == RobotKind::kAnt || task_.robot == RobotKind::kHumanoid) {
     if (task_.obs_xy) {
       put(p.x());
       put(p.y());

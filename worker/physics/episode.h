@@ -33,8 +33,10 @@ struct RobotSetup {
 };
 RobotSetup robot_setup(const RobotTaskInfo& task);
 
-// The static capsules of the trap (SPEC §5) for the Ant.
+// The static capsules of the trap (SPEC §5) for the Ant, and the Humanoid's (the same
+// shifted by -3 in x).
 std::vector<WorldOptions::Capsule> ant_trap_walls();
+std::vector<WorldOptions::Capsule> humanoid_trap_walls();
 
 struct EpisodeResult {
   double fitness = 0;

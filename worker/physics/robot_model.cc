@@ -78,6 +78,12 @@ Eigen::Matrix3d geom_inertia(const Geom& g, double mass) {
 
 MassProperties mass_properties(const Body& body) {
   MassProperties p;
+  if (body.geoms.empty()) {  // light link
+    p.mass = body.link_mass;
+    p.com = body.joint_anchor;
+    p.inertia = Eigen::Matrix3d::Identity() * body.link_inertia;
+    return p;
+  }
   for (const Geom& g : body.geoms) {
     const double m = body.density * g.volume();
     p.mass += m;

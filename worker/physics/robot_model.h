@@ -1,6 +1,8 @@
 // A robot described as data, the way MuJoCo model files describe the gym robots: rigid
 // bodies made of capsules, spheres and boxes given in world coordinates at the rest pose,
 // each attached to its parent by one hinge. PhysicsWorld turns it into a btMultiBody.
+// MuJoCo bodies with several hinges (the Humanoid's hips, abdomen and shoulders) become
+// chains of light links without geoms, one hinge each, all at the same anchor.
 #pragma once
 
 #include <Eigen/Core>
@@ -38,6 +40,10 @@ struct Body {
   double stiffness = 0;         // spring torque -stiffness * q
   double damping = 0;           // viscous torque -damping * qdot
   double armature = 0;          // extra inertia about the joint axis, kg m^2
+  // A body without geoms is a light link between two hinges of one MuJoCo body: a point
+  // mass at the joint anchor with this mass and isotropic inertia, and no collider.
+  double link_mass = 0;     // kg
+  double link_inertia = 0;  // kg m^2
 };
 
 struct MassProperties {
@@ -69,5 +75,6 @@ RobotModel ant_model();
 RobotModel walker2d_model();
 RobotModel halfcheetah_model();
 RobotModel hexapod_model();
+RobotModel humanoid_model();
 
 }  // namespace qdfleet
