@@ -40,6 +40,7 @@ enum class Stream : uint64_t {
   kEpisode = 2,    // per-candidate episode seeds
   kCvt = 3,        // CVT sample points and k-means++ seeding
   kInit = 4,       // initial population
+  kEs = 5,         // ES emitters: initial means and perturbation noise
 };
 
 // Writes n standard normal floats: element j is a pure function of (key, counter + j / 2)

@@ -6,6 +6,11 @@ add_library(qdfleet_master STATIC
   map_elites.cc
   candidate_batch.cc
   emitter.cc
+  es_member.cc
+  es_family.cc
+  me_es.cc
+  memes.cc
+  me_sampling.cc
   scheduler.cc
   checkpoint.cc
   master.cc

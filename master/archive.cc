@@ -36,7 +36,7 @@ Archive::Archive(std::shared_ptr<const CellLocator> locator, int genotype_dim)
   touched_.reserve(cells);  // add() then never reallocates, so it cannot fail half-way
 }
 
-InsertStats Archive::add(const EvaluatedBatch& batch) {
+InsertStats Archive::add(const EvaluatedBatch& batch, std::vector<uint8_t>* entered) {
   const int n = batch.size();
   if (batch.genotypes.rows() != genotype_dim() || batch.genotypes.cols() != n ||
       batch.descriptors.rows() != descriptor_dim() || batch.descriptors.cols() != n ||
@@ -53,6 +53,7 @@ InsertStats Archive::add(const EvaluatedBatch& batch) {
 
   InsertStats stats;
   stats.offered = n;
+  if (entered) entered->assign(n, 0);
 
   // (i) + (ii): the best valid candidate per cell. Scanning in batch order with a strict
   // comparison keeps the lowest batch index on equal fitness.
@@ -85,6 +86,7 @@ InsertStats Archive::add(const EvaluatedBatch& batch) {
     fitness_[cell] = batch.fitness[i];
     descriptors_.col(cell) = batch.descriptors.col(i);
     genotypes_.col(cell) = batch.genotypes.col(i);
+    if (entered) (*entered)[i] = 1;
     if (empty) {
       filled_flag_[cell] = 1;
       touched_[newly_filled++] = cell;

@@ -40,8 +40,9 @@ class Archive {
   //  (i) drop invalid and non-finite candidates; (ii) per cell keep the best candidate
   //  (ties: the lowest batch index); (iii) it enters if the cell is empty or its fitness is
   //  strictly greater than the elite's; (iv) write genotype, fitness, descriptor.
+  // When `entered` is given, (*entered)[i] is set to 1 for the candidates that became elites.
   // Throws std::invalid_argument when the batch's shapes do not match the archive.
-  InsertStats add(const EvaluatedBatch& batch);
+  InsertStats add(const EvaluatedBatch& batch, std::vector<uint8_t>* entered = nullptr);
 
   // `n` filled cell indices drawn uniformly with replacement. Precondition: filled() > 0.
   std::vector<int> sample_cells(int n, Rng& rng) const;

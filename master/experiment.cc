@@ -7,7 +7,11 @@
 #include "checkpoint.h"
 #include "config.h"
 #include "config_error.h"
+#include "es_family.h"
 #include "map_elites.h"
+#include "me_es.h"
+#include "me_sampling.h"
+#include "memes.h"
 #include "rng.h"
 
 namespace qdfleet {
@@ -18,6 +22,14 @@ std::unique_ptr<Emitter> make_emitter(const config::ExperimentConfig& config, co
   switch (config.emitter().kind_case()) {
     case config::EmitterConfig::kMapElites:
       return std::make_unique<MapElitesEmitter>(config.emitter().map_elites(), spec, config.seed());
+    case config::EmitterConfig::kEs:
+      return std::make_unique<EsFamilyEmitter>(config.emitter().es(), spec, config.seed());
+    case config::EmitterConfig::kMeEs:
+      return std::make_unique<MeEsEmitter>(config.emitter().me_es(), spec, config.seed());
+    case config::EmitterConfig::kMemes:
+      return std::make_unique<MemesEmitter>(config.emitter().memes(), spec, config.seed());
+    case config::EmitterConfig::kMeSampling:
+      return std::make_unique<MeSamplingEmitter>(config.emitter().me_sampling(), spec, config.seed());
     case config::EmitterConfig::KIND_NOT_SET:
       break;
   }

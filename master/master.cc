@@ -42,6 +42,11 @@ std::string json_number(double x) {
 
 }  // namespace
 
+int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
+  const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
+  return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
+}
+
 std::string summary_json(const RunSummary& s) {
   std::ostringstream os;
   os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
@@ -219,9 +224,7 @@ void Master::new_batch(uint64_t budget) {
     batch.candidates.truncate(static_cast<int>(budget));
   const int n = batch.candidates.size();
   batch.seeds.resize(n);
-  const uint64_t key = derive_key(exp_.config.seed(), static_cast<uint64_t>(Stream::kEpisode), index);
-  for (int i = 0; i < n; ++i)
-    batch.seeds[i] = static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(i)) >> 1);
+  for (int i = 0; i < n; ++i) batch.seeds[i] = episode_seed(exp_.config.seed(), index, i);
   batch.results.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
   batch.results.descriptors.setZero(exp_.spec.descriptor_dim, n);
   batch.results.valid.assign(n, 0);

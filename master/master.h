@@ -48,6 +48,9 @@ struct RunSummary {
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 
+// The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
+int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
+
 // One JSON object on one line, with the keys promised in the README.
 std::string summary_json(const RunSummary& summary);
 

@@ -6,6 +6,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "checkpoint.pb.h"
+#include "config_error.h"
+
 namespace qdfleet {
 
 struct NoveltyArchive::Index {
@@ -28,7 +31,7 @@ struct NoveltyArchive::Index {
   }
 };
 
-NoveltyArchive::NoveltyArchive(int capacity, int dim) {
+NoveltyArchive::NoveltyArchive(int capacity, int dim, bool growable) : growable_(growable) {
   if (capacity < 1 || dim < 1) throw std::invalid_argument("novelty archive needs capacity, dim >= 1");
   points_ = Eigen::MatrixXd::Zero(dim, capacity);
 }
@@ -38,6 +41,10 @@ NoveltyArchive::NoveltyArchive(NoveltyArchive&&) noexcept = default;
 NoveltyArchive& NoveltyArchive::operator=(NoveltyArchive&&) noexcept = default;
 
 void NoveltyArchive::add(const double* d) {
+  if (growable_ && size_ == capacity()) {
+    points_.conservativeResize(Eigen::NoChange, 2 * capacity());
+    next_ = size_;
+  }
   points_.col(next_) = Eigen::Map<const Eigen::VectorXd>(d, dim());
   next_ = (next_ + 1) % capacity();
   size_ = std::min(size_ + 1, capacity());
@@ -78,6 +85,27 @@ Eigen::VectorXd NoveltyArchive::novelty_brute_force(const Eigen::MatrixXd& queri
     out[j] = sum / kk;
   }
   return out;
+}
+
+void NoveltyArchive::save(checkpoint::NoveltyState* state) const {
+  state->set_dim(static_cast<uint32_t>(dim()));
+  state->set_capacity(static_cast<uint32_t>(capacity()));
+  state->set_growable(growable_);
+  state->set_size(static_cast<uint32_t>(size_));
+  state->set_next(static_cast<uint32_t>(next_));
+  state->mutable_points()->Add(points_.data(), points_.data() + static_cast<size_t>(size_) * dim());
+}
+
+void NoveltyArchive::load(const checkpoint::NoveltyState& state) {
+  const int64_t d = state.dim(), cap = state.capacity(), n = state.size();
+  if (d != dim() || cap < 1 || n > cap || state.next() >= cap || state.points_size() != n * d ||
+      state.growable() != growable_ || (!growable_ && cap != capacity()) || cap > (1LL << 30))
+    throw ConfigError("checkpoint: novelty archive state does not match the config");
+  points_ = Eigen::MatrixXd::Zero(d, cap);
+  if (n > 0) points_.leftCols(n) = Eigen::Map<const Eigen::MatrixXd>(state.points().data(), d, n);
+  size_ = static_cast<int>(n);
+  next_ = static_cast<int>(state.next());
+  index_.reset();
 }
 
 }  // namespace qdfleet

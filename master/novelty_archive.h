@@ -10,10 +10,15 @@
 
 namespace qdfleet {
 
+namespace checkpoint {
+class NoveltyState;
+}
+
 class NoveltyArchive {
  public:
-  // Throws std::invalid_argument when capacity < 1 or dim < 1.
-  NoveltyArchive(int capacity, int dim);
+  // Throws std::invalid_argument when capacity < 1 or dim < 1. A growable archive doubles
+  // its capacity instead of replacing the oldest entry (novelty against everything seen).
+  NoveltyArchive(int capacity, int dim, bool growable = false);
   ~NoveltyArchive();
   NoveltyArchive(NoveltyArchive&&) noexcept;
   NoveltyArchive& operator=(NoveltyArchive&&) noexcept;
@@ -27,6 +32,11 @@ class NoveltyArchive {
   // around `next_`.
   const Eigen::MatrixXd& points() const { return points_; }
   int next_slot() const { return next_; }
+  bool growable() const { return growable_; }
+
+  // Checkpoints. load() throws ConfigError on an inconsistent state.
+  void save(checkpoint::NoveltyState* state) const;
+  void load(const checkpoint::NoveltyState& state);
 
   // Novelty of each column of `queries` (dim x n): mean distance to its min(k, size())
   // nearest entries; 0 when the archive is empty. Not thread-safe (rebuilds the tree).
@@ -38,6 +48,7 @@ class NoveltyArchive {
   Eigen::MatrixXd points_;  // dim x capacity
   int size_ = 0;
   int next_ = 0;
+  bool growable_ = false;
   std::unique_ptr<Index> index_;  // null when stale
 };
 

@@ -21,6 +21,7 @@ qdfleet_add_test(hostile_input_test hostile_input_test.cc qdfleet_master qdfleet
 qdfleet_add_test(wire_guard_test wire_guard_test.cc qdfleet_common)
 qdfleet_add_test(es_test es_test.cc qdfleet_master)
 qdfleet_add_test(novelty_test novelty_test.cc qdfleet_master)
+qdfleet_add_test(es_emitters_test es_emitters_test.cc qdfleet_master qdfleet_worker)
 target_compile_definitions(wire_guard_test PRIVATE QD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(qd-inject tools/inject_main.cc)

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "checkpoint.pb.h"
 #include "novelty_archive.h"
 #include "rng.h"
 
@@ -49,6 +50,33 @@ TEST(NoveltyArchive, FifoReplacesTheOldestEntry) {
   a.add(&five);  // 2 goes
   EXPECT_DOUBLE_EQ(a.novelty(q, 1)[0], 2.0);
   EXPECT_EQ(a.next_slot(), 2);
+}
+
+}  // namespace
+}  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(NoveltyArchive, GrowableKeepsEverythingAndStateRoundTrips) {
+  NoveltyArchive all(2, 2, /*growable=*/true);
+  for (int i = 0; i < 9; ++i) {
+    const double d[2] = {static_cast<double>(i), 0.0};
+    all.add(d);
+  }
+  EXPECT_EQ(all.size(), 9);
+  EXPECT_GE(all.capacity(), 9);
+  checkpoint::NoveltyState s;
+  all.save(&s);
+  NoveltyArchive back(2, 2, true);
+  back.load(s);
+  Eigen::MatrixXd q(2, 1);
+  q << 4.2, 0;
+  EXPECT_DOUBLE_EQ(back.novelty(q, 3)[0], all.novelty(q, 3)[0]);
+  EXPECT_EQ(back.size(), 9);
+  // A FIFO state does not load into an archive of another capacity or kind.
+  NoveltyArchive fifo(5, 2);
+  EXPECT_THROW(fifo.load(s), std::exception);
 }
 
 }  // namespace
