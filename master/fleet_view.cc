@@ -144,6 +144,9 @@ std::string FleetView::render(int64_t now_us) const {
     std::snprintf(buf, sizeof buf, "  eval/s %s   ETA %s   coverage %.2f%%   QD score %.6g   max fitness %.6g\n",
                   rate(s.eval_per_s).c_str(), eta.c_str(), s.coverage, s.qd_score, s.max_fitness);
     os << buf;
+    std::snprintf(buf, sizeof buf, "  wire bytes per evaluation: %.0f to workers, %.0f back\n",
+                  s.work_bytes_per_eval, s.result_bytes_per_eval);
+    os << buf;
     std::snprintf(buf, sizeof buf,
                   "  workers %d alive   units in flight %d, queued %d, reissued %lld, duplicate results %lld, "
                   "quarantined %lld\n",

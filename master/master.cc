@@ -59,7 +59,10 @@ std::string summary_json(const RunSummary& s) {
      << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
      << ",\"quarantined\":" << s.quarantined
      << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
-     << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval) << ",\"rejected\":{";
+     << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
+     << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
+     << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
+     << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s) << ",\"rejected\":{";
   bool first = true;
   for (const auto& [reason, n] : s.rejected) {
     os << (first ? "" : ",") << "\"" << reason << "\":" << n;
@@ -519,6 +522,7 @@ RunSummary Master::summary() {
   s.quarantined = exp_.quarantined;
   s.work_bytes_per_eval = work_bytes_per_eval();
   s.result_bytes_per_eval = result_bytes_per_eval();
+  s.emitter_times = exp_.emitter->times();
   s.rejected = rejected_;
   return s;
 }

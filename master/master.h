@@ -45,6 +45,7 @@ struct RunSummary {
   uint64_t quarantined = 0;                  // candidates never evaluated
   double work_bytes_per_eval = 0;            // master -> workers, this epoch
   double result_bytes_per_eval = 0;          // workers -> master, this epoch
+  EmitterTimes emitter_times;                // master time in the emitter, this process
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 

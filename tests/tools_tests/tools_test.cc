@@ -218,6 +218,8 @@ qdwire::master_status_t status(int64_t evaluations) {
   s.evaluations = evaluations;
   s.max_evaluations = 10000;
   s.eval_per_s = 1000;
+  s.work_bytes_per_eval = 31;
+  s.result_bytes_per_eval = 25;
   s.coverage = 42.5;
   s.qd_score = 123.25;
   s.max_fitness = -0.0625;
@@ -299,6 +301,7 @@ TEST(FleetView, RendersMasterProgressWorkersAndRejects) {
   EXPECT_NE(frame.find("ETA 8s"), std::string::npos) << frame;  // 7500 left at 1000 eval/s
   EXPECT_NE(frame.find("coverage 42.50%"), std::string::npos) << frame;
   EXPECT_NE(frame.find("QD score 123.25"), std::string::npos) << frame;
+  EXPECT_NE(frame.find("wire bytes per evaluation: 31 to workers, 25 back"), std::string::npos) << frame;
   EXPECT_NE(frame.find("rejected messages: 9"), std::string::npos) << frame;
   // Reasons sorted by count.
   const size_t r7 = frame.find("7  result from another run or epoch");

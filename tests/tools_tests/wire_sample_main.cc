@@ -117,6 +117,8 @@ int main(int argc, char** argv) {
     st.evaluations = 2500;
     st.max_evaluations = 10000;
     st.eval_per_s = 1500;
+    st.work_bytes_per_eval = 31;
+    st.result_bytes_per_eval = 25;
     st.coverage = 42.5;
     st.qd_score = 123.25;
     st.max_fitness = -0.0625;
