@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "config.h"
 #include "config_error.h"
 #include "experiment.h"
@@ -83,10 +85,19 @@ TEST(Config, UnknownTaskIsRejected) {
 }
 
 TEST(Config, ShippedExampleConfigsAreValid) {
-  for (const char* name : {"arm.pbtxt", "arm_noisy.pbtxt"}) {
-    const std::string path = std::string(QD_SOURCE_DIR) + "/deploy/configs/" + name;
-    EXPECT_NO_THROW(Experiment::create(load_config(path))) << path;
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(QD_SOURCE_DIR) + "/deploy/configs")) {
+    if (entry.path().extension() != ".pbtxt") continue;
+    const config::ExperimentConfig cfg = load_config(entry.path().string());
+    if (cfg.archive().has_cvt()) {  // skip the k-means: the shape and the rest are checked
+      EXPECT_NO_THROW(validate_config(cfg)) << entry.path();
+      EXPECT_NO_THROW(make_task_spec(cfg.task())) << entry.path();
+    } else {
+      EXPECT_NO_THROW(Experiment::create(cfg)) << entry.path();
+    }
+    ++checked;
   }
+  EXPECT_GE(checked, 20);
   // The CVT example builds 1,024 centroids from 50,000 points; validate it without that.
   auto cvt = load_config(std::string(QD_SOURCE_DIR) + "/deploy/configs/arm_cvt.pbtxt");
   EXPECT_NO_THROW(validate_config(cvt));
