@@ -41,6 +41,7 @@ enum class Stream : uint64_t {
   kCvt = 3,        // CVT sample points and k-means++ seeding
   kInit = 4,       // initial population
   kEs = 5,         // ES emitters: initial means and perturbation noise
+  kReevaluation = 6,  // corrected metrics: the re-evaluation's episode seeds
 };
 
 // Writes n standard normal floats: element j is a pure function of (key, counter + j / 2)

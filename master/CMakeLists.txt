@@ -16,6 +16,7 @@ add_library(qdfleet_master STATIC
   master.cc
   experiment.cc
   launch.cc
+  reevaluation.cc
   archive_plot.cc
   es_optimizer.cc
   novelty_archive.cc

@@ -17,19 +17,21 @@ static int qd_master(int argc, char** argv) {
                   "processes over LCM and keeping the archive.",
                   options);
   if (!cli.parse(argc, argv)) return 0;
-  Experiment experiment = load_experiment(cli);
-  if (print_config_requested(cli, experiment)) return 0;
-  const MasterOptions mo = master_options(cli, experiment, process_start);
+  Launch launch = load_launch(cli);
+  if (print_config_requested(cli, launch.source())) return 0;
+  const MasterOptions mo = master_options(cli, launch, process_start);
+  Experiment& experiment = launch.master_experiment();
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
   apply_key_file(cli, bus);
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
-    std::cerr << "qd-master: run " << master.run_id() << " epoch " << experiment.epoch << " on "
-              << (bus.url().empty() ? "LCM default URL" : bus.url()) << ", output in "
-              << mo.out_dir << "\n";
+    std::cerr << "qd-master: run " << master.run_id() << " epoch " << experiment.epoch
+              << (launch.reevaluation ? " (" + launch.description() + ")" : std::string())
+              << " on " << (bus.url().empty() ? "LCM default URL" : bus.url()) << ", output in "
+              << launch.out_dir << "\n";
   bus.start();
-  return run_master(io, master, experiment, cli, mo.out_dir);
+  return run_master(io, master, launch, cli);
 }
 
 int main(int argc, char** argv) { return run_cli("qd-master", qd_master, argc, argv); }

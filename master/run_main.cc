@@ -19,9 +19,10 @@ static int qd_run(int argc, char** argv) {
   if (!cli.parse(argc, argv)) return 0;
   const long cores = std::max(1u, std::thread::hardware_concurrency());
   const int workers = static_cast<int>(cli.get_int("workers", cores, 1, 4096));
-  Experiment experiment = load_experiment(cli);
-  if (print_config_requested(cli, experiment)) return 0;
-  const MasterOptions mo = master_options(cli, experiment, process_start);
+  Launch launch = load_launch(cli);
+  if (print_config_requested(cli, launch.source())) return 0;
+  const MasterOptions mo = master_options(cli, launch, process_start);
+  Experiment& experiment = launch.master_experiment();
 
   boost::asio::io_context io;
   LcmBus bus(io, "memq://");
@@ -33,11 +34,11 @@ static int qd_run(int argc, char** argv) {
   Worker worker(io, bus, wo);
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
-    std::cerr << "qd-run: " << experiment.config.name() << " with " << workers
-              << " worker thread(s), output in " << mo.out_dir << "\n";
+    std::cerr << "qd-run: " << launch.description() << " with " << workers
+              << " worker thread(s), output in " << launch.out_dir << "\n";
   bus.start();
   worker.start();
-  const int code = run_master(io, master, experiment, cli, mo.out_dir);
+  const int code = run_master(io, master, launch, cli);
   worker.stop();
   return code;
 }

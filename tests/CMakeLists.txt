@@ -21,6 +21,7 @@ qdfleet_add_test(hostile_input_test hostile_input_test.cc qdfleet_master qdfleet
 qdfleet_add_test(wire_guard_test wire_guard_test.cc qdfleet_common)
 qdfleet_add_test(es_test es_test.cc qdfleet_master)
 qdfleet_add_test(novelty_test novelty_test.cc qdfleet_master)
+qdfleet_add_test(reevaluation_test reevaluation_test.cc qdfleet_master qdfleet_worker)
 qdfleet_add_test(es_emitters_test es_emitters_test.cc qdfleet_master qdfleet_worker)
 target_compile_definitions(wire_guard_test PRIVATE QD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -40,6 +41,13 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
   add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/faults.sh ${case})
   set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)
+endforeach()
+
+# Corrected metrics (--reevaluate): qd-run, and qd-master with qd-worker processes over udpm.
+foreach(case embedded udpm)
+  add_test(NAME reevaluate_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/reevaluate.sh ${case})
+  set_tests_properties(reevaluate_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS integration SKIP_RETURN_CODE 77)
 endforeach()
 
 # Physics tasks and operator tools keep their tests in their own folders.
