@@ -47,6 +47,13 @@ int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
   return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
 }
 
+std::string json_counts(const std::map<std::string, uint64_t>& counts) {
+  std::string out = "{";
+  for (const auto& [name, n] : counts)
+    out += (out.size() > 1 ? ",\"" : "\"") + name + "\":" + std::to_string(n);
+  return out + "}";
+}
+
 std::string summary_json(const RunSummary& s) {
   std::ostringstream os;
   os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
@@ -62,13 +69,8 @@ std::string summary_json(const RunSummary& s) {
      << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
      << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
      << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
-     << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s) << ",\"rejected\":{";
-  bool first = true;
-  for (const auto& [reason, n] : s.rejected) {
-    os << (first ? "" : ",") << "\"" << reason << "\":" << n;
-    first = false;
-  }
-  os << "}}";
+     << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
+     << ",\"rejected\":" << json_counts(s.rejected) << "}";
   return os.str();
 }
 

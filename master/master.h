@@ -52,6 +52,9 @@ struct RunSummary {
 // The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
 
+// {"name":count,...} of a map of counters (names are plain text without quotes).
+std::string json_counts(const std::map<std::string, uint64_t>& counts);
+
 // One JSON object on one line, with the keys promised in the README.
 std::string summary_json(const RunSummary& summary);
 

@@ -220,13 +220,7 @@ std::string reevaluation_json(const ReevaluationReport& rep, const RunSummary& s
      << ",\"invalid_evaluations\":" << rep.invalid_evaluations
      << ",\"completed\":" << (s.completed ? "true" : "false")
      << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
-     << ",\"quarantined\":" << s.quarantined << ",\"rejected\":{";
-  bool first = true;
-  for (const auto& [reason, n] : s.rejected) {
-    os << (first ? "" : ",") << "\"" << reason << "\":" << n;
-    first = false;
-  }
-  os << "}}";
+     << ",\"quarantined\":" << s.quarantined << ",\"rejected\":" << json_counts(s.rejected) << "}";
   return os.str();
 }
 
