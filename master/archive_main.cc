@@ -55,6 +55,8 @@ int info(const std::string& path) {
               static_cast<unsigned long long>(cp.evaluations()));
   std::printf("filled: %d\ncoverage: %.4f\nqd_score: %.10g\nmax_fitness: %.10g\n", m.filled,
               m.coverage, m.qd_score, m.max_fitness);
+  if (cp.corrected_repeats() > 0)
+    std::printf("corrected: medians of %u re-evaluations per elite\n", cp.corrected_repeats());
   std::printf("digest: %016llx\n", static_cast<unsigned long long>(h));
   return 0;
 }

@@ -503,7 +503,9 @@ void Master::interrupt(int signal_number) {
   if (finished_) return;
   if (!options_.quiet)
     std::cerr << "\n" << (signal_number == SIGINT ? "SIGINT" : "SIGTERM")
-              << ": checkpointing generation " << exp_.generation << " and stopping\n";
+              << (options_.out_dir.empty() ? ": stopping at generation "
+                                           : ": checkpointing generation ")
+              << exp_.generation << (options_.out_dir.empty() ? "\n" : " and stopping\n");
   finish(128 + signal_number);
 }
 

@@ -227,6 +227,7 @@ std::string reevaluation_json(const ReevaluationReport& rep, const RunSummary& s
 checkpoint::Checkpoint corrected_checkpoint(const Reevaluation& r) {
   checkpoint::Checkpoint cp = r.source;
   *cp.mutable_archive() = r.experiment.to_checkpoint().archive();
+  cp.set_corrected_repeats(static_cast<uint32_t>(r.emitter->repeats()));
   return cp;
 }
 

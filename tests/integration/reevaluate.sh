@@ -86,6 +86,7 @@ info=$("$QD_ARCHIVE" info "$out/checkpoint.pb")
   || fail "corrected checkpoint's filled count differs from the JSON"
 [ "$(sed -n 's/^qd_score: //p' <<<"$info")" = "$(json_value "$json" corrected_qd_score)" ] \
   || fail "corrected checkpoint's QD score differs from the JSON"
+grep -q "^corrected: medians of 8 re-evaluations per elite$" <<<"$info" || fail "info does not mark the corrected archive"
 [ "$original_sum" = "$(cd "$WORK/run" && sha256sum checkpoint.pb metrics.csv)" ] \
   || fail "the original checkpoint or metrics.csv changed"
 
