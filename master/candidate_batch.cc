@@ -81,7 +81,8 @@ std::vector<CandidateSpan> split_into_units(const CandidateBatch& batch, int max
   for (int i = 0; i < batch.size(); ++i) {
     const bool new_base = bases.count(batch.base_of(i)) == 0;
     const int64_t cost = kUnitBytesPerCandidate + (new_base ? base_bytes : 0);
-    if (cur.count > 0 && (cur.count >= max_count || bytes + cost > max_bytes)) {
+    const bool too_many_bases = new_base && bases.size() >= kMaxBasesPerUnit;
+    if (cur.count > 0 && (cur.count >= max_count || bytes + cost > max_bytes || too_many_bases)) {
       spans.push_back(cur);
       cur = CandidateSpan{i, 0};
       bases.clear();

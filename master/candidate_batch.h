@@ -55,7 +55,8 @@ class CandidateBatch {
 
 // Work-unit boundaries: contiguous spans of at most max_count candidates whose encoding
 // (fixed overhead, 22 bytes per candidate, 4 * genotype_dim per distinct base) stays within
-// max_bytes; a candidate whose base alone is larger goes in a unit of its own.
+// max_bytes, with at most kMaxBasesPerUnit bases; a candidate whose base alone is larger
+// goes in a unit of its own.
 struct CandidateSpan {
   int first = 0;
   int count = 0;
@@ -65,5 +66,7 @@ std::vector<CandidateSpan> split_into_units(const CandidateBatch& batch, int max
 
 // Bytes a unit adds per candidate (base index, scale, noise key, episode seed).
 constexpr int kUnitBytesPerCandidate = 2 + 4 + 8 + 8;
+// Base indices are int16 on the wire.
+constexpr size_t kMaxBasesPerUnit = 32767;
 
 }  // namespace qdfleet

@@ -168,6 +168,11 @@ TEST(CandidateBatch, UnitsRespectCountBytesAndShareBases) {
     next += s.count;
   }
   EXPECT_EQ(next, 202);
+  // Base indices are int16 on the wire: never more than 32,767 bases in a unit.
+  CandidateBatch many = CandidateBatch::from_genotypes(Eigen::MatrixXf::Zero(1, 40000));
+  spans = split_into_units(many, 1 << 30, 1 << 30, overhead);
+  ASSERT_EQ(spans.size(), 2u);
+  EXPECT_EQ(spans[0].count, 32767);
 }
 
 // --- Through the fleet ----------------------------------------------------------------
