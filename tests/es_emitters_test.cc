@@ -10,6 +10,7 @@
 #include "config.h"
 #include "es_family.h"
 #include "evaluator.h"
+#include "in_process_fleet.h"
 #include "master.h"
 #include "me_es.h"
 #include "me_sampling.h"
@@ -57,37 +58,6 @@ void run_local(Experiment& e, uint64_t generations) {
     e.generation += 1;
     e.evaluations += static_cast<uint64_t>(c.size());
   }
-}
-
-struct FleetRun {
-  checkpoint::Checkpoint checkpoint;
-  RunSummary summary;
-};
-
-// The master and a worker over memq, as qd-run runs them.
-FleetRun run_fleet(Experiment& e, int threads) {
-  char tmpl[] = "/tmp/qdfleet-es-XXXXXX";
-  const std::string dir = mkdtemp(tmpl);
-  boost::asio::io_context io;
-  LcmBus bus(io, "memq://");
-  WorkerOptions wo;
-  wo.id = "w";
-  wo.threads = threads;
-  wo.quiet = true;
-  Worker worker(io, bus, wo);
-  MasterOptions mo;
-  mo.out_dir = dir;
-  mo.quiet = true;
-  Master master(io, bus, e, mo);
-  master.on_finished = [&](int) { io.stop(); };
-  bus.start();
-  worker.start();
-  master.start();
-  io.run();
-  worker.stop();
-  FleetRun r{read_checkpoint(dir + "/checkpoint.pb"), master.summary()};
-  std::filesystem::remove_all(dir);
-  return r;
 }
 
 void expect_same_archive(const checkpoint::Archive& a, const checkpoint::Archive& b) {
@@ -185,7 +155,7 @@ TEST(EsOverTheWire, WorkersRebuildEverySampleBitForBit) {
     Experiment fleet = make(emitter, 10, 1500);
     run_local(local, 1000);
     fleet.config.mutable_scheduler()->set_unit_size(7);
-    const checkpoint::Checkpoint cp = run_fleet(fleet, 2).checkpoint;
+    const checkpoint::Checkpoint cp = run_in_process(fleet, 2).checkpoint;
     expect_same_archive(local.to_checkpoint().archive(), cp.archive());
     EXPECT_EQ(local.emitter->save_state(), cp.emitter_state()) << emitter;
   }
@@ -193,7 +163,7 @@ TEST(EsOverTheWire, WorkersRebuildEverySampleBitForBit) {
 
 TEST(EsOverTheWire, MemesSendsFarFewerBytesThanGenotypes) {
   Experiment e = make("memes { emitters: 4 es { population: 64 } }", 1000, 4 * 65 * 3);
-  const RunSummary s = run_fleet(e, 1).summary;
+  const RunSummary s = run_in_process(e, 1).summary;
   EXPECT_EQ(s.evaluations, 780u);
   // A genotype alone is 4,000 bytes; a sample is 22 bytes plus its share of the mean.
   EXPECT_LT(s.work_bytes_per_eval, 4000.0 / 10);

@@ -8,6 +8,7 @@
 #include "checkpoint.h"
 #include "config.h"
 #include "config_error.h"
+#include "in_process_fleet.h"
 #include "master.h"
 #include "worker.h"
 
@@ -24,44 +25,11 @@ budget { max_evaluations: 2000 }
 output { checkpoint_every: 0 }
 )";
 
-std::string temp_dir() {
-  char tmpl[] = "/tmp/qdfleet-test-XXXXXX";
-  return mkdtemp(tmpl);
-}
-
-struct RunResult {
-  checkpoint::Checkpoint checkpoint;
-  RunSummary summary;
-  int exit_code = -1;
-};
+using RunResult = InProcessRun;
 
 RunResult run_embedded(Experiment& e, int threads, int unit_size = 0) {
   e.config.mutable_scheduler()->set_unit_size(unit_size);
-  const std::string dir = temp_dir();
-  boost::asio::io_context io;
-  LcmBus bus(io, "memq://");
-  WorkerOptions wo;
-  wo.id = "w";
-  wo.threads = threads;
-  Worker worker(io, bus, wo);
-  MasterOptions mo;
-  mo.out_dir = dir;
-  mo.quiet = true;
-  Master master(io, bus, e, mo);
-  RunResult r;
-  master.on_finished = [&](int code) {
-    r.exit_code = code;
-    io.stop();
-  };
-  bus.start();
-  worker.start();
-  master.start();
-  io.run();
-  worker.stop();
-  r.summary = master.summary();
-  r.checkpoint = read_checkpoint(dir + "/checkpoint.pb");
-  std::filesystem::remove_all(dir);
-  return r;
+  return run_in_process(e, threads);
 }
 
 void expect_same_archive(const checkpoint::Archive& a, const checkpoint::Archive& b) {

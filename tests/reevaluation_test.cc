@@ -9,6 +9,7 @@
 
 #include "config.h"
 #include "config_error.h"
+#include "in_process_fleet.h"
 #include "master.h"
 #include "metrics.h"
 #include "reevaluation.h"
@@ -148,29 +149,7 @@ TEST(ArchiveLoss, PercentOfTheOriginalQdScore) {
 }
 
 // Runs `e` through the master and a 2-thread in-process worker; the master writes no files.
-void run(Experiment& e) {
-  boost::asio::io_context io;
-  LcmBus bus(io, "memq://");
-  WorkerOptions wo;
-  wo.id = "w";
-  wo.threads = 2;
-  wo.channel_prefix = e.config.channel_prefix();
-  Worker worker(io, bus, wo);
-  MasterOptions mo;
-  mo.quiet = true;
-  Master master(io, bus, e, mo);
-  int code = -1;
-  master.on_finished = [&](int c) {
-    code = c;
-    io.stop();
-  };
-  bus.start();
-  worker.start();
-  master.start();
-  io.run();
-  worker.stop();
-  ASSERT_EQ(code, 0);
-}
+void run(Experiment& e) { ASSERT_EQ(run_in_process(e, 2, false).exit_code, 0); }
 
 std::string arm_config(const std::string& noise) {
   return R"(
