@@ -22,9 +22,10 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
 // Torque at action a in [-1, 1] = kGearScale * gym gear * a, i.e. gym's gear times its
 // control range of +-0.4: abdomen and hip x/z 40 N m, hip y 120, knee 80, arms 10. The
-// Humanoid's links are heavy enough (leg about its hip ~0.2 kg m^2, arm about its
-// shoulder ~0.05) that MuJoCo's armature of 0.003-0.02 matters little; it is added to the
-// link inertias as for the HalfCheetah.
+// Humanoid's links are heavy enough (at rest a leg has 2.1 kg m^2 about the hip's x and y
+// axes and 0.016 about its z axis, a lower arm 0.058 about its elbow) that MuJoCo's
+// armature of 0.003-0.02 matters little, unlike the Ant's; it is added to the link
+// inertias as for the HalfCheetah.
 constexpr double kGearScale = 0.4;
 
 // Light links between the hinges of one MuJoCo body: 10 g, 1e-5 kg m^2 each.
