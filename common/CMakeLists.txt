@@ -11,6 +11,7 @@ add_library(qdfleet_common STATIC
   fault_injection.cc
   wire_guard.cc
   es_noise.cc
+  memory_tuning.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)

@@ -3,6 +3,7 @@
 
 #include "config.h"
 #include "launch.h"
+#include "memory_tuning.h"
 
 using namespace qdfleet;
 
@@ -34,4 +35,7 @@ static int qd_master(int argc, char** argv) {
   return run_master(io, master, launch, cli);
 }
 
-int main(int argc, char** argv) { return run_cli("qd-master", qd_master, argc, argv); }
+int main(int argc, char** argv) {
+  qdfleet::keep_large_buffers_in_the_heap();
+  return qdfleet::run_cli("qd-master", qd_master, argc, argv);
+}

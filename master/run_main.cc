@@ -4,6 +4,7 @@
 
 #include "config.h"
 #include "launch.h"
+#include "memory_tuning.h"
 #include "worker.h"
 
 using namespace qdfleet;
@@ -43,4 +44,7 @@ static int qd_run(int argc, char** argv) {
   return code;
 }
 
-int main(int argc, char** argv) { return run_cli("qd-run", qd_run, argc, argv); }
+int main(int argc, char** argv) {
+  qdfleet::keep_large_buffers_in_the_heap();
+  return qdfleet::run_cli("qd-run", qd_run, argc, argv);
+}

@@ -6,6 +6,7 @@
 
 #include "cli.h"
 #include "config_error.h"
+#include "memory_tuning.h"
 #include "worker.h"
 
 using namespace qdfleet;
@@ -60,4 +61,7 @@ static int qd_worker(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) { return run_cli("qd-worker", qd_worker, argc, argv); }
+int main(int argc, char** argv) {
+  qdfleet::keep_large_buffers_in_the_heap();
+  return qdfleet::run_cli("qd-worker", qd_worker, argc, argv);
+}
