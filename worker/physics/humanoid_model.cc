@@ -98,11 +98,13 @@ RobotModel humanoid_model() {
     const double s = side == 0 ? -1 : 1;  // right leg at y -0.1, left at +0.1
     const std::string p = side == 0 ? "right_" : "left_";
     const V hip(-0.01, 0.1 * s, 0.935);
-    // gym mirrors the left hip x and z axes; the ranges stay the same.
+    // gym mirrors the left hip x and z axes with the same ranges; its left hip y reaches
+    // -120 deg (the right one -110) and has armature 0.01 (the right one 0.008).
     const int thigh = add(pelvis, p + "thigh", hip,
                           {{"hip_x", {-s, 0, 0}, -25, 5, 100, 10, 5, 0.01},
                            {"hip_z", {0, 0, -s}, -60, 35, 100, 10, 5, 0.01},
-                           {"hip_y", {0, 1, 0}, -110, 20, 300, 20, 5, side == 0 ? 0.008 : 0.01}},
+                           {"hip_y", {0, 1, 0}, side == 0 ? -110.0 : -120.0, 20, 300, 20, 5,
+                            side == 0 ? 0.008 : 0.01}},
                           {Geom::capsule(hip, hip + V(0, -0.01 * s, -0.34), 0.06)});
     // Shin at 0.403 below the hip, knee hinge 0.02 above it; the foot body (welded, no
     // joint) 0.45 below the shin with its sphere 0.1 above that. gym gives the left knee a
