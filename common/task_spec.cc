@@ -41,6 +41,7 @@ const std::map<std::string, SpecFactory>& registry() {
       {"walker2d_uni", robot_task_spec},
       {"halfcheetah_uni", robot_task_spec},
       {"hexapod_omni", robot_task_spec},
+      {"humanoidtrap", robot_task_spec},
   };
   return tasks;
 }

@@ -26,6 +26,7 @@ const std::map<std::string, EvaluatorFactory>& registry() {
       {"walker2d_uni", robot},
       {"halfcheetah_uni", robot},
       {"hexapod_omni", robot},
+      {"humanoidtrap", robot},
   };
   return evaluators;
 }

@@ -9,6 +9,7 @@
 #include "archive.h"
 #include "cell_locator.h"
 #include "isoline.h"
+#include "novelty_archive.h"
 #include "rng.h"
 
 namespace qdfleet {
@@ -103,6 +104,31 @@ void BM_CvtBuild(benchmark::State& state) {
 BENCHMARK(BM_CvtBuild)->Args({10000, 1024, 100})->Unit(benchmark::kMillisecond);
 // The papers' size, measured once.
 BENCHMARK(BM_CvtBuild)->Args({50000, 1024, 100})->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// MEMES' novelty per generation: 16,384 sample descriptors scored (k = 10) against a full
+// FIFO novelty archive of 50,000, after the generation's 32 offers replaced the oldest
+// entries (so the k-d tree is rebuilt each time). Args: descriptor dimension.
+void BM_NoveltyGeneration(benchmark::State& state) {
+  const int dim = static_cast<int>(state.range(0));
+  NoveltyArchive fifo(50000, dim);
+  Rng rng(derive_key(kSeed, 2));
+  std::vector<double> d(dim);
+  for (int i = 0; i < 50000; ++i) {
+    for (double& v : d) v = rng.uniform();
+    fifo.add(d.data());
+  }
+  Eigen::MatrixXd queries(dim, 16384);
+  for (Eigen::Index i = 0; i < queries.size(); ++i) queries.data()[i] = rng.uniform();
+  for (auto _ : state) {
+    for (int i = 0; i < 32; ++i) {
+      for (double& v : d) v = rng.uniform();
+      fifo.add(d.data());
+    }
+    benchmark::DoNotOptimize(fifo.novelty(queries, 10).data());
+  }
+  state.SetItemsProcessed(state.iterations() * queries.cols());
+}
+BENCHMARK(BM_NoveltyGeneration)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace qdfleet
