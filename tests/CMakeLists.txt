@@ -31,7 +31,7 @@ target_link_libraries(qd-inject PRIVATE qdfleet_common)
 # Command-line behaviour and processes talking over LCM. The network tests create their own
 # private network namespace (loopback only) and need root or unprivileged user namespaces.
 set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_INJECT=$<TARGET_FILE:qd-inject>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
-foreach(script cli_errors embedded_run udpm_fleet)
+foreach(script cli_errors embedded_run udpm_fleet physics_fleet)
   add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/${script}.sh)
   set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
 endforeach()

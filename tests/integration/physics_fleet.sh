@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Every shipped physics config (seven tasks and their uncertain variants) through a real
+# qd-master and two qd-worker processes over udpm in a private network namespace, cut to a
+# few short episodes: the exact evaluation count, and the same archive as qd-run. Then
+# MEMES on ant_uni the same way: 26 KB policies whose samples travel as noise seeds.
+source "$(dirname "$0")/lib.sh"
+enter_private_netns "$@"
+
+url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+short='budget { max_evaluations: 24 } task { robot { episode_length: 10 } } archive { cvt { samples: 2000 } } scheduler { unit_size: 3 } output { checkpoint_every: 0 }'
+run_both() {  # name config set-fragment
+  local name=$1 cfg=$2 set=$3
+  # The CVT fragment only applies to CVT configs; grid configs keep their grid.
+  grep -q "cvt" "$cfg" || set=${set/archive \{ cvt \{ samples: 2000 \} \}/}
+  PIDS=()
+  for i in 1 2; do
+    timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "$name-w$i" --exit-on-done --quiet &
+    PIDS+=("$!")
+  done
+  expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/$name-fleet" \
+    --quiet --no-plot --set "$set"
+  cp "$WORK/stdout" "$WORK/$name.json"
+  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
+  expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/$name-run" --quiet --no-plot --set "$set"
+  [ "$(digest_of "$WORK/$name-fleet/checkpoint.pb")" = "$(digest_of "$WORK/$name-run/checkpoint.pb")" ] \
+    || fail "$name: the fleet's archive differs from qd-run's"
+}
+
+tasks=0
+for cfg in "$QD_SOURCE_DIR"/deploy/configs/*.pbtxt; do
+  name=$(basename "$cfg" .pbtxt)
+  grep -q 'robot {' "$cfg" || grep -q 'name: "hexapod_omni"' "$cfg" || continue
+  case $name in memes_*) continue ;; esac
+  run_both "$name" "$cfg" "$short"
+  [ "$(json_field "$WORK/$name.json" evaluations)" = 24 ] || fail "$name: $(cat "$WORK/$name.json")"
+  tasks=$((tasks + 1))
+done
+[ "$tasks" -ge 14 ] || fail "only $tasks physics configs found"
+
+run_both memes_ant_uni "$QD_SOURCE_DIR/deploy/configs/memes_ant_uni.pbtxt" \
+  'budget { max_generations: 1 } task { robot { episode_length: 5 } } emitter { memes { emitters: 4 es { population: 16 } } } output { checkpoint_every: 0 }'
+[ "$(json_field "$WORK/memes_ant_uni.json" evaluations)" = 68 ] || fail "memes: $(cat "$WORK/memes_ant_uni.json")"
+bytes=$(json_field "$WORK/memes_ant_uni.json" work_bytes_per_eval)
+awk -v b="$bytes" 'BEGIN { exit !(b < 26000 / 4) }' || fail "MEMES sent $bytes bytes per evaluation"
+echo "physics_fleet: ok ($tasks physics configs; MEMES on ant_uni at $bytes bytes per evaluation)"
