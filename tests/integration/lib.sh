@@ -6,10 +6,32 @@ set -euo pipefail
 
 WORK=$(mktemp -d /tmp/qdfleet-it-XXXXXX)
 PIDS=()
-cleanup() {
-  for p in "${PIDS[@]:-}"; do
-    [ -n "$p" ] && kill -9 "$p" 2>/dev/null || true
+# wait_pids SECONDS PID...: waits, at most SECONDS in all, for the processes to exit.
+wait_pids() {
+  local left=$(($1 * 10)) p
+  shift
+  for p in "$@"; do
+    [ -n "$p" ] || continue
+    while [ "$left" -gt 0 ] && kill -0 "$p" 2>/dev/null; do sleep 0.1; left=$((left - 1)); done
   done
+}
+
+# stop_pids PID...: SIGTERM (`timeout` passes it on to the program it runs), up to 2 s of
+# grace, then SIGKILL to what is left and to its children, by PID: a program left behind by
+# a killed `timeout` would keep ctest waiting for its output.
+stop_pids() {
+  local p c
+  for p in "$@"; do [ -n "$p" ] && kill "$p" 2>/dev/null || true; done
+  wait_pids 2 "$@"
+  for p in "$@"; do
+    [ -n "$p" ] || continue
+    for c in $(cat "/proc/$p/task/$p/children" 2>/dev/null); do kill -9 "$c" 2>/dev/null || true; done
+    kill -9 "$p" 2>/dev/null || true
+  done
+}
+
+cleanup() {
+  stop_pids "${PIDS[@]:-}"
   rm -rf "$WORK"
 }
 trap cleanup EXIT

@@ -20,7 +20,9 @@ run_both() {  # name config set-fragment
   expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/$name-fleet" \
     --quiet --no-plot --set "$set"
   cp "$WORK/stdout" "$WORK/$name.json"
-  for p in "${PIDS[@]}"; do wait "$p" 2>/dev/null || true; done
+  # They leave on the master's final STATUS; bounded in case one missed it.
+  wait_pids 5 "${PIDS[@]}"
+  stop_pids "${PIDS[@]}"
   expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/$name-run" --quiet --no-plot --set "$set"
   [ "$(digest_of "$WORK/$name-fleet/checkpoint.pb")" = "$(digest_of "$WORK/$name-run/checkpoint.pb")" ] \
     || fail "$name: the fleet's archive differs from qd-run's"
