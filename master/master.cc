@@ -33,14 +33,14 @@ SchedulerOptions scheduler_options(const config::SchedulerConfig& c) {
                           static_cast<int>(c.max_attempts())};
 }
 
+}  // namespace
+
 std::string json_number(double x) {
   if (!std::isfinite(x)) return "null";
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", x);
   return buf;
 }
-
-}  // namespace
 
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
   const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
@@ -285,8 +285,9 @@ void Master::dispatch() {
     slot.clear();
     for (int j = 0; j < a.unit.count; ++j) {
       const int i = a.unit.first + j;
-      const auto [it, added] = slot.emplace(c.base_of(i), static_cast<int16_t>(slot.size()));
-      if (added) unit.bases.insert(unit.bases.end(), c.base(c.base_of(i)), c.base(c.base_of(i)) + g);
+      const int base = c.base_of(i);
+      const auto [it, added] = slot.emplace(base, static_cast<int16_t>(slot.size()));
+      if (added) unit.bases.insert(unit.bases.end(), c.base(base), c.base(base) + g);
       unit.base_index[j] = it->second;
       unit.noise_scale[j] = c.scale_of(i);
       unit.noise_key[j] = static_cast<int64_t>(c.noise_key_of(i));
@@ -376,8 +377,8 @@ void Master::publish_status(bool done) {
   s.evaluations = static_cast<int64_t>(exp_.evaluations);
   s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
   s.eval_per_s = recent_rate_;
-  s.work_bytes_per_eval = work_bytes_per_eval();
-  s.result_bytes_per_eval = result_bytes_per_eval();
+  s.work_bytes_per_eval = per_evaluation(work_bytes_);
+  s.result_bytes_per_eval = per_evaluation(result_bytes_);
   s.coverage = metrics_.coverage;
   s.qd_score = metrics_.qd_score;
   s.max_fitness = std::isfinite(metrics_.max_fitness) ? metrics_.max_fitness : 0.0;
@@ -398,14 +399,9 @@ void Master::publish_status(bool done) {
   bus_.publish_message(channels_.status(), s);
 }
 
-double Master::work_bytes_per_eval() const {
+double Master::per_evaluation(uint64_t bytes) const {
   const uint64_t evals = exp_.evaluations - evaluations_at_start_;
-  return evals > 0 ? static_cast<double>(work_bytes_) / static_cast<double>(evals) : 0.0;
-}
-
-double Master::result_bytes_per_eval() const {
-  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
-  return evals > 0 ? static_cast<double>(result_bytes_) / static_cast<double>(evals) : 0.0;
+  return evals > 0 ? static_cast<double>(bytes) / static_cast<double>(evals) : 0.0;
 }
 
 void Master::print_progress() {
@@ -466,8 +462,8 @@ void Master::append_metrics_row() {
                 static_cast<unsigned long long>(exp_.generation),
                 static_cast<unsigned long long>(exp_.evaluations), wall, loop,
                 loop > 0 ? static_cast<double>(exp_.evaluations) / loop : 0.0, metrics_.coverage,
-                metrics_.qd_score, metrics_.max_fitness, work_bytes_per_eval(),
-                result_bytes_per_eval());
+                metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
+                per_evaluation(result_bytes_));
   metrics_csv_ << buf;
   // Slow generations (physics tasks) should be visible in the file as they finish; fast
   // ones are flushed at most twice a second.
@@ -524,8 +520,8 @@ RunSummary Master::summary() {
   s.units_reissued = scheduler_.reissued();
   s.results_duplicate = scheduler_.duplicates();
   s.quarantined = exp_.quarantined;
-  s.work_bytes_per_eval = work_bytes_per_eval();
-  s.result_bytes_per_eval = result_bytes_per_eval();
+  s.work_bytes_per_eval = per_evaluation(work_bytes_);
+  s.result_bytes_per_eval = per_evaluation(result_bytes_);
   s.emitter_times = exp_.emitter->times();
   s.rejected = rejected_;
   return s;

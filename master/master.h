@@ -52,6 +52,9 @@ struct RunSummary {
 // The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
 
+// A JSON number with 10 significant digits; null for NaN and infinities.
+std::string json_number(double x);
+
 // {"name":count,...} of a map of counters (names are plain text without quotes).
 std::string json_counts(const std::map<std::string, uint64_t>& counts);
 
@@ -94,8 +97,8 @@ class Master {
   void publish_status(bool done);
   void count_transport_rejects();
   void print_progress();
-  double work_bytes_per_eval() const;
-  double result_bytes_per_eval() const;
+  // bytes / evaluations of this epoch (0 before the first).
+  double per_evaluation(uint64_t bytes) const;
   void open_metrics_csv();
   void append_metrics_row();
   void save_checkpoint();

@@ -15,13 +15,6 @@ namespace qdfleet {
 
 namespace {
 
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
-  return buf;
-}
-
 // Whether re-evaluated elite `e` is the elite of its corrected cell.
 bool kept_in(const Archive& corrected, const Eigen::MatrixXf& original_genotypes,
              const CorrectedElite& e) {
@@ -83,16 +76,14 @@ InsertStats ReevaluationEmitter::tell(uint64_t generation, const CandidateBatch&
   const uint64_t first = generation * static_cast<uint64_t>(per_generation_);
   const int d = archive.descriptor_dim();
   const int n = candidates.size();
-  // Base b of this generation is elite first + b; its candidates are contiguous.
-  std::vector<int> begin(candidates.bases() + 1, n);
-  for (int i = n - 1; i >= 0; --i) begin[candidates.base_of(i)] = i;
-  for (int b = candidates.bases() - 1; b >= 0; --b) begin[b] = std::min(begin[b], begin[b + 1]);
+  // Base b of this generation is elite first + b; ask() put its R candidates at
+  // [b R, (b + 1) R), and a budget cut only shortens the tail.
 
   std::vector<int> offered;  // elites with at least one valid evaluation
   for (int b = 0; b < candidates.bases(); ++b) {
     CorrectedElite& elite = elites_.at(first + static_cast<uint64_t>(b));
     std::vector<int> good;
-    for (int i = begin[b]; i < begin[b + 1]; ++i) {
+    for (int i = b * repeats_; i < std::min(n, (b + 1) * repeats_); ++i) {
       bool ok = evaluations.valid[i] != 0 && std::isfinite(evaluations.fitness[i]);
       for (int k = 0; ok && k < d; ++k) ok = std::isfinite(evaluations.descriptors(k, i));
       if (ok) good.push_back(i);
