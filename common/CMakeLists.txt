@@ -1,18 +1,15 @@
+# What every program shares: the counter-based RNG and ES noise, the command line, progress
+# output, allocator tuning and the error type. Includes name the path from the repository
+# root ("common/rng.h"), for every target below it.
 add_library(qdfleet_common STATIC
   rng.cc
-  task_spec.cc
-  policy_mlp.cc
-  robot_tasks.cc
-  config.cc
-  transport.cc
+  es_noise.cc
   cli.cc
   progress.cc
-  message_auth.cc
-  fault_injection.cc
-  wire_guard.cc
-  es_noise.cc
   memory_tuning.cc
 )
-target_include_directories(qdfleet_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-find_package(OpenSSL REQUIRED)
-target_link_libraries(qdfleet_common PUBLIC qdfleet_proto qdfleet_wire Eigen3::Eigen Boost::boost Threads::Threads PRIVATE OpenSSL::Crypto)
+target_include_directories(qdfleet_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen)
+
+add_subdirectory(wire)
+add_subdirectory(tasks)

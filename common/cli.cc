@@ -1,4 +1,4 @@
-#include "cli.h"
+#include "common/cli.h"
 
 #include <cerrno>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "config_error.h"
+#include "common/config_error.h"
 
 namespace qdfleet {
 

@@ -1,8 +1,8 @@
-#include "es_noise.h"
+#include "common/es_noise.h"
 
 #include <vector>
 
-#include "rng.h"
+#include "common/rng.h"
 
 namespace qdfleet {
 

@@ -1,23 +1,31 @@
 # Persistence (protobuf) and wire (LCM) types. Both are generated into the build tree.
 
-# --- protobuf: experiment config and checkpoint --------------------------------------
+# --- protobuf: experiment config (one file per emitter under emitters/) and checkpoint --
+# Generated with the repository root as import path, so that code includes them by their
+# path: #include "proto/emitters/memes.pb.h".
 set(PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
-file(MAKE_DIRECTORY ${PROTO_OUT}/qdfleet)
-set(PROTO_FILES config.proto checkpoint.proto)
+file(GLOB_RECURSE PROTO_FILES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
+# Every generated file depends on all of them: imports are few and the set is small.
+set(PROTO_PATHS)
+foreach(p ${PROTO_FILES})
+  list(APPEND PROTO_PATHS ${PROJECT_SOURCE_DIR}/${p})
+endforeach()
 set(PROTO_SRCS)
 foreach(p ${PROTO_FILES})
-  get_filename_component(stem ${p} NAME_WE)
-  set(cc ${PROTO_OUT}/qdfleet/${stem}.pb.cc)
-  set(h ${PROTO_OUT}/qdfleet/${stem}.pb.h)
+  string(REGEX REPLACE "\\.proto$" "" stem ${p})
+  set(cc ${PROTO_OUT}/${stem}.pb.cc)
+  set(h ${PROTO_OUT}/${stem}.pb.h)
   add_custom_command(
     OUTPUT ${cc} ${h}
-    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT}/qdfleet -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${p}
-    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${p} ${PROTO_FILES}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${PROTO_OUT}
+    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT} -I ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/${p}
+    DEPENDS ${PROTO_PATHS}
     COMMENT "protoc ${p}")
   list(APPEND PROTO_SRCS ${cc})
 endforeach()
 add_library(qdfleet_proto STATIC ${PROTO_SRCS})
-target_include_directories(qdfleet_proto PUBLIC ${PROTO_OUT} ${PROTO_OUT}/qdfleet)
+target_include_directories(qdfleet_proto PUBLIC ${PROTO_OUT})
 target_link_libraries(qdfleet_proto PUBLIC protobuf::libprotobuf)
 target_compile_options(qdfleet_proto PRIVATE -w)
 set_target_properties(qdfleet_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -37,8 +45,8 @@ foreach(t ${LCM_TYPES})
   list(APPEND LCM_HEADERS ${h})
 endforeach()
 add_custom_target(qdfleet_lcm_gen DEPENDS ${LCM_HEADERS})
-add_library(qdfleet_wire INTERFACE)
-add_dependencies(qdfleet_wire qdfleet_lcm_gen)
-target_include_directories(qdfleet_wire INTERFACE ${LCM_OUT})
-target_link_libraries(qdfleet_wire INTERFACE PkgConfig::LCM)
+add_library(qdfleet_lcm_types INTERFACE)
+add_dependencies(qdfleet_lcm_types qdfleet_lcm_gen)
+target_include_directories(qdfleet_lcm_types INTERFACE ${LCM_OUT})
+target_link_libraries(qdfleet_lcm_types INTERFACE PkgConfig::LCM)
 include(java.cmake)

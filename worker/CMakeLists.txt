@@ -1,17 +1,11 @@
-add_library(qdfleet_worker STATIC
-  arm_evaluator.cc
-  evaluator_registry.cc
-  worker.cc
-)
-target_include_directories(qdfleet_worker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qdfleet_worker PUBLIC qdfleet_common)
-# Bullet physics tasks (robots built in code), linked into every worker.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/physics/CMakeLists.txt)
-  add_subdirectory(physics)
-  target_link_libraries(qdfleet_worker PUBLIC qdfleet_physics)
-endif()
+# The worker side: Bullet physics (physics/), the evaluators of every task (evaluators/),
+# and the worker process that serves work units with a thread pool.
+add_subdirectory(physics)
+add_subdirectory(evaluators)
 
-add_executable(qd-worker worker_main.cc)
+add_library(qdfleet_worker STATIC worker.cc)
+target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire)
+
+add_executable(qd-worker qd_worker_main.cc)
 target_link_libraries(qd-worker PRIVATE qdfleet_worker)
-
 install(TARGETS qd-worker RUNTIME DESTINATION bin)

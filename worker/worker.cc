@@ -1,4 +1,4 @@
-#include "worker.h"
+#include "worker/worker.h"
 
 #include <unistd.h>
 
@@ -8,14 +8,14 @@
 #include <iostream>
 #include <stdexcept>
 
-#include "config.pb.h"
-#include "config_error.h"
-#include "es_noise.h"
-#include "evaluator.h"
+#include "common/config_error.h"
+#include "common/es_noise.h"
+#include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
+#include "worker/evaluators/evaluator.h"
 
 namespace qdfleet {
 

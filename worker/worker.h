@@ -14,9 +14,9 @@
 #include <thread>
 #include <vector>
 
+#include "common/progress.h"
+#include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
-#include "progress.h"
-#include "transport.h"
 
 namespace qdfleet {
 

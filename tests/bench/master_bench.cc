@@ -6,11 +6,11 @@
 #include <memory>
 #include <vector>
 
-#include "archive.h"
-#include "cell_locator.h"
-#include "isoline.h"
-#include "novelty_archive.h"
-#include "rng.h"
+#include "common/rng.h"
+#include "master/archive/archive.h"
+#include "master/archive/cell_locator.h"
+#include "master/emitters/isoline.h"
+#include "master/emitters/novelty_archive.h"
 
 namespace qdfleet {
 namespace {

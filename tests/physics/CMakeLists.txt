@@ -1,5 +1,5 @@
-qdfleet_add_test(physics_model_test physics_model_test.cc qdfleet_worker)
-qdfleet_add_test(physics_episode_test physics_episode_test.cc qdfleet_worker)
+qdfleet_add_test(physics_model_test.cc qdfleet_evaluators)
+qdfleet_add_test(physics_episode_test.cc qdfleet_evaluators)
 
 # End to end: a short MAP-Elites run of ant_omni through qd-run.
 add_test(NAME physics_ant_omni_run

@@ -6,10 +6,10 @@
 #include <thread>
 #include <vector>
 
-#include "episode.h"
-#include "evaluator.h"
-#include "rng.h"
-#include "robot_evaluator.h"
+#include "common/rng.h"
+#include "worker/evaluators/evaluator.h"
+#include "worker/evaluators/robot_evaluator.h"
+#include "worker/physics/episode.h"
 
 namespace qdfleet {
 namespace {

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <vector>
 
-#include "config_error.h"
-#include "evaluator.h"
-#include "policy_mlp.h"
-#include "robot_evaluator.h"
-#include "robot_model.h"
-#include "robot_tasks.h"
-#include "task_spec.h"
+#include "common/config_error.h"
+#include "common/tasks/policy_mlp.h"
+#include "common/tasks/robot_tasks.h"
+#include "common/tasks/task_spec.h"
+#include "worker/evaluators/evaluator.h"
+#include "worker/evaluators/robot_evaluator.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 namespace {

@@ -12,11 +12,9 @@ add_library(qdfleet_physics STATIC
   humanoid_model.cc
   world.cc
   episode.cc
-  robot_evaluator.cc
 )
-target_include_directories(qdfleet_physics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(qdfleet_physics PUBLIC qdfleet_common PkgConfig::BULLET)
+target_link_libraries(qdfleet_physics PUBLIC qdfleet_tasks PkgConfig::BULLET)
 
 # Throughput benchmark (a command, not a test): build/qd-bench-physics --help
-add_executable(qd-bench-physics bench_physics_main.cc)
+add_executable(qd-bench-physics qd_bench_physics_main.cc)
 target_link_libraries(qd-bench-physics PRIVATE qdfleet_physics Threads::Threads)

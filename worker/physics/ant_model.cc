@@ -4,7 +4,7 @@
 // and hips are welded to the torso, as in MuJoCo.
 #include <cmath>
 
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 

@@ -1,9 +1,9 @@
-#include "episode.h"
+#include "worker/physics/episode.h"
 
 #include <algorithm>
 #include <cmath>
 
-#include "rng.h"
+#include "common/rng.h"
 
 namespace qdfleet {
 

@@ -14,9 +14,9 @@
 #include <memory>
 #include <vector>
 
-#include "policy_mlp.h"
-#include "robot_tasks.h"
-#include "world.h"
+#include "common/tasks/policy_mlp.h"
+#include "common/tasks/robot_tasks.h"
+#include "worker/physics/world.h"
 
 namespace qdfleet {
 

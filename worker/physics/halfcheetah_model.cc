@@ -4,7 +4,7 @@
 // (stiffness) and dampers, armature 0.1, and gears 120/90/60 (back) and 120/60/30 (front).
 #include <cmath>
 
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 

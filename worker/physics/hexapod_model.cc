@@ -2,7 +2,7 @@
 // 1.5 kg) with three legs per side; each leg a coxa (hinge about the vertical, 6 cm), a
 // femur (hinge about the horizontal axis along the body, 8 cm) and a tibia (same axis,
 // 12 cm pointing down at rest). Joint ranges +-45 deg; the joints are position-servoed.
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 

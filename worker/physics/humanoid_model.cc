@@ -12,7 +12,7 @@
 // left_elbow (gym lists abdomen_y before abdomen_z; the chain needs z first).
 #include <cmath>
 
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 

@@ -1,4 +1,4 @@
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 #include <cmath>
 

@@ -2,7 +2,7 @@
 // to 1.05 on a planar root (slide x, slide z, hinge y at height 1.25) and two identical
 // legs of thigh (1.05 -> 0.6, r 0.05), leg (0.6 -> 0.1, r 0.04) and foot (x 0 -> 0.2 at
 // z 0.1, r 0.06); hinges about -y; density 1000; gear 100; joint damping 0.1.
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 namespace qdfleet {
 

@@ -1,4 +1,4 @@
-#include "world.h"
+#include "worker/physics/world.h"
 
 #include <btBulletDynamicsCommon.h>
 

@@ -13,7 +13,7 @@
 #include <memory>
 #include <vector>
 
-#include "robot_model.h"
+#include "worker/physics/robot_model.h"
 
 class btMultiBody;
 

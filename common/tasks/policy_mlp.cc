@@ -1,0 +1,55 @@
+#include "common/tasks/policy_mlp.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace qdfleet {
+
+MlpPolicy::MlpPolicy(int obs_dim, int action_dim, std::vector<int> hidden) {
+  if (obs_dim < 1 || action_dim < 1) throw std::invalid_argument("MlpPolicy: empty layer");
+  sizes_.push_back(obs_dim);
+  for (int h : hidden) {
+    if (h < 1) throw std::invalid_argument("MlpPolicy: empty hidden layer");
+    sizes_.push_back(h);
+  }
+  sizes_.push_back(action_dim);
+  for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
+    weights_.emplace_back(sizes_[l + 1], sizes_[l]);
+    biases_.emplace_back(sizes_[l + 1]);
+    activations_.emplace_back(sizes_[l + 1]);
+    parameter_count_ += sizes_[l + 1] * sizes_[l] + sizes_[l + 1];
+  }
+}
+
+bool MlpPolicy::load(const float* genotype) {
+  const float* p = genotype;
+  bool finite = true;
+  for (size_t l = 0; l < weights_.size(); ++l) {
+    const int n = sizes_[l], m = sizes_[l + 1];
+    const float w_scale = std::sqrt(6.0f / static_cast<float>(n + m));
+    const float b_scale = 1.0f / std::sqrt(static_cast<float>(n));
+    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+        w(p, m, n);
+    weights_[l] = w * w_scale;
+    p += static_cast<size_t>(m) * n;
+    biases_[l] = Eigen::Map<const Eigen::VectorXf>(p, m) * b_scale;
+    p += m;
+    finite = finite && weights_[l].allFinite() && biases_[l].allFinite();
+  }
+  return finite;
+}
+
+void MlpPolicy::forward(const float* obs, float* actions) {
+  const Eigen::Map<const Eigen::VectorXf> x(obs, sizes_.front());
+  for (size_t l = 0; l < weights_.size(); ++l) {
+    Eigen::VectorXf& out = activations_[l];
+    if (l == 0)
+      out.noalias() = weights_[l] * x;
+    else
+      out.noalias() = weights_[l] * activations_[l - 1];
+    out = (out + biases_[l]).array().tanh().matrix();
+  }
+  Eigen::Map<Eigen::VectorXf>(actions, sizes_.back()) = activations_.back();
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,182 @@
+#include "common/tasks/robot_tasks.h"
+
+#include <cmath>
+
+#include "common/config_error.h"
+#include "common/tasks/policy_mlp.h"
+
+namespace qdfleet {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::vector<RobotTaskInfo> make_tasks() {
+  std::vector<RobotTaskInfo> t;
+  // Ant observation: torso z, torso quaternion (w, x, y, z), 8 joint angles, torso linear
+  // and angular velocity (world frame), 8 joint velocities = 27 values.
+  RobotTaskInfo ant;
+  ant.robot = RobotKind::kAnt;
+  ant.controller = ControllerKind::kMlp;
+  ant.obs_dim = 27;
+  ant.action_dim = 8;
+  ant.default_episode_length = 100;
+  ant.survive_bonus = 1.0;
+  ant.ctrl_cost = 0.5;
+
+  RobotTaskInfo omni = ant;
+  omni.name = "ant_omni";
+  omni.obs_xy = true;  // + torso (x, y), as the reference keeps positions for omni tasks
+  omni.obs_dim = 29;
+  omni.forward_weight = 0.0;
+  omni.descriptor = DescriptorKind::kFinalXY;
+  omni.descriptor_lower = {-30, -30};
+  omni.descriptor_upper = {30, 30};
+  omni.offset_per_step = 3.0;
+  t.push_back(omni);
+
+  RobotTaskInfo uni = ant;
+  uni.name = "ant_uni";
+  uni.forward_weight = 1.0;
+  uni.descriptor = DescriptorKind::kFeetContact;
+  uni.descriptor_lower = {0, 0, 0, 0};
+  uni.descriptor_upper = {1, 1, 1, 1};
+  uni.offset_per_step = 3.24;
+  t.push_back(uni);
+
+  RobotTaskInfo trap = ant;
+  trap.name = "anttrap";
+  trap.trap = true;
+  trap.obs_dim = 29;  // + (xy - (15, 0)) / (15, 8)
+  trap.forward_weight = 1.0;
+  trap.descriptor = DescriptorKind::kFinalXY;
+  trap.descriptor_lower = {0, -8};
+  trap.descriptor_upper = {30, 8};
+  trap.offset_per_step = 3.38;
+  t.push_back(trap);
+
+  // Walker2d and HalfCheetah observation (gym): root z, root pitch, 6 joint angles, then
+  // root x/z velocity, pitch rate and 6 joint velocities = 17 values.
+  RobotTaskInfo walker;
+  walker.name = "walker2d_uni";
+  walker.robot = RobotKind::kWalker2d;
+  walker.controller = ControllerKind::kMlp;
+  walker.obs_dim = 17;
+  walker.action_dim = 6;
+  walker.default_episode_length = 250;
+  walker.forward_weight = 1.0;
+  walker.survive_bonus = 1.0;
+  walker.ctrl_cost = 1e-3;
+  walker.descriptor = DescriptorKind::kFeetContact;
+  walker.descriptor_lower = {0, 0};
+  walker.descriptor_upper = {1, 1};
+  walker.offset_per_step = 1.413;
+  walker.default_init_noise = 0.005;  // gym's reset noise for Walker2d
+  t.push_back(walker);
+
+  RobotTaskInfo cheetah = walker;
+  cheetah.name = "halfcheetah_uni";
+  cheetah.robot = RobotKind::kHalfCheetah;
+  cheetah.survive_bonus = 0.0;
+  cheetah.ctrl_cost = 0.1;
+  cheetah.offset_per_step = 9.231;
+  cheetah.default_init_noise = 0.1;
+  t.push_back(cheetah);
+
+  // Hexapod: 18 joints, open-loop sinusoids; no observation.
+  RobotTaskInfo hexapod;
+  hexapod.name = "hexapod_omni";
+  hexapod.robot = RobotKind::kHexapod;
+  hexapod.controller = ControllerKind::kSinusoid;
+  hexapod.action_dim = 18;
+  hexapod.default_episode_length = 150;  // 3 s at 0.02 s per step
+  hexapod.reward = RewardKind::kCircleHeading;
+  hexapod.descriptor = DescriptorKind::kFinalXY;
+  hexapod.descriptor_lower = {-1.5, -1.5};
+  hexapod.descriptor_upper = {1.5, 1.5};
+  hexapod.offset_total = kPi;  // the heading error is at most pi
+  t.push_back(hexapod);
+
+  // Humanoid observation (gym's Humanoid without the cinert/cvel/qfrc/cfrc terms): torso
+  // z, torso quaternion (w, x, y, z), 17 joint angles, torso linear and angular velocity
+  // (world frame), 17 joint velocities = 45; humanoidtrap appends (xy - (15, 0)) / (15, 8).
+  RobotTaskInfo humanoid;
+  humanoid.name = "humanoidtrap";
+  humanoid.robot = RobotKind::kHumanoid;
+  humanoid.controller = ControllerKind::kMlp;
+  humanoid.trap = true;
+  humanoid.obs_dim = 47;
+  humanoid.action_dim = 17;
+  humanoid.default_episode_length = 250;  // 3.75 s at 0.015 s per step
+  humanoid.forward_weight = 1.25;
+  humanoid.survive_bonus = 5.0;
+  humanoid.ctrl_cost = 0.01;
+  humanoid.descriptor = DescriptorKind::kFinalXY;
+  humanoid.descriptor_lower = {0, -8};
+  humanoid.descriptor_upper = {30, 8};
+  humanoid.offset_per_step = 0.0;  // SPEC §5: offset 0
+  humanoid.default_init_noise = 0.01;  // gym's reset noise for Humanoid
+  t.push_back(humanoid);
+  return t;
+}
+
+}  // namespace
+
+const std::vector<RobotTaskInfo>& robot_tasks() {
+  static const std::vector<RobotTaskInfo> tasks = make_tasks();
+  return tasks;
+}
+
+const RobotTaskInfo* find_robot_task(const std::string& name) {
+  for (const auto& t : robot_tasks())
+    if (t.name == name) return &t;
+  return nullptr;
+}
+
+int robot_genotype_dim(const RobotTaskInfo& info) {
+  if (info.controller == ControllerKind::kSinusoid) return 2 * info.action_dim;
+  return MlpPolicy(info.obs_dim, info.action_dim).parameter_count();
+}
+
+RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskConfig& config) {
+  const config::RobotTask& r = config.robot();
+  RobotTaskParams p;
+  p.episode_length =
+      r.episode_length() > 0 ? static_cast<int>(r.episode_length()) : info.default_episode_length;
+  if (p.episode_length > 100000)
+    throw ConfigError("task.robot.episode_length must be at most 100000");
+  p.uncertain = r.uncertain();
+  p.init_noise = r.has_init_noise() ? r.init_noise() : info.default_init_noise;
+  if (!(p.init_noise >= 0 && p.init_noise <= 1))
+    throw ConfigError("task.robot.init_noise must be in [0, 1]");
+  p.genotype_bound = r.genotype_bound();
+  if (!(p.genotype_bound > 0 && p.genotype_bound <= 1000))
+    throw ConfigError("task.robot.genotype_bound must be in (0, 1000]");
+  return p;
+}
+
+TaskSpec robot_task_spec(const config::TaskConfig& config) {
+  const RobotTaskInfo* info = find_robot_task(config.name());
+  if (info == nullptr) throw ConfigError("unknown physics task '" + config.name() + "'");
+  const RobotTaskParams p = robot_task_params(*info, config);
+  TaskSpec spec;
+  spec.name = info->name;
+  spec.genotype_dim = robot_genotype_dim(*info);
+  if (info->controller == ControllerKind::kSinusoid) {
+    spec.genotype_lower = Eigen::VectorXf::Zero(spec.genotype_dim);
+    spec.genotype_upper = Eigen::VectorXf::Ones(spec.genotype_dim);
+  } else {
+    const float b = static_cast<float>(p.genotype_bound);
+    spec.genotype_lower = Eigen::VectorXf::Constant(spec.genotype_dim, -b);
+    spec.genotype_upper = Eigen::VectorXf::Constant(spec.genotype_dim, b);
+  }
+  spec.descriptor_dim = static_cast<int>(info->descriptor_lower.size());
+  spec.descriptor_lower =
+      Eigen::Map<const Eigen::VectorXd>(info->descriptor_lower.data(), spec.descriptor_dim);
+  spec.descriptor_upper =
+      Eigen::Map<const Eigen::VectorXd>(info->descriptor_upper.data(), spec.descriptor_dim);
+  spec.qd_offset = info->offset_per_step * p.episode_length + info->offset_total;
+  return spec;
+}
+
+}  // namespace qdfleet

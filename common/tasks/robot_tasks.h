@@ -1,0 +1,70 @@
+// The physics tasks of SPEC §5 as data shared by the master (task specs) and the workers
+// (rollouts): robot, controller, observation and action sizes, episode length, reward
+// coefficients, descriptor and its bounds, QD-score offset. Nothing here touches Bullet.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/tasks/task_spec.h"
+#include "proto/config.pb.h"
+
+namespace qdfleet {
+
+enum class RobotKind { kAnt, kWalker2d, kHalfCheetah, kHexapod, kHumanoid };
+enum class ControllerKind {
+  kMlp,       // MlpPolicy on the observation vector, actions in [-1, 1]
+  kSinusoid,  // open loop: amplitude and phase per joint, genes in [0, 1]
+};
+enum class DescriptorKind {
+  kFeetContact,  // fraction of steps each foot touches the ground
+  kFinalXY,      // torso (x, y) after the last step, clipped to the bounds
+};
+enum class RewardKind {
+  // forward_weight * vel_x + survive_bonus - ctrl_cost * sum(a^2), per control step
+  kLocomotion,
+  // -|final yaw - heading of the circle through start and end, tangent to the start
+  // heading|, given once at the end of the episode (Cully et al. 2015)
+  kCircleHeading,
+};
+
+struct RobotTaskInfo {
+  std::string name;
+  RobotKind robot = RobotKind::kAnt;
+  ControllerKind controller = ControllerKind::kMlp;
+  bool trap = false;          // the U-shaped capsule trap of SPEC §5 (Humanoid: 3 m nearer)
+  bool obs_xy = false;        // the torso (x, y) is part of the observation
+  int obs_dim = 0;            // MLP input size (0 for open loop)
+  int action_dim = 0;         // actuated joints
+  int default_episode_length = 0;  // control steps
+  RewardKind reward = RewardKind::kLocomotion;
+  double forward_weight = 0, survive_bonus = 0, ctrl_cost = 0;
+  DescriptorKind descriptor = DescriptorKind::kFinalXY;
+  std::vector<double> descriptor_lower, descriptor_upper;
+  double offset_per_step = 0;  // qd_offset = offset_per_step * episode length ...
+  double offset_total = 0;     // ... + offset_total
+  double default_init_noise = 0.1;  // half-width / std of the uncertain variant's reset noise
+};
+
+// All physics tasks, in a fixed order.
+const std::vector<RobotTaskInfo>& robot_tasks();
+// The task called `name`, or nullptr.
+const RobotTaskInfo* find_robot_task(const std::string& name);
+
+// Resolved per-experiment parameters (config.robot() with the task's defaults filled in).
+struct RobotTaskParams {
+  int episode_length = 0;
+  bool uncertain = false;
+  double init_noise = 0;
+  double genotype_bound = 1;  // MLP genes are clipped to [-bound, bound]
+};
+// Validates config.robot() for `info`; throws ConfigError on bad values.
+RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskConfig& config);
+
+// Genotype size of the task (MLP parameters, or 2 genes per joint for open loop).
+int robot_genotype_dim(const RobotTaskInfo& info);
+
+// The master-side spec of a physics task. Throws ConfigError for bad parameters.
+TaskSpec robot_task_spec(const config::TaskConfig& config);
+
+}  // namespace qdfleet

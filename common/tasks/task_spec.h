@@ -1,0 +1,32 @@
+// What the master needs to know about a task: genotype and descriptor shapes and bounds,
+// and the QD-score offset. Workers own the evaluation code (worker/evaluators/evaluator.h).
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "proto/config.pb.h"
+
+namespace qdfleet {
+
+struct TaskSpec {
+  std::string name;
+  int genotype_dim = 0;
+  Eigen::VectorXf genotype_lower;  // genotypes are clipped to [lower, upper]
+  Eigen::VectorXf genotype_upper;
+  int descriptor_dim = 0;
+  Eigen::VectorXd descriptor_lower;
+  Eigen::VectorXd descriptor_upper;
+  double qd_offset = 0;  // makes every fitness non-negative in the QD score
+};
+
+// Builds the spec of config.name(). Throws ConfigError for an unknown task or bad
+// parameters.
+TaskSpec make_task_spec(const config::TaskConfig& config);
+
+// Names of all registered tasks, for messages and --help.
+std::vector<std::string> task_names();
+
+}  // namespace qdfleet

@@ -1,0 +1,134 @@
+// LCM driven by a Boost.Asio io_context: the LCM file descriptor is watched with a
+// posix::stream_descriptor and drained on the io thread, so message handlers, timers and
+// signals all run on that one thread.
+//
+// The same class serves udpm:// (processes, machines) and memq:// (one process: the master
+// and its embedded workers share one instance, which is what makes memq a bus).
+#pragma once
+
+#include <atomic>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/posix/stream_descriptor.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <lcm/lcm-cpp.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/wire/fault_injection.h"
+#include "common/wire/message_auth.h"
+#include "common/wire/wire_guard.h"
+
+namespace qdfleet {
+
+class LcmBus {
+ public:
+  using Handler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
+
+  // Opens `url` ("" means LCM's default, i.e. $LCM_DEFAULT_URL or udpm). Every
+  // subscription gets a queue of `queue_capacity` messages (LCM's default of 30 drops
+  // bursts). Throws std::runtime_error when LCM cannot be initialised.
+  LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity = 10000);
+  ~LcmBus();
+  LcmBus(const LcmBus&) = delete;
+  LcmBus& operator=(const LcmBus&) = delete;
+
+  // `channel` is an LCM channel regex. Call on the io thread before or after start().
+  // A handler may throw: the exception is held while LCM's C callback returns and is
+  // rethrown from the io_context's run() on the io thread.
+  void subscribe(const std::string& channel, Handler handler);
+
+  // Signs every outgoing message and drops every incoming one without a valid tag.
+  // Call before start().
+  void set_auth(std::shared_ptr<const MessageAuth> auth) { auth_ = std::move(auth); }
+
+  // Thread-safe (LCM serialises transmission). Returns false when LCM reports a failure.
+  // Goes through the fault injector when $QDFLEET_FAULTS is set (tests only).
+  bool publish(const std::string& channel, const void* data, size_t size);
+  template <class Msg>
+  bool publish_message(const std::string& channel, const Msg& msg);
+
+  // Begins watching the descriptor on the io_context.
+  void start();
+  // Stops watching (pending handlers are cancelled). Idempotent.
+  void stop();
+
+  const std::string& url() const { return url_; }
+  uint64_t publish_failures() const { return publish_failures_; }
+  // Incoming messages dropped for a missing or wrong HMAC tag (io thread).
+  uint64_t auth_rejected() const { return auth_rejected_; }
+  const FaultInjector* faults() const { return faults_.get(); }
+
+ private:
+  struct Subscription;
+  void arm();
+  void tick();
+  void drain();
+  bool send(const std::string& channel, const uint8_t* data, size_t size);
+
+  boost::asio::io_context& io_;
+  std::string url_;
+  lcm::LCM lcm_;
+  int queue_capacity_;
+  boost::asio::posix::stream_descriptor fd_;
+  boost::asio::steady_timer safety_timer_;  // drains periodically in case an edge is missed
+  std::vector<std::unique_ptr<Subscription>> subscriptions_;
+  std::exception_ptr pending_;
+  bool running_ = false;
+  std::shared_ptr<const MessageAuth> auth_;
+  std::unique_ptr<FaultInjector> faults_;
+  std::atomic<uint64_t> publish_failures_{0};
+  uint64_t auth_rejected_ = 0;
+};
+
+// Decodes an LCM message and accepts it only if its declared lengths fit the bytes (see
+// wire_guard.h), the fingerprint matches, and the decode consumes exactly `size` bytes
+// ("decoding is validation"). Never throws.
+template <class Msg>
+bool decode_exact(const uint8_t* data, size_t size, Msg& out) {
+  if (size > static_cast<size_t>(INT32_MAX)) return false;
+  static const char* const layout = wire_layout(Msg::getTypeName());
+  if (!wire_fits(layout, data, size)) return false;
+  try {
+    return out.decode(data, 0, static_cast<int>(size)) == static_cast<int>(size);
+  } catch (...) {
+    return false;
+  }
+}
+
+// The LCM encoding of `msg` (fingerprint included), as it goes on the wire.
+template <class Msg>
+std::vector<uint8_t> encode_message(const Msg& msg) {
+  std::vector<uint8_t> bytes(static_cast<size_t>(msg.getEncodedSize()));
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+template <class Msg>
+bool LcmBus::publish_message(const std::string& channel, const Msg& msg) {
+  thread_local std::vector<uint8_t> buffer;
+  const int size = msg.getEncodedSize();
+  if (size < 0) return false;
+  buffer.resize(static_cast<size_t>(size));
+  if (msg.encode(buffer.data(), 0, size) != size) return false;
+  return publish(channel, buffer.data(), buffer.size());
+}
+
+// Channel names under a prefix, e.g. "QD".
+struct Channels {
+  explicit Channels(std::string prefix) : prefix(std::move(prefix)) {}
+  std::string prefix;
+  std::string request() const { return prefix + "/REQUEST"; }
+  std::string heartbeat() const { return prefix + "/HEARTBEAT"; }
+  std::string result() const { return prefix + "/RESULT"; }
+  std::string status() const { return prefix + "/STATUS"; }
+  std::string work(const std::string& worker_id) const { return prefix + "/WORK/" + worker_id; }
+};
+
+// Microseconds since the UNIX epoch (the LCM convention for utime fields).
+int64_t utime_now();
+
+}  // namespace qdfleet

@@ -1,0 +1,7 @@
+add_library(qdfleet_archive STATIC
+  archive.cc
+  cell_locator.cc
+  metrics.cc
+  candidate_batch.cc
+)
+target_link_libraries(qdfleet_archive PUBLIC qdfleet_common)

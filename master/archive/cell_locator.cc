@@ -1,0 +1,506 @@
+#include "master/archive/cell_locator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "common/config_error.h"
+#include "common/rng.h"
+
+namespace qdfleet {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr uint64_t kMaxCells = 2147483647;  // cell indices are int
+
+void check_bounds(const char* what, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
+  if (lower.size() == 0) throw ConfigError(std::string(what) + ": descriptor bounds are empty");
+  if (lower.size() != upper.size()) {
+    throw ConfigError(std::string(what) + ": descriptor lower bound has " +
+                      std::to_string(lower.size()) + " entries but upper bound has " +
+                      std::to_string(upper.size()));
+  }
+  for (Eigen::Index k = 0; k < lower.size(); ++k) {
+    if (!std::isfinite(lower[k]) || !std::isfinite(upper[k]) || !(lower[k] < upper[k])) {
+      throw ConfigError(std::string(what) + ": descriptor bounds of dimension " +
+                        std::to_string(k) + " must be finite with lower < upper, got [" +
+                        std::to_string(lower[k]) + ", " + std::to_string(upper[k]) + "]");
+    }
+  }
+}
+
+// ---- Kernels over contiguous arrays. Loops compute every element independently, so the
+// compiler vectorises them without -ffast-math; reductions go through Eigen, whose packet
+// code reduces in a fixed order (exact for min, one fixed rounding for sums). Results are
+// therefore identical on every run of a build.
+
+constexpr int kMaxDimOnStack = 16;
+
+// A small coordinate buffer: on the stack unless the dimension is unusually large.
+class Coords {
+ public:
+  explicit Coords(int dim) : data_(stack_) {
+    if (dim > kMaxDimOnStack) {
+      heap_.resize(dim);
+      data_ = heap_.data();
+    }
+  }
+  Coords(const Coords&) = delete;
+  Coords& operator=(const Coords&) = delete;
+  double* data() { return data_; }
+  double& operator[](int k) { return data_[k]; }
+
+ private:
+  double stack_[kMaxDimOnStack];
+  std::vector<double> heap_;
+  double* data_;
+};
+
+struct TwoNearest {
+  int index = 0;        // lowest index among the minima
+  double first = kInf;  // smallest squared distance
+  double second = kInf;  // smallest squared distance over the other indices
+};
+
+constexpr int kBlock = 64;
+using Block = Eigen::Array<double, kBlock, 1>;
+
+// d2[j] = |p - x_j|^2 for the `len` points x_j stored as structure of arrays: coordinate k
+// of point j at rows[k * stride + j].
+template <int kDim>
+void block_distances(const double* p, int dim, const double* rows, int stride, int len,
+                     double* __restrict d2) {
+  if (kDim > 0) {
+    // One pass with the coordinates unrolled: each distance stays in a register.
+    for (int j = 0; j < len; ++j) {
+      double sum = 0;
+      for (int k = 0; k < kDim; ++k) {
+        const double t = p[k] - rows[static_cast<size_t>(k) * stride + j];
+        sum += t * t;
+      }
+      d2[j] = sum;
+    }
+  } else {
+    for (int j = 0; j < len; ++j) d2[j] = 0;
+    for (int k = 0; k < dim; ++k) {
+      const double pk = p[k];
+      const double* row = rows + static_cast<size_t>(k) * stride;
+      for (int j = 0; j < len; ++j) {
+        const double t = pk - row[j];
+        d2[j] += t * t;
+      }
+    }
+  }
+}
+
+// Nearest and second-nearest to p of `count` points stored as structure of arrays. The
+// distances are computed a block at a time into a stack buffer; a block is searched further
+// only when it beats the current second best, which is rare.
+template <int kDim>
+TwoNearest two_nearest(const double* p, int dim, const double* rows, int stride, int count) {
+  alignas(16) double d2[kBlock];
+  TwoNearest best;
+  for (int base = 0; base < count; base += kBlock) {
+    const int len = std::min(kBlock, count - base);
+    // A full block has a compile-time trip count, which -O2 vectorises too.
+    if (len == kBlock) {
+      block_distances<kDim>(p, dim, rows + base, stride, kBlock, d2);
+    } else {
+      block_distances<kDim>(p, dim, rows + base, stride, len, d2);
+    }
+    for (int j = len; j < kBlock; ++j) d2[j] = kInf;
+    Eigen::Map<Block> block(d2);
+    const double block_first = block.minCoeff();
+    if (!(block_first < best.second)) continue;
+    int j = 0;
+    while (d2[j] != block_first) ++j;
+    if (block_first < best.first) {
+      d2[j] = kInf;
+      best.second = std::min(best.first, block.minCoeff());
+      best.first = block_first;
+      best.index = base + j;
+    } else {
+      best.second = block_first;  // first <= block_first < second
+    }
+  }
+  return best;
+}
+
+// The kernels specialised for the common descriptor sizes, chosen once per k-means run.
+struct Kernels {
+  void (*distances)(const double*, int, const double*, int, int, double*);
+  TwoNearest (*two_nearest)(const double*, int, const double*, int, int);
+};
+
+template <int kDim>
+Kernels kernels() {
+  return {&block_distances<kDim>, &two_nearest<kDim>};
+}
+
+Kernels kernels_for(int dim) {
+  switch (dim) {
+    case 1: return kernels<1>();
+    case 2: return kernels<2>();
+    case 3: return kernels<3>();
+    case 4: return kernels<4>();
+    default: return kernels<0>();
+  }
+}
+
+// ---- locate() kernel on the d x C column-major centroid matrix, ranking cells by
+// |c|^2 - 2 c.d (the |d|^2 term is common to all cells). Scores are computed a block at a
+// time into a stack buffer; a block is searched for its first minimum only when it beats the
+// best so far, which keeps the lowest index on exact ties.
+
+// score[j] = |c_j|^2 - 2 c_j.d for `len` centres stored column by column (as Eigen does).
+template <int kDim>
+inline void block_scores(const double* centres, const double* norms, int dim,
+                         const double* minus_two_d, int len, double* __restrict score) {
+  const int D = kDim > 0 ? kDim : dim;
+  for (int j = 0; j < len; ++j) {
+    double s = norms[j];
+    for (int k = 0; k < D; ++k) s += centres[j * D + k] * minus_two_d[k];
+    score[j] = s;
+  }
+}
+
+template <int kDim>
+int nearest_by_score(const double* centres, const double* norms, int cells, int dim,
+                     const double* d) {
+  const int D = kDim > 0 ? kDim : dim;
+  Coords minus_two_d(D);
+  for (int k = 0; k < D; ++k) minus_two_d[k] = -2.0 * d[k];
+
+  double score[kBlock];
+  double best = kInf;
+  int best_index = 0;
+  for (int base = 0; base < cells; base += kBlock) {
+    const int len = std::min(kBlock, cells - base);
+    const double* c = centres + static_cast<size_t>(base) * D;
+    const double* n = norms + base;
+    if (len == kBlock) {
+      block_scores<kDim>(c, n, D, minus_two_d.data(), kBlock, score);
+    } else {
+      block_scores<kDim>(c, n, D, minus_two_d.data(), len, score);
+    }
+    for (int j = len; j < kBlock; ++j) score[j] = kInf;
+    const double block_best = Eigen::Map<const Block>(score).minCoeff();
+    if (block_best < best) {
+      best = block_best;
+      int j = 0;
+      while (score[j] != block_best) ++j;
+      best_index = base + j;
+    }
+  }
+  return best_index;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// GridLocator
+
+GridLocator::GridLocator(const std::vector<uint32_t>& shape, const Eigen::VectorXd& lower,
+                         const Eigen::VectorXd& upper)
+    : shape_(shape) {
+  if (shape.empty()) throw ConfigError("grid: shape is empty");
+  if (static_cast<Eigen::Index>(shape.size()) != lower.size()) {
+    throw ConfigError("grid: shape has " + std::to_string(shape.size()) +
+                      " dimensions but the descriptor bounds have " +
+                      std::to_string(lower.size()));
+  }
+  check_bounds("grid", lower, upper);
+  uint64_t total = 1;
+  for (size_t k = 0; k < shape.size(); ++k) {
+    if (shape[k] == 0) throw ConfigError("grid: shape entry " + std::to_string(k) + " is 0");
+    total *= shape[k];  // no overflow: total <= kMaxCells before, shape[k] < 2^32
+    if (total > kMaxCells) {
+      throw ConfigError("grid: more than 2^31 - 1 cells");
+    }
+  }
+  lower_ = lower;
+  width_ = upper - lower;
+
+  const int dim = static_cast<int>(shape.size());
+  const int cells = static_cast<int>(total);
+  centroids_.resize(dim, cells);
+  for (int c = 0; c < cells; ++c) {
+    int64_t rest = c;
+    for (int k = 0; k < dim; ++k) {
+      const int64_t i = rest % shape[k];
+      rest /= shape[k];
+      centroids_(k, c) = lower[k] + width_[k] * (static_cast<double>(i) + 0.5) / shape[k];
+    }
+  }
+}
+
+int GridLocator::locate(const double* d) const {
+  int64_t index = 0;
+  int64_t stride = 1;
+  for (size_t k = 0; k < shape_.size(); ++k) {
+    const int64_t n = shape_[k];
+    const double t = (d[k] - lower_[k]) / width_[k] * static_cast<double>(n);
+    int64_t i;
+    if (!(t > 0)) {
+      i = 0;
+    } else if (t >= static_cast<double>(n)) {
+      i = n - 1;
+    } else {
+      i = static_cast<int64_t>(t);
+      // On a boundary both neighbouring centres are equally near: take the lower one.
+      if (i > 0 && t == static_cast<double>(i)) --i;
+    }
+    index += i * stride;
+    stride *= n;
+  }
+  return static_cast<int>(index);
+}
+
+// ---------------------------------------------------------------------------------------
+// CvtLocator
+
+namespace {
+
+// Lloyd's k-means over a fixed sample, with Hamerly's bounds (Hamerly 2010, "Making
+// k-means even faster") so that most points skip the scan over all centroids once the
+// centroids settle. A point is kept without a scan only when its bounds prove, with a margin
+// far above rounding error, that its centroid is strictly the nearest; every other point is
+// scanned exactly as brute force would. The result is therefore plain Lloyd's.
+class KMeans {
+ public:
+  KMeans(std::vector<double> points, int dim, int n, int cells, double margin)
+      : dim_(dim), n_(n), cells_(cells), margin_(margin), points_(std::move(points)),
+        centres_(static_cast<size_t>(dim) * cells), assignment_(n, -1), upper_(n),
+        lower_(n), half_gap_(cells), moved_(cells, 0.0), kernels_(kernels_for(dim)) {}
+
+  // k-means++: the first centre uniform over the points, each next one with probability
+  // proportional to the squared distance to the nearest centre chosen so far.
+  void seed(Rng& rng) {
+    std::vector<double> nearest(n_, kInf);
+    std::vector<double> d2(n_);
+    Coords p(dim_);
+    int pick = static_cast<int>(rng.index(n_));
+    for (int c = 0; c < cells_; ++c) {
+      if (c > 0) pick = draw_proportional(nearest, rng);
+      get_point(pick, p.data());
+      for (int k = 0; k < dim_; ++k) centres_[static_cast<size_t>(k) * cells_ + c] = p[k];
+      kernels_.distances(p.data(), dim_, points_.data(), n_, n_, d2.data());
+      double* __restrict near = nearest.data();
+      const double* __restrict add = d2.data();
+      for (int i = 0; i < n_; ++i) near[i] = add[i] < near[i] ? add[i] : near[i];
+    }
+  }
+
+  // Runs until no assignment changes or `max_iterations` centroid updates; returns the
+  // number of updates.
+  int run(int max_iterations) {
+    if (max_iterations <= 0) return 0;
+    int changed = assign_all();
+    int iterations = 0;
+    while (changed > 0 && iterations < max_iterations) {
+      move_centres();
+      ++iterations;
+      if (iterations == max_iterations) break;
+      changed = reassign();
+    }
+    return iterations;
+  }
+
+  // dim x cells, column-major.
+  Eigen::MatrixXd centroids() const {
+    Eigen::MatrixXd out(dim_, cells_);
+    for (int k = 0; k < dim_; ++k) {
+      for (int c = 0; c < cells_; ++c) out(k, c) = centres_[static_cast<size_t>(k) * cells_ + c];
+    }
+    return out;
+  }
+
+ private:
+  void get_point(int i, double* p) const {
+    for (int k = 0; k < dim_; ++k) p[k] = points_[static_cast<size_t>(k) * n_ + i];
+  }
+
+  int draw_proportional(const std::vector<double>& weight, Rng& rng) const {
+    const double total = Eigen::Map<const Eigen::ArrayXd>(weight.data(), n_).sum();
+    const double u = rng.uniform();
+    // Only when every point coincides with a centre; cannot happen with continuous samples.
+    if (!(total > 0)) return static_cast<int>(u * n_);
+    const double target = u * total;
+    double running = 0;
+    int last_positive = 0;
+    for (int i = 0; i < n_; ++i) {
+      running += weight[i];
+      if (weight[i] > 0) last_positive = i;
+      if (running > target) return i;
+    }
+    return last_positive;  // rounding left `running` just below `target`
+  }
+
+  // Scans all centres for point p; updates its bounds, returns its nearest centre.
+  int scan(const double* p, int i) {
+    const TwoNearest t = kernels_.two_nearest(p, dim_, centres_.data(), cells_, cells_);
+    upper_[i] = std::sqrt(t.first);
+    lower_[i] = std::sqrt(t.second);
+    return t.index;
+  }
+
+  int assign_all() {
+    Coords p(dim_);
+    for (int i = 0; i < n_; ++i) {
+      get_point(i, p.data());
+      assignment_[i] = scan(p.data(), i);
+    }
+    return n_;
+  }
+
+  // New centroids = means of their points (empty clusters stay put); records how far
+  // each moved.
+  void move_centres() {
+    std::vector<double> sums(static_cast<size_t>(dim_) * cells_, 0.0);
+    std::vector<int> counts(cells_, 0);
+    for (int i = 0; i < n_; ++i) ++counts[assignment_[i]];
+    for (int k = 0; k < dim_; ++k) {
+      const double* row = points_.data() + static_cast<size_t>(k) * n_;
+      double* sum = sums.data() + static_cast<size_t>(k) * cells_;
+      for (int i = 0; i < n_; ++i) sum[assignment_[i]] += row[i];
+    }
+    std::fill(moved_.begin(), moved_.end(), 0.0);
+    for (int k = 0; k < dim_; ++k) {
+      double* centre = centres_.data() + static_cast<size_t>(k) * cells_;
+      const double* sum = sums.data() + static_cast<size_t>(k) * cells_;
+      for (int c = 0; c < cells_; ++c) {
+        if (counts[c] == 0) continue;
+        const double updated = sum[c] / counts[c];
+        const double step = updated - centre[c];
+        moved_[c] += step * step;
+        centre[c] = updated;
+      }
+    }
+    for (int c = 0; c < cells_; ++c) moved_[c] = std::sqrt(moved_[c]);
+  }
+
+  // half_gap_[c] = half the distance from centre c to its nearest other centre.
+  void compute_half_gaps() {
+    Coords centre(dim_);
+    for (int c = 0; c < cells_; ++c) {
+      for (int k = 0; k < dim_; ++k) centre[k] = centres_[static_cast<size_t>(k) * cells_ + c];
+      // The nearest is c itself (or a duplicate of it); the second is the gap.
+      const TwoNearest t =
+          kernels_.two_nearest(centre.data(), dim_, centres_.data(), cells_, cells_);
+      half_gap_[c] = 0.5 * std::sqrt(t.second);
+    }
+  }
+
+  // One Hamerly pass after move_centres(); returns how many points changed centre.
+  int reassign() {
+    compute_half_gaps();
+    int farthest = 0;
+    for (int c = 1; c < cells_; ++c) {
+      if (moved_[c] > moved_[farthest]) farthest = c;
+    }
+    double second_farthest = 0;
+    for (int c = 0; c < cells_; ++c) {
+      if (c != farthest) second_farthest = std::max(second_farthest, moved_[c]);
+    }
+    const double max_move = moved_[farthest];
+
+    Coords p(dim_);
+    int changed = 0;
+    for (int i = 0; i < n_; ++i) {
+      const int a = assignment_[i];
+      upper_[i] += moved_[a];
+      lower_[i] -= a == farthest ? second_farthest : max_move;
+      const double bound = std::max(lower_[i], half_gap_[a]);
+      if (upper_[i] + margin_ < bound) continue;
+      get_point(i, p.data());
+      double own = 0;
+      for (int k = 0; k < dim_; ++k) {
+        const double t = p[k] - centres_[static_cast<size_t>(k) * cells_ + a];
+        own += t * t;
+      }
+      upper_[i] = std::sqrt(own);
+      if (upper_[i] + margin_ < bound) continue;
+      const int nearest = scan(p.data(), i);
+      if (nearest != a) {
+        assignment_[i] = nearest;
+        ++changed;
+      }
+    }
+    return changed;
+  }
+
+  const int dim_, n_, cells_;
+  const double margin_;
+  std::vector<double> points_;   // dim x n, row k contiguous
+  std::vector<double> centres_;  // dim x cells, row k contiguous
+  std::vector<int> assignment_;
+  std::vector<double> upper_;    // >= distance to the assigned centre
+  std::vector<double> lower_;    // <= distance to every other centre
+  std::vector<double> half_gap_;
+  std::vector<double> moved_;
+  const Kernels kernels_;
+};
+
+}  // namespace
+
+CvtLocator::CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
+                       const Eigen::VectorXd& upper, uint64_t key) {
+  if (cells < 1) throw ConfigError("cvt: cells must be >= 1, got " + std::to_string(cells));
+  if (samples < cells) {
+    throw ConfigError("cvt: samples (" + std::to_string(samples) +
+                      ") must be at least the number of cells (" + std::to_string(cells) + ")");
+  }
+  if (max_iterations < 0) {
+    throw ConfigError("cvt: max_iterations must be >= 0, got " + std::to_string(max_iterations));
+  }
+  check_bounds("cvt", lower, upper);
+
+  const int dim = static_cast<int>(lower.size());
+  Rng rng(derive_key(key, 1));
+  std::vector<double> points(static_cast<size_t>(dim) * samples);
+  for (int i = 0; i < samples; ++i) {
+    for (int k = 0; k < dim; ++k) {
+      points[static_cast<size_t>(k) * samples + i] =
+          lower[k] + (upper[k] - lower[k]) * rng.uniform();
+    }
+  }
+  // Rounding in Hamerly's bounds is ~1e-15 of the box size; the margin dwarfs it.
+  const double margin = 1e-9 * (upper - lower).norm();
+  KMeans kmeans(std::move(points), dim, samples, cells, margin);
+  kmeans.seed(rng);
+  iterations_ = kmeans.run(max_iterations);
+  centroids_ = kmeans.centroids();
+  prepare();
+}
+
+CvtLocator::CvtLocator(Eigen::MatrixXd centroids) {
+  if (centroids.rows() == 0 || centroids.cols() == 0) {
+    throw ConfigError("cvt: stored centroids are empty");
+  }
+  if (static_cast<uint64_t>(centroids.cols()) > kMaxCells) {
+    throw ConfigError("cvt: more than 2^31 - 1 stored centroids");
+  }
+  if (!centroids.allFinite()) throw ConfigError("cvt: stored centroids are not all finite");
+  centroids_ = std::move(centroids);
+  prepare();
+}
+
+void CvtLocator::prepare() { squared_norms_ = centroids_.colwise().squaredNorm().transpose(); }
+
+int CvtLocator::locate(const double* d) const {
+  const double* c = centroids_.data();
+  const double* n = squared_norms_.data();
+  const int count = cells();
+  switch (descriptor_dim()) {
+    case 1: return nearest_by_score<1>(c, n, count, 1, d);
+    case 2: return nearest_by_score<2>(c, n, count, 2, d);
+    case 3: return nearest_by_score<3>(c, n, count, 3, d);
+    case 4: return nearest_by_score<4>(c, n, count, 4, d);
+    default: return nearest_by_score<0>(c, n, count, descriptor_dim(), d);
+  }
+}
+
+}  // namespace qdfleet

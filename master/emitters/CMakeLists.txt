@@ -1,0 +1,14 @@
+pkg_check_modules(NANOFLANN REQUIRED IMPORTED_TARGET nanoflann)
+add_library(qdfleet_emitters STATIC
+  emitter.cc
+  isoline.cc
+  map_elites.cc
+  me_sampling.cc
+  es_optimizer.cc
+  novelty_archive.cc
+  es_member.cc
+  es_family.cc
+  me_es.cc
+  memes.cc
+)
+target_link_libraries(qdfleet_emitters PUBLIC qdfleet_archive qdfleet_tasks PRIVATE PkgConfig::NANOFLANN)

@@ -1,0 +1,54 @@
+// ES, NS-ES, NSR-ES and NSRA-ES (Salimans et al. 2017; Conti et al. 2018) with a passive
+// archive. A meta-population of M ES members (M = 1 for plain ES); each generation:
+//   ask:  the means that moved since they were last evaluated, then the N samples of one
+//         member drawn with probability proportional to the novelty of its last evaluated
+//         mean (uniform until every member has one);
+//   tell: the evaluated means are offered to the archive and join the novelty archive, then
+//         the drawn member takes an ES step on fitness (ES), novelty (NS-ES), or
+//         w * rank(fitness) + (1 - w) * rank(novelty) (NSR-ES, NSRA-ES).
+// NSRA-ES raises w by weight_step when the best evaluated mean beats the best so far and
+// lowers it after stagnation_generations generations without that.
+#pragma once
+
+#include <vector>
+
+#include "common/tasks/task_spec.h"
+#include "master/emitters/emitter.h"
+#include "master/emitters/es_member.h"
+#include "proto/emitters/es_family.pb.h"
+
+namespace qdfleet {
+
+class EsFamilyEmitter final : public Emitter {
+ public:
+  EsFamilyEmitter(const config::EsFamily& config, const TaskSpec& spec, uint64_t seed);
+  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
+  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
+                   const Evaluations& evaluations, Archive& archive) override;
+  std::string save_state() const override;
+  void load_state(const std::string& state) override;
+
+  const std::vector<EsMember>& members() const { return members_; }
+  double fitness_weight() const { return weight_; }
+  int stagnation() const { return stagnation_; }
+  // The member ask() chose for its last generation.
+  int chosen() const { return chosen_; }
+
+ private:
+  int choose(uint64_t generation, const Archive& archive);
+
+  config::EsFamily config_;
+  TaskSpec spec_;
+  uint64_t seed_;
+  std::vector<EsMember> members_;
+  NoveltyScorer novelty_;
+  double weight_;
+  int stagnation_ = 0;
+  bool has_best_ = false;
+  double best_fitness_ = 0;
+  // Layout of the last ask(): the members whose means lead the batch, and the stepping one.
+  std::vector<int> mean_members_;
+  int chosen_ = 0;
+};
+
+}  // namespace qdfleet

@@ -1,0 +1,57 @@
+#include "master/emitters/map_elites.h"
+
+#include <chrono>
+
+#include "common/rng.h"
+#include "master/emitters/isoline.h"
+
+namespace qdfleet {
+
+MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec,
+                                   uint64_t seed)
+    : batch_size_(static_cast<int>(config.batch_size())),
+      initial_population_(config.initial_population() > 0
+                              ? static_cast<int>(config.initial_population())
+                              : static_cast<int>(config.batch_size())),
+      iso_sigma_(static_cast<float>(config.isoline().iso_sigma())),
+      line_sigma_(static_cast<float>(config.isoline().line_sigma())),
+      lower_(spec.genotype_lower),
+      upper_(spec.genotype_upper),
+      seed_(seed) {}
+
+CandidateBatch MapElitesEmitter::ask(uint64_t generation, const Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CandidateBatch batch = CandidateBatch::from_genotypes(children(generation, archive));
+  times_.ask_s += seconds_since(t0);
+  return batch;
+}
+
+Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& archive) {
+  Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
+  const int g = archive.genotype_dim();
+  if (archive.filled() == 0) {
+    const int n = generation == 0 ? initial_population_ : batch_size_;
+    Eigen::MatrixXf x(g, n);
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < g; ++k)
+        x(k, j) = lower_[k] + (upper_[k] - lower_[k]) * static_cast<float>(rng.uniform());
+    return x;
+  }
+  const std::vector<int> cells = archive.sample_cells(2 * batch_size_, rng);
+  Eigen::MatrixXf p1(g, batch_size_), p2(g, batch_size_);
+  for (int j = 0; j < batch_size_; ++j) {
+    p1.col(j) = archive.genotypes().col(cells[j]);
+    p2.col(j) = archive.genotypes().col(cells[batch_size_ + j]);
+  }
+  return isoline_variation(p1, p2, iso_sigma_, line_sigma_, lower_, upper_, rng);
+}
+
+InsertStats MapElitesEmitter::tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                                   const Evaluations& evaluations, Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const InsertStats stats = archive.add(offers(candidates, evaluations));
+  times_.tell_s += seconds_since(t0);
+  return stats;
+}
+
+}  // namespace qdfleet

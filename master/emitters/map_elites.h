@@ -1,0 +1,31 @@
+// MAP-Elites (Mouret & Clune 2015) with Iso+LineDD variation: generation 0 (or any
+// generation that finds the archive empty) samples uniform random genotypes; afterwards
+// each child comes from two parents drawn uniformly from the filled cells.
+#pragma once
+
+#include "common/tasks/task_spec.h"
+#include "master/emitters/emitter.h"
+#include "proto/emitters/map_elites.pb.h"
+
+namespace qdfleet {
+
+class MapElitesEmitter final : public Emitter {
+ public:
+  MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec, uint64_t seed);
+  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
+  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
+                   const Evaluations& evaluations, Archive& archive) override;
+  bool accepts_partial_batches() const override { return true; }
+
+  // The genotypes ask() proposes, for emitters built on MAP-Elites (ME-Sampling).
+  Eigen::MatrixXf children(uint64_t generation, const Archive& archive);
+
+ private:
+  int batch_size_;
+  int initial_population_;
+  float iso_sigma_, line_sigma_;
+  Eigen::VectorXf lower_, upper_;
+  uint64_t seed_;
+};
+
+}  // namespace qdfleet

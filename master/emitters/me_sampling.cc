@@ -1,0 +1,60 @@
+#include "master/emitters/me_sampling.h"
+
+#include <chrono>
+#include <cmath>
+
+namespace qdfleet {
+
+MeSamplingEmitter::MeSamplingEmitter(const config::MeSampling& config, const TaskSpec& spec,
+                                     uint64_t seed)
+    : map_elites_(config.map_elites(), spec, seed), samples_(static_cast<int>(config.samples())) {}
+
+CandidateBatch MeSamplingEmitter::ask(uint64_t generation, const Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::MatrixXf children = map_elites_.children(generation, archive);
+  CandidateBatch batch(static_cast<int>(children.rows()));
+  for (int c = 0; c < children.cols(); ++c) {
+    const int base = batch.add_base(children.col(c));
+    for (int s = 0; s < samples_; ++s) batch.add_candidate(base);
+  }
+  times_.ask_s += seconds_since(t0);
+  return batch;
+}
+
+EvaluatedBatch MeSamplingEmitter::average(const CandidateBatch& candidates,
+                                          const Evaluations& evaluations, int samples) {
+  const int n = evaluations.size();
+  const int children = (n + samples - 1) / samples;  // the last may be cut by the budget
+  EvaluatedBatch b;
+  b.genotypes.resize(candidates.genotype_dim(), children);
+  b.fitness = Eigen::VectorXd::Zero(children);
+  b.descriptors = Eigen::MatrixXd::Zero(evaluations.descriptors.rows(), children);
+  b.valid.assign(children, 0);
+  for (int c = 0; c < children; ++c) {
+    b.genotypes.col(c) = candidates.genotype(c * samples);
+    int count = 0;
+    for (int i = c * samples; i < std::min(n, (c + 1) * samples); ++i) {
+      if (!evaluations.valid[i] || !std::isfinite(evaluations.fitness[i]) ||
+          !evaluations.descriptors.col(i).allFinite())
+        continue;
+      b.fitness[c] += evaluations.fitness[i];
+      b.descriptors.col(c) += evaluations.descriptors.col(i);
+      ++count;
+    }
+    if (count == 0) continue;
+    b.fitness[c] /= count;
+    b.descriptors.col(c) /= count;
+    b.valid[c] = 1;
+  }
+  return b;
+}
+
+InsertStats MeSamplingEmitter::tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                                    const Evaluations& evaluations, Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const InsertStats stats = archive.add(average(candidates, evaluations, samples_));
+  times_.tell_s += seconds_since(t0);
+  return stats;
+}
+
+}  // namespace qdfleet

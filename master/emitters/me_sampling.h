@@ -1,0 +1,31 @@
+// ME-Sampling: MAP-Elites for noisy tasks, where each child is evaluated `samples` times
+// (with different episode seeds) and the mean fitness and descriptor of its valid
+// evaluations enter the archive (a child with none is invalid). The repeats of a child share
+// its genotype as one base on the wire.
+//
+// Generation t's batch: child c's evaluations at [c S, (c + 1) S).
+#pragma once
+
+#include "master/emitters/emitter.h"
+#include "master/emitters/map_elites.h"
+#include "proto/emitters/me_sampling.pb.h"
+
+namespace qdfleet {
+
+class MeSamplingEmitter final : public Emitter {
+ public:
+  MeSamplingEmitter(const config::MeSampling& config, const TaskSpec& spec, uint64_t seed);
+  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
+  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
+                   const Evaluations& evaluations, Archive& archive) override;
+
+  // Mean of each child's valid evaluations (exposed for tests).
+  static EvaluatedBatch average(const CandidateBatch& candidates, const Evaluations& evaluations,
+                                int samples);
+
+ private:
+  MapElitesEmitter map_elites_;
+  int samples_;
+};
+
+}  // namespace qdfleet

@@ -1,0 +1,180 @@
+#include "master/run/experiment.h"
+
+#include <chrono>
+#include <cmath>
+#include <google/protobuf/util/message_differencer.h>
+
+#include "common/config_error.h"
+#include "common/rng.h"
+#include "master/emitters/es_family.h"
+#include "master/emitters/map_elites.h"
+#include "master/emitters/me_es.h"
+#include "master/emitters/me_sampling.h"
+#include "master/emitters/memes.h"
+#include "master/run/checkpoint.h"
+#include "master/run/experiment_config.h"
+
+namespace qdfleet {
+
+namespace {
+
+std::unique_ptr<Emitter> make_emitter(const config::ExperimentConfig& config, const TaskSpec& spec) {
+  switch (config.emitter().kind_case()) {
+    case config::EmitterConfig::kMapElites:
+      return std::make_unique<MapElitesEmitter>(config.emitter().map_elites(), spec, config.seed());
+    case config::EmitterConfig::kEs:
+      return std::make_unique<EsFamilyEmitter>(config.emitter().es(), spec, config.seed());
+    case config::EmitterConfig::kMeEs:
+      return std::make_unique<MeEsEmitter>(config.emitter().me_es(), spec, config.seed());
+    case config::EmitterConfig::kMemes:
+      return std::make_unique<MemesEmitter>(config.emitter().memes(), spec, config.seed());
+    case config::EmitterConfig::kMeSampling:
+      return std::make_unique<MeSamplingEmitter>(config.emitter().me_sampling(), spec, config.seed());
+    case config::EmitterConfig::KIND_NOT_SET:
+      break;
+  }
+  throw ConfigError("config: no emitter configured");
+}
+
+}  // namespace
+
+std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
+                                                const TaskSpec& spec) {
+  const config::ArchiveConfig& a = config.archive();
+  if (a.has_grid()) {
+    const std::vector<uint32_t> shape(a.grid().shape().begin(), a.grid().shape().end());
+    if (static_cast<int>(shape.size()) != spec.descriptor_dim)
+      throw ConfigError("config: archive.grid.shape has " + std::to_string(shape.size()) +
+                        " entries but task '" + spec.name + "' has " +
+                        std::to_string(spec.descriptor_dim) + " descriptor dimensions");
+    return std::make_shared<GridLocator>(shape, spec.descriptor_lower, spec.descriptor_upper);
+  }
+  if (a.has_cvt()) {
+    const uint64_t key = derive_key(config.seed(), static_cast<uint64_t>(Stream::kCvt));
+    return std::make_shared<CvtLocator>(static_cast<int>(a.cvt().cells()),
+                                        static_cast<int>(a.cvt().samples()),
+                                        static_cast<int>(a.cvt().max_iterations()),
+                                        spec.descriptor_lower, spec.descriptor_upper, key);
+  }
+  throw ConfigError("config: archive needs 'grid' or 'cvt'");
+}
+
+Experiment Experiment::create(const config::ExperimentConfig& config) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate_config(config);
+  Experiment e;
+  e.config = config;
+  e.spec = make_task_spec(config.task());
+  e.archive = std::make_unique<Archive>(make_locator(config, e.spec), e.spec.genotype_dim);
+  e.emitter = make_emitter(config, e.spec);
+  e.setup_seconds = seconds_since(t0);
+  return e;
+}
+
+Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
+                              const config::ExperimentConfig& overlay) {
+  const auto t0 = std::chrono::steady_clock::now();
+  config::ExperimentConfig merged = cp.config();
+  overlay_config(overlay, merged);
+  // Only what does not change the search may differ from the checkpointed run.
+  auto differs = [&](const google::protobuf::Message& x, const google::protobuf::Message& y) {
+    return !google::protobuf::util::MessageDifferencer::Equals(x, y);
+  };
+  if (merged.seed() != cp.config().seed() || differs(merged.task(), cp.config().task()) ||
+      differs(merged.archive(), cp.config().archive()) ||
+      differs(merged.emitter(), cp.config().emitter()) ||
+      merged.channel_prefix() != cp.config().channel_prefix())
+    throw ConfigError(
+        "--resume: seed, task, archive, emitter and channel_prefix cannot change on resume "
+        "(only budget, scheduler and output)");
+  validate_config(merged);
+
+  Experiment e;
+  e.config = merged;
+  e.spec = make_task_spec(merged.task());
+  const checkpoint::Archive& ca = cp.archive();
+  const int d = e.spec.descriptor_dim, g = e.spec.genotype_dim;
+  if (static_cast<int>(ca.descriptor_dim()) != d || static_cast<int>(ca.genotype_dim()) != g)
+    throw ConfigError("checkpoint: archive dimensions do not match the task");
+  if (ca.centroids_size() != static_cast<int>(ca.cells()) * d || ca.cells() == 0)
+    throw ConfigError("checkpoint: centroid array has the wrong size");
+  std::shared_ptr<const CellLocator> locator;
+  if (merged.archive().has_grid()) {
+    locator = make_locator(merged, e.spec);
+  } else {
+    // Stored centroids: no k-means on resume, and bit-identical cells whatever the build.
+    Eigen::MatrixXd c = Eigen::Map<const Eigen::MatrixXd>(ca.centroids().data(), d, ca.cells());
+    locator = std::make_shared<CvtLocator>(std::move(c));
+  }
+  if (locator->cells() != static_cast<int>(ca.cells()))
+    throw ConfigError("checkpoint: cell count does not match the archive config");
+  e.archive = std::make_unique<Archive>(locator, g);
+  const int filled = ca.filled_cells_size();
+  if (ca.fitness_size() != filled || ca.descriptors_size() != filled * d ||
+      ca.genotypes_size() != filled * g)
+    throw ConfigError("checkpoint: elite arrays have inconsistent sizes");
+  for (int i = 0; i < filled; ++i) {
+    const uint32_t cell = ca.filled_cells(i);
+    if (cell >= ca.cells()) throw ConfigError("checkpoint: cell index out of range");
+    const double f = ca.fitness(i);
+    if (!std::isfinite(f)) throw ConfigError("checkpoint: non-finite elite fitness");
+    e.archive->restore_cell(static_cast<int>(cell), f, ca.descriptors().data() + i * d,
+                            ca.genotypes().data() + static_cast<size_t>(i) * g);
+  }
+  e.emitter = make_emitter(merged, e.spec);
+  e.emitter->load_state(cp.emitter_state());
+  e.run_id = cp.run_id();
+  e.quarantined = cp.quarantined();
+  e.epoch = cp.epoch() + 1;
+  e.generation = cp.generation();
+  e.evaluations = cp.evaluations();
+  e.loop_seconds = cp.loop_seconds();
+  e.setup_seconds = seconds_since(t0);
+  return e;
+}
+
+uint64_t Experiment::remaining_evaluations() const {
+  const uint64_t max_e = config.budget().max_evaluations();
+  const uint64_t max_g = config.budget().max_generations();
+  if (max_g > 0 && generation >= max_g) return 0;
+  if (max_e == 0) return UINT64_MAX;
+  return evaluations >= max_e ? 0 : max_e - evaluations;
+}
+
+bool Experiment::finished() const { return remaining_evaluations() == 0; }
+
+checkpoint::Checkpoint Experiment::to_checkpoint() const {
+  checkpoint::Checkpoint cp;
+  cp.set_format_version(kCheckpointFormat);
+  *cp.mutable_config() = config;
+  cp.set_run_id(run_id);
+  cp.set_quarantined(quarantined);
+  cp.set_epoch(epoch);
+  cp.set_generation(generation);
+  cp.set_evaluations(evaluations);
+  cp.set_loop_seconds(loop_seconds);
+  cp.set_emitter_state(emitter->save_state());
+  checkpoint::Archive* a = cp.mutable_archive();
+  const int d = archive->descriptor_dim(), g = archive->genotype_dim();
+  a->set_cells(static_cast<uint32_t>(archive->cells()));
+  a->set_descriptor_dim(static_cast<uint32_t>(d));
+  a->set_genotype_dim(static_cast<uint32_t>(g));
+  const Eigen::MatrixXd& c = archive->locator().centroids();
+  a->mutable_centroids()->Add(c.data(), c.data() + c.size());
+  const std::vector<int>& cells = archive->selection_order();
+  a->mutable_filled_cells()->Reserve(static_cast<int>(cells.size()));
+  a->mutable_fitness()->Reserve(static_cast<int>(cells.size()));
+  a->mutable_descriptors()->Reserve(static_cast<int>(cells.size()) * d);
+  a->mutable_genotypes()->Reserve(static_cast<int>(cells.size()) * g);
+  for (int cell : cells) {
+    a->add_filled_cells(static_cast<uint32_t>(cell));
+    a->add_fitness(archive->fitness()[cell]);
+    const double* dp = archive->descriptors().col(cell).data();
+    a->mutable_descriptors()->Add(dp, dp + d);
+    const float* gp = archive->genotypes().col(cell).data();
+    a->mutable_genotypes()->Add(gp, gp + g);
+  }
+  return cp;
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,47 @@
+// Everything the master optimises: config, task spec, archive, emitter and counters.
+// Built fresh from a config, or restored from a checkpoint.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "common/tasks/task_spec.h"
+#include "master/archive/archive.h"
+#include "master/emitters/emitter.h"
+#include "proto/checkpoint.pb.h"
+#include "proto/config.pb.h"
+
+namespace qdfleet {
+
+struct Experiment {
+  config::ExperimentConfig config;
+  TaskSpec spec;
+  std::unique_ptr<Archive> archive;
+  std::unique_ptr<Emitter> emitter;
+  int64_t run_id = 0;          // drawn when the run first starts, kept across resumes
+  uint32_t epoch = 0;          // 0 for a fresh run, +1 per resume
+  uint64_t quarantined = 0;    // candidates whose unit ran out of attempts
+  uint64_t generation = 0;     // generations completed
+  uint64_t evaluations = 0;    // evaluations completed
+  double loop_seconds = 0;     // optimisation-loop time of all epochs so far
+  double setup_seconds = 0;    // this process's start-up (CVT centroids, checkpoint load)
+
+  // Validates `config` and builds everything (computes CVT centroids). Throws ConfigError.
+  static Experiment create(const config::ExperimentConfig& config);
+  // Restores a checkpoint; `overlay` (may be empty) may change the budget, scheduler and
+  // output sections only. Throws ConfigError on an unreadable or inconsistent checkpoint.
+  static Experiment resume(const checkpoint::Checkpoint& checkpoint,
+                           const config::ExperimentConfig& overlay);
+
+  // Evaluations the next generation may still spend (0 when the budget is exhausted).
+  uint64_t remaining_evaluations() const;
+  bool finished() const;
+  checkpoint::Checkpoint to_checkpoint() const;
+};
+
+// Archive shape implied by the config and task (grid shape vs descriptor dimension, ...).
+// Throws ConfigError.
+std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
+                                                const TaskSpec& spec);
+
+}  // namespace qdfleet

@@ -1,0 +1,32 @@
+// Loading and validating experiment configs (protobuf text format).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "proto/config.pb.h"
+
+namespace qdfleet {
+
+// Parses a text-format ExperimentConfig from `path`. Throws ConfigError with
+// "path:line:column: message" on a syntax error or unknown field, or when the file
+// cannot be read.
+config::ExperimentConfig load_config(const std::string& path);
+
+// Parses `text` (a config or a fragment of one); `origin` names it in error messages.
+config::ExperimentConfig parse_config_text(const std::string& text, const std::string& origin);
+
+// Overlays every field set in `fragment` onto `target`: scalars are replaced, messages
+// are merged recursively, repeated fields are replaced whole (so
+// --set 'archive { grid { shape: [50, 50] } }' gives a 50x50 grid, not four entries), and
+// setting one member of a oneof clears the others.
+void overlay_config(const config::ExperimentConfig& fragment, config::ExperimentConfig& target);
+
+// Checks everything that does not need the task spec: emitter present, budget set, sane
+// scheduler values, and so on. Throws ConfigError naming the field.
+void validate_config(const config::ExperimentConfig& config);
+
+// The config with every default made explicit, as text (for logs and --print-config).
+std::string config_to_text(const config::ExperimentConfig& config);
+
+}  // namespace qdfleet

@@ -1,0 +1,249 @@
+#include "master/run/launch.h"
+
+#include <sys/stat.h>
+
+#include <boost/asio/signal_set.hpp>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+
+#include "common/config_error.h"
+#include "master/plot/archive_plot.h"
+#include "master/plot/curves_plot.h"
+#include "master/run/checkpoint.h"
+#include "master/run/experiment_config.h"
+
+namespace qdfleet {
+
+std::vector<CliOption> experiment_cli_options() {
+  return {
+      {"config", "FILE", "experiment config in protobuf text format (or give it as CONFIG)"},
+      {"set", "TEXT", "merge a text-format fragment into the config, e.g. "
+                      "'budget { max_evaluations: 100000 }'", true},
+      {"resume", "CHECKPOINT", "continue the run saved in CHECKPOINT (epoch + 1)"},
+      {"out", "DIR", "output directory for metrics.csv and checkpoint.pb (default out/<name>)"},
+      {"print-config", "", "print the effective config with all defaults and exit"},
+      {"quiet", "", "no progress line on stderr"},
+      {"no-plot", "", "do not draw archive.png at the end"},
+      {"key-file", "FILE", "HMAC-SHA256 key shared with the workers: sign every message and "
+                           "drop every message without a valid tag"},
+      {"reevaluate", "R", "corrected metrics: evaluate every elite of --resume CHECKPOINT R "
+                          "times and write the archive of medians to --out DIR (default "
+                          "<checkpoint's directory>/corrected)"},
+  };
+}
+
+namespace {
+
+config::ExperimentConfig cli_overlay(const CommandLine& cli) {
+  config::ExperimentConfig overlay;
+  int index = 0;
+  for (const std::string& fragment : cli.all("set"))
+    overlay_config(parse_config_text(fragment, "--set #" + std::to_string(++index)), overlay);
+  return overlay;
+}
+
+// mkdir -p.
+void make_dirs(const std::string& dir) {
+  std::string partial;
+  for (size_t i = 0; i <= dir.size(); ++i) {
+    if (i == dir.size() || dir[i] == '/') {
+      if (!partial.empty() && ::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST)
+        throw ConfigError("--out: cannot create " + partial + ": " + std::strerror(errno));
+    }
+    if (i < dir.size()) partial += dir[i];
+  }
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    throw ConfigError("--out: " + dir + " is not a directory");
+}
+
+std::string parent_dir(const std::string& path) {
+  const std::string::size_type slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev &&
+         sa.st_ino == sb.st_ino;
+}
+
+// The corrected results' directory: --out DIR or <checkpoint's directory>/corrected, created;
+// never the directory of the checkpoint (or of another link to it), whose checkpoint.pb and
+// metrics.csv belong to the original run.
+std::string prepare_corrected_dir(const CommandLine& cli, const Reevaluation& r) {
+  const std::string source_dir = parent_dir(r.checkpoint_path);
+  const std::string dir = cli.get("out", source_dir == "/" ? "/corrected" : source_dir + "/corrected");
+  if (same_file(dir, source_dir) || same_file(dir + "/checkpoint.pb", r.checkpoint_path))
+    throw ConfigError("--out: " + dir + " holds the checkpoint being re-evaluated; the corrected "
+                      "archive must not overwrite the original run's files (give another --out)");
+  make_dirs(dir);
+  return dir;
+}
+
+// Writes the corrected results of a completed re-evaluation, then prints its JSON line.
+void finish_reevaluation(const Reevaluation& r, const ReevaluationReport& report,
+                         const std::string& json, const CommandLine& cli, const std::string& dir) {
+  write_checkpoint(corrected_checkpoint(r), dir + "/checkpoint.pb");
+  write_corrected_elites_csv(r, dir + "/elites.csv");
+  {
+    std::ofstream out(dir + "/corrected.json", std::ios::trunc);
+    out << json << "\n";
+    if (!out.flush()) throw std::runtime_error("cannot write " + dir + "/corrected.json");
+  }
+  const bool plot = !cli.has("no-plot");
+  if (plot) {
+    try {
+      plot_archive(*r.experiment.archive, r.experiment.spec,
+                   r.original.config.name() + " corrected (median of " +
+                       std::to_string(report.repeats) + ")",
+                   dir + "/archive.png");
+    } catch (const std::exception& e) {
+      std::cerr << "warning: " << e.what() << "\n";
+    }
+  }
+  if (!cli.has("quiet")) {
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "corrected: coverage %.2f%% -> %.2f%% | qd %.6g -> %.6g | max %.6g -> %.6g | "
+                  "archive loss %.2f%%\n",
+                  report.original.coverage, report.corrected.coverage, report.original.qd_score,
+                  report.corrected.qd_score, report.original.max_fitness,
+                  report.corrected.max_fitness, report.archive_loss_percent);
+    std::cerr << buf << "corrected archive: " << dir << "/checkpoint.pb, per elite: " << dir
+              << "/elites.csv" << (plot ? ", plot: " + dir + "/archive.png" : "") << "\n";
+  }
+}
+
+}  // namespace
+
+std::string Launch::description() const {
+  if (!reevaluation) return experiment.config.name();
+  const ReevaluationEmitter& e = *reevaluation->emitter;
+  return "re-evaluating the " + std::to_string(e.elites()) + " elites of " +
+         reevaluation->checkpoint_path + " " + std::to_string(e.repeats()) + " times (" +
+         std::to_string(static_cast<uint64_t>(e.elites()) * static_cast<uint64_t>(e.repeats())) +
+         " evaluations)";
+}
+
+Launch load_launch(const CommandLine& cli) {
+  Launch launch;
+  if (!cli.has("reevaluate")) {
+    launch.experiment = load_experiment(cli);
+    return launch;
+  }
+  const int repeats = static_cast<int>(cli.get_int("reevaluate", 0, 1, kMaxReevaluations));
+  if (!cli.has("resume"))
+    throw ConfigError("--reevaluate R needs --resume CHECKPOINT (the archive whose elites are "
+                      "re-evaluated)");
+  if (!cli.positionals().empty() || cli.has("config"))
+    throw ConfigError("--reevaluate takes its config from the checkpoint; drop CONFIG/--config");
+  const config::ExperimentConfig overlay = cli_overlay(cli);
+  if (overlay.has_budget())
+    throw ConfigError("--reevaluate: the budget is elites x R evaluations; drop --set 'budget ...'");
+  const std::string path = cli.get("resume");
+  checkpoint::Checkpoint source = read_checkpoint(path);
+  Experiment original = Experiment::resume(source, overlay);
+  launch.reevaluation = std::make_unique<Reevaluation>(
+      make_reevaluation(path, std::move(source), std::move(original), repeats));
+  return launch;
+}
+
+Experiment load_experiment(const CommandLine& cli) {
+  const auto& pos = cli.positionals();
+  if (pos.size() > 1) throw ConfigError("expected at most one CONFIG argument");
+  if (!pos.empty() && cli.has("config")) throw ConfigError("give CONFIG or --config, not both");
+  const std::string path = pos.empty() ? cli.get("config") : pos.front();
+
+  const config::ExperimentConfig overlay = cli_overlay(cli);
+
+  if (cli.has("resume")) {
+    if (!path.empty()) throw ConfigError("--resume takes its config from the checkpoint; drop CONFIG");
+    return Experiment::resume(read_checkpoint(cli.get("resume")), overlay);
+  }
+  if (path.empty()) throw ConfigError("no config given (CONFIG, --config FILE or --resume FILE)");
+  config::ExperimentConfig cfg = load_config(path);
+  overlay_config(overlay, cfg);
+  return Experiment::create(cfg);
+}
+
+std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment) {
+  const std::string dir = cli.get("out", "out/" + experiment.config.name());
+  make_dirs(dir);
+  return dir;
+}
+
+bool print_config_requested(const CommandLine& cli, const Experiment& experiment) {
+  if (!cli.has("print-config")) return false;
+  std::cout << config_to_text(experiment.config);
+  return true;
+}
+
+MasterOptions master_options(const CommandLine& cli, Launch& launch,
+                             std::chrono::steady_clock::time_point process_start) {
+  MasterOptions mo;
+  if (launch.reevaluation) {
+    // The results are written once the re-evaluation is complete; the master itself writes
+    // nothing (its checkpoint would be of the re-evaluation, not of an archive).
+    launch.out_dir = prepare_corrected_dir(cli, *launch.reevaluation);
+  } else {
+    launch.out_dir = prepare_out_dir(cli, launch.experiment);
+    mo.out_dir = launch.out_dir;
+  }
+  mo.quiet = cli.has("quiet");
+  mo.process_start = process_start;
+  return mo;
+}
+
+void apply_key_file(const CommandLine& cli, LcmBus& bus) {
+  if (cli.has("key-file"))
+    bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
+}
+
+int run_master(boost::asio::io_context& io, Master& master, Launch& launch, const CommandLine& cli) {
+  int exit_code = 1;
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int sig) {
+    if (!ec) master.interrupt(sig);
+  });
+  master.on_finished = [&](int code) {
+    exit_code = code;
+    signals.cancel();
+    io.stop();
+  };
+  master.start();
+  io.run();
+  const std::string& out_dir = launch.out_dir;
+  if (launch.reevaluation) {
+    const RunSummary summary = master.summary();
+    const ReevaluationReport report = reevaluation_report(*launch.reevaluation);
+    const std::string json = reevaluation_json(report, summary);
+    if (summary.completed) finish_reevaluation(*launch.reevaluation, report, json, cli, out_dir);
+    else std::cerr << "re-evaluation stopped before the end: nothing written to " << out_dir << "\n";
+    std::cout << json << std::endl;
+    return exit_code;
+  }
+  const Experiment& experiment = launch.experiment;
+  if (!cli.has("no-plot")) {
+    // Pictures are a convenience: a failure to draw is reported, never fatal.
+    try {
+      plot_archive(*experiment.archive, experiment.spec, experiment.config.name(),
+                   out_dir + "/archive.png");
+      plot_curves(out_dir + "/metrics.csv", out_dir + "/curves.png");
+      if (!cli.has("quiet"))
+        std::cerr << "archive: " << out_dir << "/checkpoint.pb, plots: " << out_dir
+                  << "/archive.png, " << out_dir << "/curves.png\n";
+    } catch (const std::exception& e) {
+      std::cerr << "warning: " << e.what() << "\n";
+    }
+  }
+  std::cout << summary_json(master.summary()) << std::endl;
+  return exit_code;
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,58 @@
+#include "master/tools/wire_catalog.h"
+
+namespace qdfleet {
+
+namespace {
+
+int64_t read_fingerprint(const uint8_t* data) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | data[i];  // LCM encodes big-endian
+  return static_cast<int64_t>(v);
+}
+
+template <class Msg>
+Decoded decode_as(const uint8_t* data, size_t size) {
+  Msg m;
+  return decode_lenient(data, size, m);
+}
+
+}  // namespace
+
+WireType identify_wire_type(const uint8_t* data, size_t size) {
+  if (size < 8) return WireType::kUnknown;
+  const int64_t fp = read_fingerprint(data);
+  if (fp == qdwire::eval_batch_t::getHash()) return WireType::kEvalBatch;
+  if (fp == qdwire::eval_result_t::getHash()) return WireType::kEvalResult;
+  if (fp == qdwire::master_status_t::getHash()) return WireType::kMasterStatus;
+  if (fp == qdwire::work_request_t::getHash()) return WireType::kWorkRequest;
+  if (fp == qdwire::worker_heartbeat_t::getHash()) return WireType::kWorkerHeartbeat;
+  return WireType::kUnknown;
+}
+
+const char* wire_type_name(WireType type) {
+  switch (type) {
+    case WireType::kEvalBatch: return "eval_batch_t";
+    case WireType::kEvalResult: return "eval_result_t";
+    case WireType::kMasterStatus: return "master_status_t";
+    case WireType::kWorkRequest: return "work_request_t";
+    case WireType::kWorkerHeartbeat: return "worker_heartbeat_t";
+    case WireType::kUnknown: break;
+  }
+  return "?";
+}
+
+Decoded decode_any(const uint8_t* data, size_t size, WireType* type) {
+  const WireType t = identify_wire_type(data, size);
+  if (type) *type = t;
+  switch (t) {
+    case WireType::kEvalBatch: return decode_as<qdwire::eval_batch_t>(data, size);
+    case WireType::kEvalResult: return decode_as<qdwire::eval_result_t>(data, size);
+    case WireType::kMasterStatus: return decode_as<qdwire::master_status_t>(data, size);
+    case WireType::kWorkRequest: return decode_as<qdwire::work_request_t>(data, size);
+    case WireType::kWorkerHeartbeat: return decode_as<qdwire::worker_heartbeat_t>(data, size);
+    case WireType::kUnknown: break;
+  }
+  return Decoded::kNo;
+}
+
+}  // namespace qdfleet

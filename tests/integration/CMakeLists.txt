@@ -1,0 +1,26 @@
+# Command-line behaviour and processes talking over LCM. The network tests create their own
+# private network namespace (loopback only) and need root or unprivileged user namespaces.
+
+# The rogue publisher of the fault suite.
+add_executable(qd-inject qd_inject_main.cc)
+target_link_libraries(qd-inject PRIVATE qdfleet_wire qdfleet_proto)
+
+set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_INJECT=$<TARGET_FILE:qd-inject>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+foreach(script cli_errors embedded_run udpm_fleet physics_fleet)
+  add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}.sh)
+  set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
+endforeach()
+
+foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicate_reorder
+             kill_master rogue rogue_hmac join_midrun)
+  add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh ${case})
+  set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS "integration;faults" SKIP_RETURN_CODE 77)
+endforeach()
+
+# Corrected metrics (--reevaluate): qd-run, and qd-master with qd-worker processes over udpm.
+foreach(case embedded udpm)
+  add_test(NAME reevaluate_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reevaluate.sh ${case})
+  set_tests_properties(reevaluate_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS integration SKIP_RETURN_CODE 77)
+endforeach()

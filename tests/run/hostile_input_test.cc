@@ -1,0 +1,170 @@
+// Randomised hostile input (fixed seed): every message type, valid encodings mutated by
+// truncation, extension, bit flips and random bytes, published on every channel of an
+// in-process fleet while it runs. The run must finish with exactly the archive of a clean
+// run, and the master must have counted the rejects. Mutated requests and heartbeats can
+// impersonate workers that take units and vanish; without a key that is the documented
+// limit of the threat model, so quarantine is kept out of the way (max_attempts) here.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <boost/asio/steady_timer.hpp>
+#include <filesystem>
+
+#include "common/rng.h"
+#include "common/wire/transport.h"
+#include "master/run/checkpoint.h"
+#include "master/run/experiment_config.h"
+#include "master/run/master.h"
+#include "qdwire/eval_batch_t.hpp"
+#include "qdwire/eval_result_t.hpp"
+#include "qdwire/master_status_t.hpp"
+#include "qdwire/work_request_t.hpp"
+#include "qdwire/worker_heartbeat_t.hpp"
+#include "worker/worker.h"
+
+namespace qdfleet {
+namespace {
+
+const char* kConfig = R"(
+name: "hostile"
+seed: 8
+task { name: "arm" arm { dof: 10 } }
+archive { grid { shape: [12, 12] } }
+emitter { map_elites { batch_size: 48 } }
+budget { max_evaluations: 6000 }
+scheduler { lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
+output { checkpoint_every: 0 }
+)";
+
+// One valid message of each type; ids chosen so that even an intact copy must be rejected
+// or be harmless (another run, unknown units, a worker id nobody uses).
+std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channels& ch) {
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> t;
+  qdwire::eval_result_t r{};
+  r.run_id = 12345;
+  r.unit_id = 7;
+  r.worker_id = "w";
+  r.count = 3;
+  r.descriptor_dim = 2;
+  r.fitness = {0.1, 0.2, 0.3};
+  r.n_descriptor_values = 6;
+  r.descriptors = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6};
+  r.valid = {1, 1, 1};
+  t.emplace_back(ch.result(), encode_message(r));
+  qdwire::work_request_t q{};
+  q.worker_id = "intruder";
+  q.free_slots = 2;
+  t.emplace_back(ch.request(), encode_message(q));
+  qdwire::worker_heartbeat_t h{};
+  h.worker_id = "intruder";
+  h.host = "h";
+  h.threads = 2;
+  t.emplace_back(ch.heartbeat(), encode_message(h));
+  qdwire::master_status_t s{};
+  s.run_id = 999;
+  s.experiment = "x";
+  t.emplace_back(ch.status(), encode_message(s));
+  qdwire::eval_batch_t u{};
+  u.run_id = 999;
+  u.unit_id = 1;
+  u.count = 2;
+  u.genotype_dim = 10;
+  u.episode_seeds = {1, 2};
+  u.n_bases = 1;
+  u.n_base_values = 10;
+  u.bases.assign(10, 0.5f);
+  u.base_index = {0, 0};
+  u.noise_scale = {0.0f, 0.02f};
+  u.noise_key = {0, 9};
+  config::TaskConfig task;
+  task.mutable_arm()->set_dof(10);
+  std::string tb;
+  task.SerializeToString(&tb);
+  u.task_config.assign(tb.begin(), tb.end());
+  u.task_config_size = static_cast<int32_t>(tb.size());
+  t.emplace_back(ch.work("w"), encode_message(u));
+  return t;
+}
+
+struct Outcome {
+  checkpoint::Checkpoint checkpoint;
+  RunSummary summary;
+  uint64_t injected = 0;
+};
+
+Outcome run(int hostile_messages) {
+  Experiment e = Experiment::create(parse_config_text(kConfig, "test"));
+  char tmpl[] = "/tmp/qdfleet-hostile-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  boost::asio::io_context io;
+  LcmBus bus(io, "memq://");
+  WorkerOptions wo;
+  wo.id = "w";
+  wo.threads = 2;
+  wo.quiet = true;
+  Worker worker(io, bus, wo);
+  MasterOptions mo;
+  mo.out_dir = dir;
+  mo.quiet = true;
+  Master master(io, bus, e, mo);
+  master.on_finished = [&](int) { io.stop(); };
+
+  const Channels ch("QD");
+  const auto base = templates(ch);
+  Rng rng(derive_key(77, 1));
+  Outcome out;
+  boost::asio::steady_timer timer(io);
+  std::function<void()> inject = [&] {
+    for (int k = 0; k < 20 && out.injected < static_cast<uint64_t>(hostile_messages); ++k) {
+      const auto& [channel, valid] = base[rng.index(base.size())];
+      std::vector<uint8_t> m = valid;
+      switch (rng.index(5)) {
+        case 0: m.resize(rng.index(m.size())); break;                       // truncated
+        case 1: m.push_back(static_cast<uint8_t>(rng.next_u64())); break;   // oversized
+        case 2:                                                             // bit flips
+          for (int f = 0; f < 1 + static_cast<int>(rng.index(4)); ++f)
+            m[rng.index(m.size())] ^= static_cast<uint8_t>(1u << rng.index(8));
+          break;
+        case 3:                                                             // random bytes
+          m.resize(rng.index(300));
+          for (auto& b : m) b = static_cast<uint8_t>(rng.next_u64());
+          break;
+        default: break;                                                     // intact
+      }
+      bus.publish(channel, m.data(), m.size());
+      ++out.injected;
+    }
+    timer.expires_after(std::chrono::microseconds(200));
+    timer.async_wait([&](const boost::system::error_code& ec) {
+      if (!ec) inject();
+    });
+  };
+  bus.start();
+  worker.start();
+  master.start();
+  if (hostile_messages > 0) inject();
+  io.run();
+  worker.stop();
+  out.summary = master.summary();
+  out.checkpoint = read_checkpoint(dir + "/checkpoint.pb");
+  std::filesystem::remove_all(dir);
+  return out;
+}
+
+TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
+  const Outcome clean = run(0);
+  const Outcome hostile = run(20000);
+  EXPECT_GT(hostile.injected, 1000u);
+  EXPECT_EQ(hostile.summary.evaluations, clean.summary.evaluations);
+  EXPECT_TRUE(hostile.summary.completed);
+  uint64_t rejected = 0;
+  for (const auto& [reason, n] : hostile.summary.rejected) rejected += n;
+  EXPECT_GT(rejected, 100u);
+  std::string a, b;
+  clean.checkpoint.archive().SerializeToString(&a);
+  hostile.checkpoint.archive().SerializeToString(&b);
+  EXPECT_EQ(a, b) << "the archive changed under hostile input";
+}
+
+}  // namespace
+}  // namespace qdfleet

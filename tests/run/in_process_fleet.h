@@ -1,0 +1,59 @@
+// The whole master/worker loop in one process over memq://, as qd-run runs it, for tests.
+#pragma once
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include "master/run/checkpoint.h"
+#include "master/run/master.h"
+#include "worker/worker.h"
+
+namespace qdfleet {
+
+struct InProcessRun {
+  checkpoint::Checkpoint checkpoint;  // the final one; empty when write_files is false
+  RunSummary summary;
+  int exit_code = -1;
+};
+
+// Runs `e` to its end with one worker of `threads` threads. With write_files the master
+// writes its checkpoint and metrics into a temporary directory, read back and removed.
+inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files = true) {
+  std::string dir;
+  if (write_files) {
+    char tmpl[] = "/tmp/qdfleet-test-XXXXXX";
+    dir = mkdtemp(tmpl);
+  }
+  boost::asio::io_context io;
+  LcmBus bus(io, "memq://");
+  WorkerOptions wo;
+  wo.id = "w";
+  wo.threads = threads;
+  wo.quiet = true;
+  wo.channel_prefix = e.config.channel_prefix();
+  Worker worker(io, bus, wo);
+  MasterOptions mo;
+  mo.out_dir = dir;
+  mo.quiet = true;
+  Master master(io, bus, e, mo);
+  InProcessRun r;
+  master.on_finished = [&](int code) {
+    r.exit_code = code;
+    io.stop();
+  };
+  bus.start();
+  worker.start();
+  master.start();
+  io.run();
+  worker.stop();
+  r.summary = master.summary();
+  if (write_files) {
+    r.checkpoint = read_checkpoint(dir + "/checkpoint.pb");
+    std::filesystem::remove_all(dir);
+  }
+  return r;
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+
+#include "master/run/scheduler.h"
+
+namespace qdfleet {
+namespace {
+
+constexpr int64_t kRun = 77;
+
+std::vector<UnitSpan> units(int64_t first_id, int n, int size = 10) {
+  std::vector<UnitSpan> out;
+  for (int i = 0; i < n; ++i) out.push_back({first_id + i, i * size, size});
+  return out;
+}
+
+TEST(Scheduler, GrantsExactlyTheReportedCredit) {
+  Scheduler s({2.0, 10.0, 4.0}, kRun);
+  s.enqueue(units(1, 5));
+  s.on_credit("w", 0, 2, 0, 1, 0.0);
+  auto a = s.assign(0.0);
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(a[0].worker_seq, 1);
+  EXPECT_EQ(a[1].worker_seq, 2);
+  // The same report again (e.g. a heartbeat) must not grant more: 2 units are in transit.
+  s.on_credit("w", 0, 2, 0, 1, 0.1);
+  EXPECT_TRUE(s.assign(0.1).empty());
+  // The worker received both and still has 1 slot free.
+  s.on_credit("w", kRun, 1, 2, 1, 0.2);
+  EXPECT_EQ(s.assign(0.2).size(), 1u);
+}
+
+TEST(Scheduler, FirstResultWinsAndLaterOnesAreDuplicates) {
+  Scheduler s({2.0, 10.0, 4.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.2), Scheduler::Outcome::kDuplicate);
+  EXPECT_EQ(s.on_result(99, "a", 0.01, 0.2), Scheduler::Outcome::kUnknown);
+  EXPECT_EQ(s.duplicates(), 1u);
+  EXPECT_EQ(s.unknown(), 1u);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, ExpiredLeaseGoesToAnotherWorkerAndTheLateAnswerIsADuplicate) {
+  Scheduler s({1.0, 10.0, 100.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  EXPECT_EQ(s.expire(0.5), 0);
+  EXPECT_EQ(s.expire(1.5), 1);  // lease floor 1 s
+  EXPECT_EQ(s.reissued(), 1u);
+  s.on_credit("b", 0, 1, 0, 1, 1.5);
+  auto a = s.assign(1.5);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].worker_id, "b");
+  EXPECT_EQ(s.on_result(1, "b", 0.01, 1.6), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 1.7), Scheduler::Outcome::kDuplicate);
+}
+
+TEST(Scheduler, LateOriginalAnswerCancelsTheQueuedCopy) {
+  Scheduler s({1.0, 10.0, 100.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  EXPECT_EQ(s.expire(2.0), 1);
+  EXPECT_EQ(s.queued(), 1);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 2.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.queued(), 0);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, SilentWorkerIsForgottenAndItsUnitsReissuedAtOnce) {
+  Scheduler s({100.0, 10.0, 3.0}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);
+  s.on_credit("b", 0, 2, 0, 1, 3.5);
+  EXPECT_EQ(s.expire(3.5), 2);  // a silent for 3.5 s > 3 s, long before its lease ends
+  EXPECT_EQ(s.workers_alive(), 1);
+  EXPECT_EQ(s.assign(3.5).size(), 2u);
+}
+
+TEST(Scheduler, LostUnitIsWrittenOffWhenALaterOneArrives) {
+  Scheduler s({100.0, 10.0, 100.0}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);  // seq 1 (lost), seq 2
+  // The worker got only seq 2 and has one slot free: in transit = 2 - 2 = 0.
+  s.on_credit("a", kRun, 1, 2, 1, 0.1);
+  EXPECT_EQ(s.assign(0.1).size(), 1u);
+}
+
+TEST(Scheduler, RoundRobinSharesUnitsBetweenEqualWorkers) {
+  Scheduler s({2.0, 10.0, 4.0}, kRun);
+  s.enqueue(units(1, 4));
+  s.on_credit("a", 0, 4, 0, 1, 0.0);
+  s.on_credit("b", 0, 4, 0, 1, 0.0);
+  int to_a = 0;
+  for (const auto& x : s.assign(0.0)) to_a += x.worker_id == "a";
+  EXPECT_EQ(to_a, 2);
+}
+
+TEST(Scheduler, FailedUnitIsQueuedAgain) {
+  Scheduler s({2.0, 10.0, 4.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.on_failure(1, "a");
+  EXPECT_EQ(s.queued(), 1);
+  EXPECT_FALSE(s.generation_done());
+}
+
+}  // namespace
+}  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(Scheduler, UnitIsQuarantinedAfterMaxAttemptsOfFailure) {
+  Scheduler s({2.0, 10.0, 4.0, 3}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    auto a = s.assign(0.0);
+    ASSERT_EQ(a.size(), 1u);
+    ASSERT_EQ(a[0].unit.unit_id, 1);
+    s.on_failure(1, "a");
+    s.on_credit("a", kRun, 1, a[0].worker_seq, 1, 0.0);
+  }
+  const auto q = s.take_quarantined();
+  ASSERT_EQ(q.size(), 1u);
+  EXPECT_EQ(q[0].unit_id, 1);
+  EXPECT_EQ(s.quarantined(), 1u);
+  EXPECT_TRUE(s.take_quarantined().empty());
+  // The other unit is unaffected, and a late answer for the quarantined one is a duplicate.
+  auto a = s.assign(0.0);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].unit.unit_id, 2);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kDuplicate);
+}
+
+TEST(Scheduler, ExpiredLeasesOfLiveWorkersSpendNoAttempts) {
+  Scheduler s({1.0, 10.0, 100.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  for (int round = 0; round < 5; ++round) {
+    const double t = 2.0 * round;
+    s.on_credit("a", kRun, 1, round, 1, t);  // got every earlier unit, one slot free
+    ASSERT_EQ(s.assign(t).size(), 1u) << round;
+    EXPECT_EQ(s.expire(t + 1.5), 1);
+  }
+  EXPECT_TRUE(s.take_quarantined().empty());
+  EXPECT_EQ(s.reissued(), 5u);
+}
+
+TEST(Scheduler, DeathOfTheHolderAfterItsAcknowledgementSpendsAnAttempt) {
+  Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.on_credit("a", kRun, 0, 1, 1, 0.1);  // acknowledged seq 1
+  s.expire(2.0);  // "a" silent for 1.9 s > 1 s
+  EXPECT_EQ(s.take_quarantined().size(), 1u);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, DeathOfAWorkerThatNeverAcknowledgedSpendsNoAttempt) {
+  Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("impostor", 0, 1, 0, 1, 0.0);  // takes work, never confirms it
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.expire(2.0);
+  EXPECT_TRUE(s.take_quarantined().empty());
+  EXPECT_EQ(s.queued(), 1);
+}
+
+}  // namespace
+}  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+TEST(Scheduler, CreditLostWithItsMessagesIsRecoveredWhenTheLeaseExpires) {
+  Scheduler s({1.0, 10.0, 100.0, 3}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);  // both messages lost: the worker never sees them
+  s.on_credit("a", 0, 2, 0, 1, 0.5);    // idle, reports no unit received
+  EXPECT_TRUE(s.assign(0.5).empty());   // both still look in transit
+  EXPECT_EQ(s.expire(1.5), 2);
+  s.on_credit("a", 0, 2, 0, 1, 1.5);
+  EXPECT_EQ(s.assign(1.5).size(), 2u);  // not starved
+}
+
+TEST(Scheduler, AResultProvesItsUnitWasReceived) {
+  Scheduler s({100.0, 10.0, 100.0, 3}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);
+  // The worker's reports come from another run (e.g. after a hostile unit) and are ignored,
+  // but its results still free its credit.
+  s.on_credit("a", 999, 2, 1, 1, 0.1);
+  EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.on_result(2, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
+  EXPECT_EQ(s.assign(0.1).size(), 1u);
+}
+
+}  // namespace
+}  // namespace qdfleet

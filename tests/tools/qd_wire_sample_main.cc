@@ -1,0 +1,155 @@
+// Test helper: writes an LCM log file with one message of every wire type, with known
+// field values, and the same STATUS once more with an HMAC tag (as a fleet started with
+// --key-file sends it). Readers under test (qd-log, qd-top --log, the Java decoder) must
+// decode all of it.
+//   qd-wire-sample OUT.lcmlog
+#include <cstdio>
+#include <lcm/lcm-cpp.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/wire/message_auth.h"
+#include "common/wire/transport.h"
+#include "qdwire/eval_batch_t.hpp"
+#include "qdwire/eval_result_t.hpp"
+#include "qdwire/master_status_t.hpp"
+#include "qdwire/work_request_t.hpp"
+#include "qdwire/worker_heartbeat_t.hpp"
+
+namespace {
+
+constexpr int64_t kStart = 1700000000000000;  // fixed times: reproducible output
+
+void write(lcm::LogFile& log, int64_t t, const std::string& channel, std::vector<uint8_t> data) {
+  lcm::LogEvent ev;
+  ev.timestamp = t;
+  ev.channel = channel;
+  ev.datalen = static_cast<int32_t>(data.size());
+  ev.data = data.data();
+  if (log.writeEvent(&ev) != 0) throw std::runtime_error("cannot write the log");
+}
+
+qdwire::worker_heartbeat_t heartbeat(const std::string& id, const std::string& host, int64_t t, int64_t evals,
+                                     double busy) {
+  qdwire::worker_heartbeat_t hb;
+  hb.utime = t;
+  hb.worker_id = id;
+  hb.host = host;
+  hb.pid = id == "w1" ? 4242 : 4343;
+  hb.threads = 2;
+  hb.run_id = 0x5eed;
+  hb.free_slots = 1;
+  hb.last_seq_received = 7;
+  hb.units_received = 9;
+  hb.units_done = 8;
+  hb.evaluations_done = evals;
+  hb.units_rejected = 0;
+  hb.busy_seconds = busy;
+  return hb;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: qd-wire-sample OUT.lcmlog\n");
+    return 2;
+  }
+  try {
+    lcm::LogFile log(argv[1], "w");
+    if (!log.good()) throw std::runtime_error(std::string("cannot create ") + argv[1]);
+
+    write(log, kStart, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart, 1000, 1.0)));
+    write(log, kStart + 1000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w2", "hostB", kStart, 500, 0.5)));
+
+    qdwire::work_request_t req;
+    req.utime = kStart + 2000;
+    req.worker_id = "w1";
+    req.run_id = 0x5eed;
+    req.free_slots = 2;
+    req.last_seq_received = 7;
+    write(log, req.utime, "QD/REQUEST", qdfleet::encode_message(req));
+
+    qdwire::eval_batch_t batch;
+    batch.utime = kStart + 3000;
+    batch.run_id = 0x5eed;
+    batch.epoch = 0;
+    batch.unit_id = 31;
+    batch.worker_seq = 8;
+    batch.generation = 3;
+    batch.first_index = 100;
+    batch.task_config = {0x0a, 0x03, 'a', 'r', 'm'};
+    batch.task_config_size = static_cast<int32_t>(batch.task_config.size());
+    batch.count = 2;
+    batch.genotype_dim = 3;
+    batch.episode_seeds = {11, 12};
+    batch.n_bases = 1;
+    batch.bases = {0.25f, 0.5f, 0.75f};
+    batch.n_base_values = 3;
+    batch.base_index = {0, 0};
+    batch.noise_scale = {0.0f, 0.02f};
+    batch.noise_key = {0, 99};
+    write(log, batch.utime, "QD/WORK/w1", qdfleet::encode_message(batch));
+
+    qdwire::eval_result_t res;
+    res.utime = kStart + 4000;
+    res.run_id = 0x5eed;
+    res.epoch = 0;
+    res.unit_id = 31;
+    res.worker_id = "w1";
+    res.status = qdwire::eval_result_t::STATUS_OK;
+    res.count = 2;
+    res.descriptor_dim = 2;
+    res.fitness = {-0.5, -0.25};
+    res.descriptors = {0.1, 0.2, 0.3, 0.4};
+    res.n_descriptor_values = 4;
+    res.valid = {true, false};
+    res.eval_seconds = 0.002;
+    write(log, res.utime, "QD/RESULT", qdfleet::encode_message(res));
+
+    qdwire::master_status_t st;
+    st.utime = kStart + 5000;
+    st.run_id = 0x5eed;
+    st.epoch = 1;
+    st.experiment = "sample_run";
+    st.generation = 12;
+    st.evaluations = 2500;
+    st.max_evaluations = 10000;
+    st.eval_per_s = 1500;
+    st.work_bytes_per_eval = 31;
+    st.result_bytes_per_eval = 25;
+    st.coverage = 42.5;
+    st.qd_score = 123.25;
+    st.max_fitness = -0.0625;
+    st.workers_alive = 2;
+    st.units_in_flight = 3;
+    st.units_queued = 1;
+    st.units_reissued = 4;
+    st.results_duplicate = 5;
+    st.units_quarantined = 0;
+    st.reject_reasons = {"malformed result", "result from another run or epoch"};
+    st.reject_counts = {2, 7};
+    st.n_reject_reasons = 2;
+    st.messages_rejected = 9;
+    st.done = false;
+    write(log, st.utime, "QD/STATUS", qdfleet::encode_message(st));
+
+    // A second round of heartbeats one second later (rates), and a signed STATUS.
+    write(log, kStart + 1000000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart + 1000000, 2000, 2.5)));
+    write(log, kStart + 1001000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w2", "hostB", kStart + 1000000, 1000, 1.5)));
+    st.utime = kStart + 1005000;
+    st.generation = 13;
+    st.evaluations = 2600;
+    std::vector<uint8_t> signed_status = qdfleet::encode_message(st);
+    const qdfleet::MessageAuth auth("sample-key-0123456789abcdef");
+    const size_t n = signed_status.size();
+    signed_status.resize(n + qdfleet::MessageAuth::kTagSize);
+    auth.sign("QD/STATUS", signed_status.data(), n, signed_status.data() + n);
+    write(log, st.utime, "QD/STATUS", signed_status);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qd-wire-sample: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,8 @@
+# The scoring function of every task: (genotypes, episode seeds) -> (fitness, descriptors,
+# validity), one instance per worker thread.
+add_library(qdfleet_evaluators STATIC
+  evaluator_registry.cc
+  arm_evaluator.cc
+  robot_evaluator.cc
+)
+target_link_libraries(qdfleet_evaluators PUBLIC qdfleet_tasks qdfleet_physics)

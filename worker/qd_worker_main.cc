@@ -1,0 +1,67 @@
+// qd-worker: a stateless evaluation process. Start as many as you like, anywhere on the
+// LCM network; each pulls work from whichever master is running.
+#include <boost/asio/signal_set.hpp>
+#include <csignal>
+#include <iostream>
+
+#include "common/cli.h"
+#include "common/config_error.h"
+#include "common/memory_tuning.h"
+#include "worker/worker.h"
+
+using namespace qdfleet;
+
+static int qd_worker(int argc, char** argv) {
+  CommandLine cli("qd-worker", "[options]",
+                  "Evaluates work units sent by a qd-master over LCM.",
+                  {
+                      {"lcm-url", "URL", "LCM URL shared with the master (default $LCM_DEFAULT_URL)"},
+                      {"threads", "N", "evaluation threads (default 1)"},
+                      {"id", "ID", "worker id, unique on the bus (default host-pid)"},
+                      {"prefix", "PREFIX", "channel prefix of the experiment (default QD)"},
+                      {"heartbeat", "SECONDS", "heartbeat period (default 1)"},
+                      {"exit-on-done", "", "exit when a master announces the end of its run"},
+                      {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
+                      {"quiet", "", "no log lines on stderr"},
+                  });
+  if (!cli.parse(argc, argv)) return 0;
+  if (!cli.positionals().empty())
+    throw qdfleet::ConfigError("unexpected argument '" + cli.positionals().front() + "'");
+  WorkerOptions wo;
+  wo.threads = static_cast<int>(cli.get_int("threads", 1, 1, 4096));
+  wo.id = cli.get("id", default_worker_id());
+  wo.channel_prefix = cli.get("prefix", "QD");
+  wo.heartbeat_period_s = cli.get_double("heartbeat", 1.0, 0.05, 60.0);
+  wo.exit_on_done = cli.has("exit-on-done");
+  wo.quiet = cli.has("quiet");
+
+  boost::asio::io_context io;
+  LcmBus bus(io, cli.get("lcm-url", ""));
+  if (cli.has("key-file"))
+    bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
+  Worker worker(io, bus, wo);
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& ec, int) {
+    if (!ec) io.stop();
+  });
+  worker.on_done = [&] {
+    signals.cancel();
+    io.stop();
+  };
+  if (!wo.quiet)
+    std::cerr << "qd-worker " << wo.id << ": " << wo.threads << " thread(s) on "
+              << (bus.url().empty() ? "LCM default URL" : bus.url()) << "\n";
+  bus.start();
+  worker.start();
+  io.run();
+  worker.stop();
+  if (!wo.quiet)
+    std::cerr << "qd-worker " << wo.id << ": " << worker.units_done() << " units, "
+              << worker.evaluations_done() << " evaluations\n";
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  qdfleet::keep_large_buffers_in_the_heap();
+  return qdfleet::run_cli("qd-worker", qd_worker, argc, argv);
+}
