@@ -12,4 +12,9 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Throws ConfigError(message) unless `ok`: one line per validation rule.
+inline void require(bool ok, const std::string& message) {
+  if (!ok) throw ConfigError(message);
+}
+
 }  // namespace qdfleet

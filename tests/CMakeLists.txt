@@ -15,21 +15,46 @@ function(qdfleet_add_test source)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit)
 endfunction()
 
+# Protobuf messages of the tests (the toy emitter's config), generated as proto/ is.
+set(TEST_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
+set(TEST_PROTO tests/emitters/toy_emitter)
+add_custom_command(
+  OUTPUT ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.cc ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.h
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${TEST_PROTO_OUT}
+  COMMAND protobuf::protoc --cpp_out=${TEST_PROTO_OUT} -I ${PROJECT_SOURCE_DIR}
+          ${PROJECT_SOURCE_DIR}/${TEST_PROTO}.proto
+  DEPENDS ${PROJECT_SOURCE_DIR}/${TEST_PROTO}.proto ${PROJECT_SOURCE_DIR}/proto/config.proto
+  COMMENT "protoc ${TEST_PROTO}.proto")
+add_library(qdfleet_test_proto STATIC ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.cc)
+target_include_directories(qdfleet_test_proto PUBLIC ${TEST_PROTO_OUT})
+target_link_libraries(qdfleet_test_proto PUBLIC qdfleet_proto)
+target_compile_options(qdfleet_test_proto PRIVATE -w)
+
 qdfleet_add_test(common/rng_test.cc qdfleet_common)
 qdfleet_add_test(wire/wire_guard_test.cc qdfleet_wire)
 qdfleet_add_test(archive/archive_test.cc qdfleet_archive)
 qdfleet_add_test(archive/cell_locator_test.cc qdfleet_archive)
 qdfleet_add_test(archive/metrics_test.cc qdfleet_archive)
+qdfleet_add_test(archive/candidate_batch_test.cc qdfleet_archive)
 qdfleet_add_test(emitters/isoline_test.cc qdfleet_emitters)
 qdfleet_add_test(emitters/es_optimizer_test.cc qdfleet_emitters)
 qdfleet_add_test(emitters/novelty_archive_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/es_emitters_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/es_member_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/map_elites_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/me_sampling_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/es_family_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/me_es_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/memes_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/registry_test.cc qdfleet_run qdfleet_worker qdfleet_test_proto)
 qdfleet_add_test(run/experiment_config_test.cc qdfleet_run)
 qdfleet_add_test(run/scheduler_test.cc qdfleet_run)
 qdfleet_add_test(run/experiment_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(run/hostile_input_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(run/reevaluation_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/es_over_the_wire_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(tasks/task_table_test.cc qdfleet_tasks)
 qdfleet_add_test(evaluators/arm_evaluator_test.cc qdfleet_evaluators)
+qdfleet_add_test(evaluators/evaluator_registry_test.cc qdfleet_evaluators)
 
 add_subdirectory(integration)
 add_subdirectory(physics)

@@ -15,7 +15,7 @@
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
-#include "worker/evaluators/evaluator.h"
+#include "worker/evaluators/evaluator_registry.h"
 
 namespace qdfleet {
 

@@ -2,6 +2,8 @@
 # task table and the policy network layout.
 add_library(qdfleet_tasks STATIC
   task_spec.cc
+  task_table.cc
+  arm_task.cc
   robot_tasks.cc
   policy_mlp.cc
 )

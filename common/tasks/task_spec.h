@@ -3,7 +3,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,11 +21,8 @@ struct TaskSpec {
   double qd_offset = 0;  // makes every fitness non-negative in the QD score
 };
 
-// Builds the spec of config.name(). Throws ConfigError for an unknown task or bad
-// parameters.
+// Builds the spec of config.name() from its row of the task table (task_table.h), with
+// config.qd_offset() when set. Throws ConfigError for an unknown task or bad parameters.
 TaskSpec make_task_spec(const config::TaskConfig& config);
-
-// Names of all registered tasks, for messages and --help.
-std::vector<std::string> task_names();
 
 }  // namespace qdfleet

@@ -10,5 +10,6 @@ add_library(qdfleet_emitters STATIC
   es_family.cc
   me_es.cc
   memes.cc
+  registry.cc
 )
 target_link_libraries(qdfleet_emitters PUBLIC qdfleet_archive qdfleet_tasks PRIVATE PkgConfig::NANOFLANN)

@@ -46,11 +46,10 @@ class Emitter {
   // archive and the generation number (the RNG is keyed by it).
   virtual CandidateBatch ask(uint64_t generation, const Archive& archive) = 0;
   // The evaluations of ask(generation), possibly truncated to the budget; in asynchronous
-  // mode (only when accepts_partial_batches()) one work unit's share at a time.
+  // mode (only for an algorithm whose registry row says so, registry.h) one work unit's
+  // share at a time.
   virtual InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                            const Evaluations& evaluations, Archive& archive) = 0;
-  // Whether tell() may take a generation in parts (steady-state / asynchronous mode).
-  virtual bool accepts_partial_batches() const { return false; }
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }
   // Throws ConfigError on a state it cannot read.

@@ -23,11 +23,23 @@ double initial_weight(const config::EsFamily& c) {
 
 }  // namespace
 
-EsFamilyEmitter::EsFamilyEmitter(const config::EsFamily& config, const TaskSpec& spec, uint64_t seed)
+void EsFamilyEmitter::validate(const Config& f, const std::string& where) {
+  validate_es_parameters(f.es(), where + ".es");
+  validate_novelty(f.novelty(), where + ".novelty");
+  require(f.meta_population() <= 1000, "config: " + where + ".meta_population must be <= 1000");
+  require(!f.has_fitness_weight() || (f.fitness_weight() >= 0 && f.fitness_weight() <= 1),
+          "config: " + where + ".fitness_weight must be in [0, 1]");
+  require(f.weight_step() >= 0 && f.weight_step() <= 1,
+          "config: " + where + ".weight_step must be in [0, 1]");
+  require(f.stagnation_generations() >= 1, "config: " + where + ".stagnation_generations must be >= 1");
+}
+
+EsFamilyEmitter::EsFamilyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
     : config_(config),
       spec_(spec),
       seed_(seed),
-      members_(make_members(meta_population(config), es_parameters(config.es(), 512), spec, seed)),
+      members_(make_members(meta_population(config), es_parameters(config.es(), kDefaultPopulation),
+                            spec, seed)),
       novelty_(config.novelty(), spec.descriptor_dim),
       weight_(initial_weight(config)) {
   for (EsMember& m : members_) m.explore = config.objective() != config::EsFamily::FITNESS;

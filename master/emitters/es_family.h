@@ -10,6 +10,7 @@
 // lowers it after stagnation_generations generations without that.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "common/tasks/task_spec.h"
@@ -21,7 +22,13 @@ namespace qdfleet {
 
 class EsFamilyEmitter final : public Emitter {
  public:
-  EsFamilyEmitter(const config::EsFamily& config, const TaskSpec& spec, uint64_t seed);
+  using Config = config::EsFamily;
+  static constexpr bool kAsynchronous = false;  // an ES step needs all its samples
+  static constexpr int kDefaultPopulation = 512;  // samples per step (MEMES Table 2)
+  // Throws ConfigError naming the field.
+  static void validate(const Config& config, const std::string& where);
+
+  EsFamilyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   CandidateBatch ask(uint64_t generation, const Archive& archive) override;
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive) override;

@@ -17,6 +17,23 @@ EsParameters es_parameters(const config::EsParameters& c, int default_population
   return p;
 }
 
+void validate_es_parameters(const config::EsParameters& es, const std::string& where) {
+  if (es.has_population())
+    require(es.population() >= 2 && es.population() % 2 == 0 && es.population() <= 1000000,
+            "config: " + where + ".population must be even and in [2, 1e6] (mirrored pairs)");
+  require(es.sigma() > 0 && std::isfinite(es.sigma()), "config: " + where + ".sigma must be > 0");
+  require(es.learning_rate() > 0 && std::isfinite(es.learning_rate()),
+          "config: " + where + ".learning_rate must be > 0");
+  require(es.l2_coefficient() >= 0 && std::isfinite(es.l2_coefficient()),
+          "config: " + where + ".l2_coefficient must be >= 0");
+}
+
+void validate_novelty(const config::NoveltyConfig& n, const std::string& where) {
+  require(n.k() >= 1 && n.k() <= 10000, "config: " + where + ".k must be in [1, 10000]");
+  require(n.fifo_size() >= 1 && n.fifo_size() <= 10000000,
+          "config: " + where + ".fifo_size must be in [1, 1e7]");
+}
+
 Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key) {
   Rng rng(key);
   Eigen::VectorXf x(spec.genotype_dim);

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "common/tasks/task_spec.h"
@@ -36,6 +37,10 @@ struct EsMember {
 
 // Optimiser settings from the config; `default_population` when population is unset.
 EsParameters es_parameters(const config::EsParameters& config, int default_population);
+
+// Checks of the shared settings; `where` names them ("emitter.memes.es"). Throw ConfigError.
+void validate_es_parameters(const config::EsParameters& config, const std::string& where);
+void validate_novelty(const config::NoveltyConfig& config, const std::string& where);
 
 // A uniform random genotype inside the task's bounds, keyed by `key`.
 Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key);

@@ -1,11 +1,24 @@
 #include "master/emitters/map_elites.h"
 
 #include <chrono>
+#include <cmath>
 
+#include "common/config_error.h"
 #include "common/rng.h"
 #include "master/emitters/isoline.h"
 
 namespace qdfleet {
+
+void MapElitesEmitter::validate(const Config& me, const std::string& where) {
+  require(me.batch_size() >= 1 && me.batch_size() <= 10000000,
+          "config: " + where + ".batch_size must be in [1, 1e7]");
+  require(me.initial_population() <= 10000000,
+          "config: " + where + ".initial_population must be <= 1e7");
+  require(me.isoline().iso_sigma() >= 0 && std::isfinite(me.isoline().iso_sigma()),
+          "config: " + where + ".isoline.iso_sigma must be finite and >= 0");
+  require(me.isoline().line_sigma() >= 0 && std::isfinite(me.isoline().line_sigma()),
+          "config: " + where + ".isoline.line_sigma must be finite and >= 0");
+}
 
 MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec,
                                    uint64_t seed)

@@ -3,6 +3,8 @@
 // each child comes from two parents drawn uniformly from the filled cells.
 #pragma once
 
+#include <string>
+
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
 #include "proto/emitters/map_elites.pb.h"
@@ -11,11 +13,15 @@ namespace qdfleet {
 
 class MapElitesEmitter final : public Emitter {
  public:
-  MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec, uint64_t seed);
+  using Config = config::MapElites;
+  static constexpr bool kAsynchronous = true;  // each child stands alone
+  // Throws ConfigError naming `where`.batch_size, ... on values out of range.
+  static void validate(const Config& config, const std::string& where);
+
+  MapElitesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   CandidateBatch ask(uint64_t generation, const Archive& archive) override;
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive) override;
-  bool accepts_partial_batches() const override { return true; }
 
   // The genotypes ask() proposes, for emitters built on MAP-Elites (ME-Sampling).
   Eigen::MatrixXf children(uint64_t generation, const Archive& archive);

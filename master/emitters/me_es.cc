@@ -6,10 +6,17 @@
 
 namespace qdfleet {
 
-MeEsEmitter::MeEsEmitter(const config::MeEs& config, const TaskSpec& spec, uint64_t seed)
+void MeEsEmitter::validate(const Config& config, const std::string& where) {
+  validate_es_parameters(config.es(), where + ".es");
+  validate_novelty(config.novelty(), where + ".novelty");
+  require(config.switch_every() >= 1, "config: " + where + ".switch_every must be >= 1");
+}
+
+MeEsEmitter::MeEsEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
     : config_(config),
       spec_(spec),
-      member_(std::move(make_members(1, es_parameters(config.es(), 1000), spec, seed).front())),
+      member_(std::move(
+          make_members(1, es_parameters(config.es(), kDefaultPopulation), spec, seed).front())),
       novelty_(config.novelty(), spec.descriptor_dim) {}
 
 bool MeEsEmitter::explores(uint64_t generation) const {

@@ -7,6 +7,8 @@
 // Generation t's batch: [mean, N samples].
 #pragma once
 
+#include <string>
+
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
 #include "master/emitters/es_member.h"
@@ -16,7 +18,13 @@ namespace qdfleet {
 
 class MeEsEmitter final : public Emitter {
  public:
-  MeEsEmitter(const config::MeEs& config, const TaskSpec& spec, uint64_t seed);
+  using Config = config::MeEs;
+  static constexpr bool kAsynchronous = false;  // an ES step needs all its samples
+  static constexpr int kDefaultPopulation = 1000;  // QDax's; the MEMES paper uses 10,000
+  // Throws ConfigError naming the field.
+  static void validate(const Config& config, const std::string& where);
+
+  MeEsEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   CandidateBatch ask(uint64_t generation, const Archive& archive) override;
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive) override;

@@ -3,7 +3,17 @@
 #include <chrono>
 #include <cmath>
 
+#include "common/config_error.h"
+
 namespace qdfleet {
+
+void MeSamplingEmitter::validate(const Config& config, const std::string& where) {
+  MapElitesEmitter::validate(config.map_elites(), where + ".map_elites");
+  const uint64_t s = config.samples();
+  require(s >= 1 && s <= 100000, "config: " + where + ".samples must be in [1, 1e5]");
+  require(s * config.map_elites().batch_size() <= 10000000,
+          "config: " + where + ": samples * batch_size must be <= 1e7 evaluations a generation");
+}
 
 MeSamplingEmitter::MeSamplingEmitter(const config::MeSampling& config, const TaskSpec& spec,
                                      uint64_t seed)

@@ -6,6 +6,8 @@
 // Generation t's batch: child c's evaluations at [c S, (c + 1) S).
 #pragma once
 
+#include <string>
+
 #include "master/emitters/emitter.h"
 #include "master/emitters/map_elites.h"
 #include "proto/emitters/me_sampling.pb.h"
@@ -14,7 +16,12 @@ namespace qdfleet {
 
 class MeSamplingEmitter final : public Emitter {
  public:
-  MeSamplingEmitter(const config::MeSampling& config, const TaskSpec& spec, uint64_t seed);
+  using Config = config::MeSampling;
+  static constexpr bool kAsynchronous = false;  // a child's repeats are averaged together
+  // Throws ConfigError naming the field.
+  static void validate(const Config& config, const std::string& where);
+
+  MeSamplingEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   CandidateBatch ask(uint64_t generation, const Archive& archive) override;
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive) override;

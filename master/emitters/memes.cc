@@ -8,12 +8,23 @@
 
 namespace qdfleet {
 
-MemesEmitter::MemesEmitter(const config::Memes& config, const TaskSpec& spec, uint64_t seed)
+void MemesEmitter::validate(const Config& m, const std::string& where) {
+  validate_es_parameters(m.es(), where + ".es");
+  validate_novelty(m.novelty(), where + ".novelty");
+  require(m.emitters() >= 1 && m.emitters() <= 4096, "config: " + where + ".emitters must be in [1, 4096]");
+  require(m.explore_proportion() >= 0 && m.explore_proportion() <= 1,
+          "config: " + where + ".explore_proportion must be in [0, 1]");
+  const uint64_t population = static_cast<uint64_t>(es_parameters(m.es(), kDefaultPopulation).population);
+  require(m.emitters() * (population + 1) <= 10000000,
+          "config: " + where + ": emitters * (population + 1) must be <= 1e7 evaluations a generation");
+}
+
+MemesEmitter::MemesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
     : config_(config),
       spec_(spec),
       seed_(seed),
-      members_(make_members(static_cast<int>(config.emitters()), es_parameters(config.es(), 512),
-                            spec, seed)),
+      members_(make_members(static_cast<int>(config.emitters()),
+                            es_parameters(config.es(), kDefaultPopulation), spec, seed)),
       novelty_(config.novelty(), spec.descriptor_dim) {
   const int explorers =
       static_cast<int>(std::lround(config.explore_proportion() * static_cast<double>(members_.size())));

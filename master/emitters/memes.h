@@ -10,6 +10,7 @@
 // The descriptors of the offers go into the novelty archive before the samples are scored.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "common/tasks/task_spec.h"
@@ -21,7 +22,13 @@ namespace qdfleet {
 
 class MemesEmitter final : public Emitter {
  public:
-  MemesEmitter(const config::Memes& config, const TaskSpec& spec, uint64_t seed);
+  using Config = config::Memes;
+  static constexpr bool kAsynchronous = false;  // an ES step needs all its samples
+  static constexpr int kDefaultPopulation = 512;  // samples per emitter (MEMES Table 2)
+  // Throws ConfigError naming the field.
+  static void validate(const Config& config, const std::string& where);
+
+  MemesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   CandidateBatch ask(uint64_t generation, const Archive& archive) override;
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive) override;

@@ -6,37 +6,11 @@
 
 #include "common/config_error.h"
 #include "common/rng.h"
-#include "master/emitters/es_family.h"
-#include "master/emitters/map_elites.h"
-#include "master/emitters/me_es.h"
-#include "master/emitters/me_sampling.h"
-#include "master/emitters/memes.h"
+#include "master/emitters/registry.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
 
 namespace qdfleet {
-
-namespace {
-
-std::unique_ptr<Emitter> make_emitter(const config::ExperimentConfig& config, const TaskSpec& spec) {
-  switch (config.emitter().kind_case()) {
-    case config::EmitterConfig::kMapElites:
-      return std::make_unique<MapElitesEmitter>(config.emitter().map_elites(), spec, config.seed());
-    case config::EmitterConfig::kEs:
-      return std::make_unique<EsFamilyEmitter>(config.emitter().es(), spec, config.seed());
-    case config::EmitterConfig::kMeEs:
-      return std::make_unique<MeEsEmitter>(config.emitter().me_es(), spec, config.seed());
-    case config::EmitterConfig::kMemes:
-      return std::make_unique<MemesEmitter>(config.emitter().memes(), spec, config.seed());
-    case config::EmitterConfig::kMeSampling:
-      return std::make_unique<MeSamplingEmitter>(config.emitter().me_sampling(), spec, config.seed());
-    case config::EmitterConfig::KIND_NOT_SET:
-      break;
-  }
-  throw ConfigError("config: no emitter configured");
-}
-
-}  // namespace
 
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
                                                 const TaskSpec& spec) {
@@ -66,7 +40,7 @@ Experiment Experiment::create(const config::ExperimentConfig& config) {
   e.config = config;
   e.spec = make_task_spec(config.task());
   e.archive = std::make_unique<Archive>(make_locator(config, e.spec), e.spec.genotype_dim);
-  e.emitter = make_emitter(config, e.spec);
+  e.emitter = make_emitter(config.emitter(), e.spec, config.seed());
   e.setup_seconds = seconds_since(t0);
   return e;
 }
@@ -121,7 +95,7 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
     e.archive->restore_cell(static_cast<int>(cell), f, ca.descriptors().data() + i * d,
                             ca.genotypes().data() + static_cast<size_t>(i) * g);
   }
-  e.emitter = make_emitter(merged, e.spec);
+  e.emitter = make_emitter(merged.emitter(), e.spec, merged.seed());
   e.emitter->load_state(cp.emitter_state());
   e.run_id = cp.run_id();
   e.quarantined = cp.quarantined();

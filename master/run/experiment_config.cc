@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/config_error.h"
+#include "master/emitters/registry.h"
 
 namespace qdfleet {
 
@@ -83,10 +84,6 @@ void overlay_message(const pb::Message& from, pb::Message& to) {
   }
 }
 
-void require(bool ok, const std::string& message) {
-  if (!ok) throw ConfigError(message);
-}
-
 }  // namespace
 
 config::ExperimentConfig parse_config_text(const std::string& text, const std::string& origin) {
@@ -111,76 +108,6 @@ void overlay_config(const config::ExperimentConfig& fragment, config::Experiment
   overlay_message(fragment, target);
 }
 
-namespace {
-
-void validate_map_elites(const config::MapElites& me, const std::string& where) {
-  require(me.batch_size() >= 1 && me.batch_size() <= 10000000,
-          "config: " + where + ".batch_size must be in [1, 1e7]");
-  require(me.initial_population() <= 10000000,
-          "config: " + where + ".initial_population must be <= 1e7");
-  require(me.isoline().iso_sigma() >= 0 && std::isfinite(me.isoline().iso_sigma()),
-          "config: " + where + ".isoline.iso_sigma must be finite and >= 0");
-  require(me.isoline().line_sigma() >= 0 && std::isfinite(me.isoline().line_sigma()),
-          "config: " + where + ".isoline.line_sigma must be finite and >= 0");
-}
-
-void validate_es(const config::EsParameters& es, const std::string& where) {
-  if (es.has_population())
-    require(es.population() >= 2 && es.population() % 2 == 0 && es.population() <= 1000000,
-            "config: " + where + ".population must be even and in [2, 1e6] (mirrored pairs)");
-  require(es.sigma() > 0 && std::isfinite(es.sigma()), "config: " + where + ".sigma must be > 0");
-  require(es.learning_rate() > 0 && std::isfinite(es.learning_rate()),
-          "config: " + where + ".learning_rate must be > 0");
-  require(es.l2_coefficient() >= 0 && std::isfinite(es.l2_coefficient()),
-          "config: " + where + ".l2_coefficient must be >= 0");
-}
-
-void validate_novelty(const config::NoveltyConfig& n, const std::string& where) {
-  require(n.k() >= 1 && n.k() <= 10000, "config: " + where + ".k must be in [1, 10000]");
-  require(n.fifo_size() >= 1 && n.fifo_size() <= 10000000,
-          "config: " + where + ".fifo_size must be in [1, 1e7]");
-}
-
-void validate_emitter(const config::EmitterConfig& e) {
-  if (e.has_map_elites()) validate_map_elites(e.map_elites(), "emitter.map_elites");
-  if (e.has_es()) {
-    const auto& f = e.es();
-    validate_es(f.es(), "emitter.es.es");
-    validate_novelty(f.novelty(), "emitter.es.novelty");
-    require(f.meta_population() <= 1000, "config: emitter.es.meta_population must be <= 1000");
-    require(!f.has_fitness_weight() || (f.fitness_weight() >= 0 && f.fitness_weight() <= 1),
-            "config: emitter.es.fitness_weight must be in [0, 1]");
-    require(f.weight_step() >= 0 && f.weight_step() <= 1,
-            "config: emitter.es.weight_step must be in [0, 1]");
-    require(f.stagnation_generations() >= 1, "config: emitter.es.stagnation_generations must be >= 1");
-  }
-  if (e.has_me_es()) {
-    validate_es(e.me_es().es(), "emitter.me_es.es");
-    validate_novelty(e.me_es().novelty(), "emitter.me_es.novelty");
-    require(e.me_es().switch_every() >= 1, "config: emitter.me_es.switch_every must be >= 1");
-  }
-  if (e.has_memes()) {
-    const auto& m = e.memes();
-    validate_es(m.es(), "emitter.memes.es");
-    validate_novelty(m.novelty(), "emitter.memes.novelty");
-    require(m.emitters() >= 1 && m.emitters() <= 4096, "config: emitter.memes.emitters must be in [1, 4096]");
-    require(m.explore_proportion() >= 0 && m.explore_proportion() <= 1,
-            "config: emitter.memes.explore_proportion must be in [0, 1]");
-    const uint64_t pop = m.es().has_population() ? m.es().population() : 512;
-    require(m.emitters() * (pop + 1) <= 10000000,
-            "config: emitter.memes: emitters * (population + 1) must be <= 1e7 evaluations a generation");
-  }
-  if (e.has_me_sampling()) {
-    validate_map_elites(e.me_sampling().map_elites(), "emitter.me_sampling.map_elites");
-    const uint64_t s = e.me_sampling().samples();
-    require(s >= 1 && s <= 100000, "config: emitter.me_sampling.samples must be in [1, 1e5]");
-    require(s * e.me_sampling().map_elites().batch_size() <= 10000000,
-            "config: emitter.me_sampling: samples * batch_size must be <= 1e7 evaluations a generation");
-  }
-}
-
-}  // namespace
-
 void validate_config(const config::ExperimentConfig& c) {
   require(c.has_task(), "config: 'task' is missing (e.g. task { name: \"arm\" })");
   require(c.has_archive() && c.archive().kind_case() != config::ArchiveConfig::KIND_NOT_SET,
@@ -198,12 +125,11 @@ void validate_config(const config::ExperimentConfig& c) {
                 ") must be >= archive.cvt.cells (" + std::to_string(cvt.cells()) + ")");
     require(cvt.max_iterations() >= 1, "config: archive.cvt.max_iterations must be >= 1");
   }
-  require(c.has_emitter() && c.emitter().kind_case() != config::EmitterConfig::KIND_NOT_SET,
-          "config: 'emitter' is missing (e.g. emitter { map_elites { batch_size: 1024 } })");
-  validate_emitter(c.emitter());
-  require(c.scheduler().mode() == config::SchedulerConfig::SYNCHRONOUS || c.emitter().has_map_elites(),
-          "config: scheduler.mode ASYNCHRONOUS needs emitter.map_elites (the ES-based emitters and "
-          "ME-Sampling need each generation whole)");
+  require(c.has_emitter(), "config: 'emitter' is missing (e.g. emitter { map_elites { batch_size: 1024 } })");
+  const EmitterChoice emitter = validate_emitter(c.emitter());
+  require(c.scheduler().mode() == config::SchedulerConfig::SYNCHRONOUS || emitter.row->asynchronous,
+          "config: scheduler.mode ASYNCHRONOUS: " + emitter.where +
+              " needs each generation whole (run it SYNCHRONOUS)");
   require(c.budget().max_evaluations() > 0 || c.budget().max_generations() > 0,
           "config: set budget.max_evaluations or budget.max_generations");
   const auto& s = c.scheduler();

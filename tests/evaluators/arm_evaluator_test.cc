@@ -3,10 +3,7 @@
 #include <cmath>
 #include <vector>
 
-#include "common/config_error.h"
-#include "common/tasks/task_spec.h"
 #include "worker/evaluators/arm_evaluator.h"
-#include "worker/evaluators/evaluator.h"
 
 namespace qdfleet {
 namespace {
@@ -99,30 +96,6 @@ TEST(ArmEvaluator, NoisyFitnessSpreadMatchesConfiguredStd) {
   for (double x : f) sq += (x - mean) * (x - mean);
   EXPECT_NEAR(mean, 0.0, 0.005);
   EXPECT_NEAR(std::sqrt(sq / n), 0.1, 0.005);
-}
-
-TEST(TaskRegistry, EveryTaskSpecHasAnEvaluator) {
-  const auto specs = task_names();
-  const auto evals = evaluator_names();
-  EXPECT_EQ(specs, evals);
-}
-
-TEST(TaskRegistry, UnknownTaskIsAConfigError) {
-  config::TaskConfig t;
-  t.set_name("no_such_task");
-  EXPECT_THROW(make_task_spec(t), ConfigError);
-  EXPECT_THROW(make_evaluator(t), ConfigError);
-}
-
-TEST(TaskRegistry, ArmSpecShapesAndOffset) {
-  config::TaskConfig t;
-  t.mutable_arm()->set_dof(7);
-  const TaskSpec s = make_task_spec(t);
-  EXPECT_EQ(s.genotype_dim, 7);
-  EXPECT_EQ(s.descriptor_dim, 2);
-  EXPECT_EQ(s.qd_offset, 1.0);
-  t.set_qd_offset(0.5);
-  EXPECT_EQ(make_task_spec(t).qd_offset, 0.5);
 }
 
 }  // namespace

@@ -8,7 +8,7 @@
 #include "common/tasks/policy_mlp.h"
 #include "common/tasks/robot_tasks.h"
 #include "common/tasks/task_spec.h"
-#include "worker/evaluators/evaluator.h"
+#include "worker/evaluators/evaluator_registry.h"
 #include "worker/evaluators/robot_evaluator.h"
 #include "worker/physics/robot_model.h"
 
@@ -151,7 +151,6 @@ TEST(MlpPolicy, NonFiniteGenotypeIsRejected) {
 }
 
 TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
-  const std::vector<std::string> registered = task_names();
   for (const RobotTaskInfo& t : robot_tasks()) {
     config::TaskConfig c;
     c.set_name(t.name);
@@ -162,11 +161,9 @@ TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
     EXPECT_EQ(eval.episode().task().obs_dim, t.obs_dim) << t.name;
     EXPECT_DOUBLE_EQ(spec.qd_offset,
                      t.offset_per_step * t.default_episode_length + t.offset_total);
-    // Through the task and evaluator registries, where the task is registered there.
-    if (std::find(registered.begin(), registered.end(), t.name) != registered.end()) {
-      EXPECT_EQ(make_task_spec(c).genotype_dim, spec.genotype_dim) << t.name;
-      EXPECT_EQ(make_evaluator(c)->genotype_dim(), spec.genotype_dim) << t.name;
-    }
+    // Through the task table, as the master and the workers find it.
+    EXPECT_EQ(make_task_spec(c).genotype_dim, spec.genotype_dim) << t.name;
+    EXPECT_EQ(make_evaluator(c)->genotype_dim(), spec.genotype_dim) << t.name;
     c.mutable_robot()->set_episode_length(40);
     EXPECT_DOUBLE_EQ(robot_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
   }

@@ -3,6 +3,9 @@
 // perturbs the genotype, then the fitness and descriptor, with draws from the episode seed.
 #pragma once
 
+#include <vector>
+
+#include "proto/config.pb.h"
 #include "worker/evaluators/evaluator.h"
 
 namespace qdfleet {

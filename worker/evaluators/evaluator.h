@@ -4,11 +4,6 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
-#include <string>
-#include <vector>
-
-#include "proto/config.pb.h"
 
 namespace qdfleet {
 
@@ -24,11 +19,5 @@ class Evaluator {
   virtual void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
                         double* descriptors, uint8_t* valid) = 0;
 };
-
-// Builds the evaluator for config.name(). Throws ConfigError for an unknown task.
-std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config);
-
-// Names with an evaluator, for checks against the task-spec registry.
-std::vector<std::string> evaluator_names();
 
 }  // namespace qdfleet

@@ -1,0 +1,34 @@
+// The one table of tasks. A task is one row: its name, its family (which worker code
+// evaluates it) and how to build its spec from a config. The master's spec registry
+// (make_task_spec) and the worker's evaluator registry (make_evaluator) both read this
+// table, so no task can be known to one side and not to the other. The robot tasks add one
+// row each from their own table (robot_tasks.h): a new robot task is one entry there.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/tasks/task_spec.h"
+#include "proto/config.pb.h"
+
+namespace qdfleet {
+
+enum class TaskFamily {
+  kArm,    // the planar arm (arm_task.h; worker/evaluators/arm_evaluator.h)
+  kRobot,  // Bullet robots (robot_tasks.h; worker/evaluators/robot_evaluator.h)
+};
+
+struct TaskRow {
+  std::string name;
+  TaskFamily family;
+  // The master-side spec of the task. Throws ConfigError on bad parameters.
+  TaskSpec (*spec)(const config::TaskConfig& config);
+};
+
+// Every task, the arm first, then the robot tasks in their table's order.
+const std::vector<TaskRow>& task_table();
+
+// The row called `name`. Throws ConfigError naming the known tasks when there is none.
+const TaskRow& find_task(const std::string& name);
+
+}  // namespace qdfleet

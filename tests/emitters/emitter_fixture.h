@@ -1,0 +1,92 @@
+// What the emitter tests share: small arm experiments from an emitter's config text, and
+// the master's loop without the fleet (ask, score here with the seeds the master would
+// give, tell).
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/config_error.h"
+#include "master/run/experiment.h"
+#include "master/run/experiment_config.h"
+#include "master/run/master.h"
+#include "worker/evaluators/evaluator_registry.h"
+
+namespace qdfleet {
+namespace fixture {
+
+// An arm experiment of `dof` genes, grid 12 x 12, seed 9, with `emitter` as its algorithm.
+inline std::string config_text(const std::string& emitter, int dof = 10, uint64_t evals = 4000) {
+  return "name: \"t\" seed: 9 task { name: \"arm\" arm { dof: " + std::to_string(dof) +
+         " } } archive { grid { shape: [12, 12] } } emitter { " + emitter +
+         " } budget { max_evaluations: " + std::to_string(evals) +
+         " } output { checkpoint_every: 0 }";
+}
+
+inline Experiment make(const std::string& emitter, int dof = 10, uint64_t evals = 4000) {
+  return Experiment::create(parse_config_text(config_text(emitter, dof, evals), "test"));
+}
+
+// Scores a batch here, with the seeds the master would give it.
+inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64_t generation) {
+  std::unique_ptr<Evaluator> ev = make_evaluator(e.config.task());
+  const int n = c.size();
+  const Eigen::MatrixXf g = c.genotypes();
+  std::vector<int64_t> seeds(n);
+  for (int i = 0; i < n; ++i) seeds[i] = episode_seed(e.config.seed(), generation, i);
+  Evaluations r;
+  r.fitness.resize(n);
+  r.descriptors.resize(e.spec.descriptor_dim, n);
+  r.valid.assign(n, 0);
+  ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data());
+  return r;
+}
+
+// What the master does, without the fleet: up to `generations` generations, until the
+// budget is spent.
+inline void run_local(Experiment& e, uint64_t generations) {
+  for (uint64_t k = 0; k < generations && !e.finished(); ++k) {
+    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
+    const uint64_t left = e.remaining_evaluations();
+    if (static_cast<uint64_t>(c.size()) > left) c.truncate(static_cast<int>(left));
+    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
+    e.generation += 1;
+    e.evaluations += static_cast<uint64_t>(c.size());
+  }
+}
+
+inline void expect_same_archive(const checkpoint::Archive& a, const checkpoint::Archive& b) {
+  ASSERT_EQ(a.filled_cells_size(), b.filled_cells_size());
+  for (int i = 0; i < a.filled_cells_size(); ++i) ASSERT_EQ(a.filled_cells(i), b.filled_cells(i));
+  for (int i = 0; i < a.fitness_size(); ++i) ASSERT_EQ(a.fitness(i), b.fitness(i));
+  for (int i = 0; i < a.descriptors_size(); ++i) ASSERT_EQ(a.descriptors(i), b.descriptors(i));
+  ASSERT_EQ(a.genotypes_size(), b.genotypes_size());
+  for (int i = 0; i < a.genotypes_size(); ++i) ASSERT_EQ(a.genotypes(i), b.genotypes(i));
+}
+
+// The message of the ConfigError that building `emitter` throws ("" when it builds).
+inline std::string config_error_of(const std::string& emitter) {
+  try {
+    make(emitter);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Small settings of every algorithm, as the tests run them.
+inline const char* const kMemes = "memes { emitters: 4 es { population: 16 } max_stale: 3 }";
+inline const char* const kMemesAll = "memes { emitters: 4 es { population: 16 } offer_samples: true }";
+inline const char* const kEs = "es { es { population: 20 } }";
+inline const char* const kNsEs = "es { objective: NOVELTY es { population: 20 } }";
+inline const char* const kNsrEs = "es { objective: NOVELTY_FITNESS es { population: 20 } }";
+inline const char* const kNsraEs = "es { objective: ADAPTIVE es { population: 20 } stagnation_generations: 3 }";
+inline const char* const kMeEs = "me_es { es { population: 20 } switch_every: 3 }";
+inline const char* const kMeSampling = "me_sampling { map_elites { batch_size: 16 } samples: 4 }";
+inline const char* const kMapElites = "map_elites { batch_size: 32 }";
+
+}  // namespace fixture
+}  // namespace qdfleet

@@ -1,0 +1,66 @@
+// ES, NS-ES, NSR-ES and NSRA-ES: climbing, the meta-population, NSRA weights.
+#include <gtest/gtest.h>
+
+#include "master/emitters/es_family.h"
+#include "tests/emitters/emitter_fixture.h"
+
+namespace qdfleet {
+namespace {
+
+using namespace fixture;
+
+TEST(EsFamily, PlainEsClimbsTheArmFitness) {
+  Experiment e = make("es { es { population: 40 sigma: 0.05 learning_rate: 0.05 } }", 20, 41 * 60);
+  auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
+  ASSERT_EQ(es.members().size(), 1u);
+  run_local(e, 1);
+  const double first = es.members()[0].fitness;
+  run_local(e, 1000);
+  EXPECT_GT(es.members()[0].fitness, first + 0.05);  // -std(x) rises towards 0
+}
+
+TEST(EsFamily, NoveltyVariantsKeepFiveMembersAndEvaluateOnlyMovedMeans) {
+  Experiment e = make(kNsEs);
+  auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
+  ASSERT_EQ(es.members().size(), 5u);
+  EXPECT_EQ(e.emitter->ask(0, *e.archive).size(), 5 + 20);  // all five means, then samples
+  run_local(e, 1);
+  EXPECT_EQ(e.emitter->ask(1, *e.archive).size(), 1 + 20);  // only the member that moved
+}
+
+TEST(EsFamily, NsraWeightRisesOnImprovementAndFallsAfterStagnation) {
+  Experiment e = make(kNsraEs);
+  auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
+  EXPECT_DOUBLE_EQ(es.fitness_weight(), 1.0);
+  auto tell_means = [&](uint64_t t, double mean_fitness) {
+    const CandidateBatch c = es.ask(t, *e.archive);
+    Evaluations r = evaluate(e, c, t);
+    const int means = c.size() - 20;
+    for (int j = 0; j < means; ++j) r.fitness[j] = mean_fitness - 0.001 * j;
+    es.tell(t, c, r, *e.archive);
+  };
+  tell_means(0, -0.4);  // the first best: no change
+  EXPECT_DOUBLE_EQ(es.fitness_weight(), 1.0);
+  // Three generations without improvement: w falls by one step.
+  for (uint64_t t = 1; t <= 3; ++t) tell_means(t, -0.45);
+  EXPECT_NEAR(es.fitness_weight(), 0.95, 1e-12);
+  tell_means(4, -0.45);
+  tell_means(5, -0.45);
+  EXPECT_EQ(es.stagnation(), 2);
+  // An improvement: w rises again and the counter resets.
+  tell_means(6, -0.1);
+  EXPECT_NEAR(es.fitness_weight(), 1.0, 1e-12);
+  EXPECT_EQ(es.stagnation(), 0);
+}
+
+TEST(EsFamily, BadSettingsAreRejectedWithTheirName) {
+  EXPECT_NE(config_error_of("es { novelty { k: 0 } }").find("emitter.es.novelty.k"), std::string::npos);
+  EXPECT_NE(config_error_of("es { fitness_weight: 2 }").find("emitter.es.fitness_weight"), std::string::npos);
+  EXPECT_NE(config_error_of("es { stagnation_generations: 0 }").find("emitter.es.stagnation_generations"),
+            std::string::npos);
+  EXPECT_NE(config_error_of("es { es { learning_rate: -1 } }").find("emitter.es.es.learning_rate"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace qdfleet
