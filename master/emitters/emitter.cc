@@ -1,6 +1,31 @@
 #include "master/emitters/emitter.h"
 
+#include "common/clock.h"
+
 namespace qdfleet {
+
+CandidateBatch Emitter::ask(uint64_t generation, const Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  novelty_in_call_ = 0;
+  CandidateBatch batch = do_ask(generation, archive);
+  times_.ask_s += seconds_since(t0) - novelty_in_call_;
+  return batch;
+}
+
+InsertStats Emitter::tell(uint64_t generation, const CandidateBatch& candidates,
+                          const Evaluations& evaluations, Archive& archive) {
+  const auto t0 = std::chrono::steady_clock::now();
+  novelty_in_call_ = 0;
+  const InsertStats stats = do_tell(generation, candidates, evaluations, archive);
+  times_.tell_s += seconds_since(t0) - novelty_in_call_;
+  return stats;
+}
+
+Emitter::NoveltyTimer::~NoveltyTimer() {
+  const double s = seconds_since(start_);
+  emitter_.times_.novelty_s += s;
+  emitter_.novelty_in_call_ += s;
+}
 
 Evaluations Evaluations::slice(int first, int count) const {
   Evaluations e;

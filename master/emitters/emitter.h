@@ -28,10 +28,6 @@ EvaluatedBatch offers(const CandidateBatch& candidates, const Evaluations& evalu
 // All of them.
 EvaluatedBatch offers(const CandidateBatch& candidates, const Evaluations& evaluations);
 
-inline double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 // Master-side time of an emitter, accumulated (benchmarks split a generation with it).
 struct EmitterTimes {
   double ask_s = 0;      // proposing candidates
@@ -43,13 +39,13 @@ class Emitter {
  public:
   virtual ~Emitter() = default;
   // Candidates of `generation`. Deterministic: a pure function of the emitter state, the
-  // archive and the generation number (the RNG is keyed by it).
-  virtual CandidateBatch ask(uint64_t generation, const Archive& archive) = 0;
+  // archive and the generation number (the RNG is keyed by it). Timed as ask.
+  CandidateBatch ask(uint64_t generation, const Archive& archive);
   // The evaluations of ask(generation), possibly truncated to the budget; in asynchronous
   // mode (only for an algorithm whose registry row says so, registry.h) one work unit's
-  // share at a time.
-  virtual InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                           const Evaluations& evaluations, Archive& archive) = 0;
+  // share at a time. Timed as tell, less its novelty time.
+  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
+                   const Evaluations& evaluations, Archive& archive);
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }
   // Throws ConfigError on a state it cannot read.
@@ -58,7 +54,29 @@ class Emitter {
   const EmitterTimes& times() const { return times_; }
 
  protected:
+  // The algorithm: what ask() and tell() do.
+  virtual CandidateBatch do_ask(uint64_t generation, const Archive& archive) = 0;
+  virtual InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                              const Evaluations& evaluations, Archive& archive) = 0;
+
+  // While one lives, time counts as novelty rather than as ask or tell:
+  //   { const NoveltyTimer timer(*this); novelty_.add(...); scores = novelty_.score(...); }
+  class NoveltyTimer {
+   public:
+    explicit NoveltyTimer(Emitter& emitter)
+        : emitter_(emitter), start_(std::chrono::steady_clock::now()) {}
+    ~NoveltyTimer();
+    NoveltyTimer(const NoveltyTimer&) = delete;
+    NoveltyTimer& operator=(const NoveltyTimer&) = delete;
+
+   private:
+    Emitter& emitter_;
+    std::chrono::steady_clock::time_point start_;
+  };
+
+ private:
   EmitterTimes times_;
+  double novelty_in_call_ = 0;  // novelty seconds inside the ask() or tell() running now
 };
 
 }  // namespace qdfleet

@@ -1,7 +1,6 @@
 #include "master/emitters/es_family.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include "common/config_error.h"
@@ -55,7 +54,11 @@ int EsFamilyEmitter::choose(uint64_t generation, const Archive& archive) {
       return static_cast<int>(rng.index(static_cast<uint64_t>(m)));
     known.col(i) = members_[i].descriptor;
   }
-  const Eigen::VectorXd p = novelty_.score(known, archive);
+  Eigen::VectorXd p;
+  {
+    const NoveltyTimer timer(*this);
+    p = novelty_.score(known, archive);
+  }
   const double total = p.sum();
   if (!(total > 0) || !std::isfinite(total)) return static_cast<int>(rng.index(static_cast<uint64_t>(m)));
   double u = rng.uniform() * total;
@@ -66,8 +69,7 @@ int EsFamilyEmitter::choose(uint64_t generation, const Archive& archive) {
   return m - 1;
 }
 
-CandidateBatch EsFamilyEmitter::ask(uint64_t generation, const Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
+CandidateBatch EsFamilyEmitter::do_ask(uint64_t generation, const Archive& archive) {
   chosen_ = choose(generation, archive);
   CandidateBatch batch(spec_.genotype_dim);
   mean_members_.clear();
@@ -77,13 +79,11 @@ CandidateBatch EsFamilyEmitter::ask(uint64_t generation, const Archive& archive)
     batch.add_genotype(members_[i].es.mean());
   }
   append_es_step(batch, members_[chosen_].es, generation, false);
-  times_.ask_s += seconds_since(t0);
   return batch;
 }
 
-InsertStats EsFamilyEmitter::tell(uint64_t generation, const CandidateBatch& candidates,
-                                  const Evaluations& evaluations, Archive& archive) {
-  auto t0 = std::chrono::steady_clock::now();
+InsertStats EsFamilyEmitter::do_tell(uint64_t generation, const CandidateBatch& candidates,
+                                     const Evaluations& evaluations, Archive& archive) {
   const int n = evaluations.size();
   const int means = std::min(n, static_cast<int>(mean_members_.size()));
   std::vector<int> offered;
@@ -113,26 +113,22 @@ InsertStats EsFamilyEmitter::tell(uint64_t generation, const CandidateBatch& can
       stagnation_ = 0;
     }
   }
-  times_.tell_s += seconds_since(t0);
 
   EsMember& member = members_[chosen_];
   const int pop = member.es.population();
   const int first = static_cast<int>(mean_members_.size());
-  t0 = std::chrono::steady_clock::now();
-  novelty_.add(offers_batch.descriptors, offers_batch.valid);
-  if (first + pop > n) {  // the budget cut the samples: no step
-    times_.novelty_s += seconds_since(t0);
-    return stats;
+  const bool step = first + pop <= n;  // no step when the budget cut the samples
+  Eigen::VectorXd novelty;
+  {
+    const NoveltyTimer timer(*this);
+    novelty_.add(offers_batch.descriptors, offers_batch.valid);
+    if (step && config_.objective() != config::EsFamily::FITNESS)
+      novelty = novelty_.score(evaluations.descriptors.middleCols(first, pop), archive);
   }
+  if (!step) return stats;
   const std::vector<uint8_t> valid(evaluations.valid.begin() + first,
                                    evaluations.valid.begin() + first + pop);
   const Eigen::VectorXd fitness = evaluations.fitness.segment(first, pop);
-  Eigen::VectorXd novelty;
-  if (config_.objective() != config::EsFamily::FITNESS)
-    novelty = novelty_.score(evaluations.descriptors.middleCols(first, pop), archive);
-  times_.novelty_s += seconds_since(t0);
-
-  t0 = std::chrono::steady_clock::now();
   Eigen::VectorXd objective;
   switch (config_.objective()) {
     case config::EsFamily::FITNESS: objective = fitness; break;
@@ -143,7 +139,6 @@ InsertStats EsFamilyEmitter::tell(uint64_t generation, const CandidateBatch& can
       break;
   }
   es_step(member, generation, objective, valid, spec_);
-  times_.tell_s += seconds_since(t0);
   return stats;
 }
 

@@ -29,9 +29,6 @@ class EsFamilyEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where);
 
   EsFamilyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 
@@ -42,6 +39,10 @@ class EsFamilyEmitter final : public Emitter {
   int chosen() const { return chosen_; }
 
  private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   int choose(uint64_t generation, const Archive& archive);
 
   config::EsFamily config_;

@@ -1,6 +1,5 @@
 #include "master/emitters/map_elites.h"
 
-#include <chrono>
 #include <cmath>
 
 #include "common/config_error.h"
@@ -32,11 +31,8 @@ MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSp
       upper_(spec.genotype_upper),
       seed_(seed) {}
 
-CandidateBatch MapElitesEmitter::ask(uint64_t generation, const Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
-  CandidateBatch batch = CandidateBatch::from_genotypes(children(generation, archive));
-  times_.ask_s += seconds_since(t0);
-  return batch;
+CandidateBatch MapElitesEmitter::do_ask(uint64_t generation, const Archive& archive) {
+  return CandidateBatch::from_genotypes(children(generation, archive));
 }
 
 Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& archive) {
@@ -59,12 +55,9 @@ Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& a
   return isoline_variation(p1, p2, iso_sigma_, line_sigma_, lower_, upper_, rng);
 }
 
-InsertStats MapElitesEmitter::tell(uint64_t /*generation*/, const CandidateBatch& candidates,
-                                   const Evaluations& evaluations, Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const InsertStats stats = archive.add(offers(candidates, evaluations));
-  times_.tell_s += seconds_since(t0);
-  return stats;
+InsertStats MapElitesEmitter::do_tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                                      const Evaluations& evaluations, Archive& archive) {
+  return archive.add(offers(candidates, evaluations));
 }
 
 }  // namespace qdfleet

@@ -19,14 +19,15 @@ class MapElitesEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where);
 
   MapElitesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
 
   // The genotypes ask() proposes, for emitters built on MAP-Elites (ME-Sampling).
   Eigen::MatrixXf children(uint64_t generation, const Archive& archive);
 
  private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   int batch_size_;
   int initial_population_;
   float iso_sigma_, line_sigma_;

@@ -1,6 +1,5 @@
 #include "master/emitters/me_es.h"
 
-#include <chrono>
 
 #include "common/config_error.h"
 
@@ -23,17 +22,14 @@ bool MeEsEmitter::explores(uint64_t generation) const {
   return (generation / config_.switch_every()) % 2 == 1;
 }
 
-CandidateBatch MeEsEmitter::ask(uint64_t generation, const Archive& /*archive*/) {
-  const auto t0 = std::chrono::steady_clock::now();
+CandidateBatch MeEsEmitter::do_ask(uint64_t generation, const Archive& /*archive*/) {
   CandidateBatch batch(spec_.genotype_dim);
   append_es_step(batch, member_.es, generation, true);
-  times_.ask_s += seconds_since(t0);
   return batch;
 }
 
-InsertStats MeEsEmitter::tell(uint64_t generation, const CandidateBatch& candidates,
-                              const Evaluations& evaluations, Archive& archive) {
-  auto t0 = std::chrono::steady_clock::now();
+InsertStats MeEsEmitter::do_tell(uint64_t generation, const CandidateBatch& candidates,
+                                 const Evaluations& evaluations, Archive& archive) {
   const int n = evaluations.size();
   if (n == 0) return {};
   const EvaluatedBatch mean = offers(candidates, evaluations, {0});
@@ -43,39 +39,35 @@ InsertStats MeEsEmitter::tell(uint64_t generation, const CandidateBatch& candida
   member_.fitness = mean.fitness[0];
   member_.descriptor = mean.descriptors.col(0);
   member_.explore = explores(generation);
-  times_.tell_s += seconds_since(t0);
 
-  t0 = std::chrono::steady_clock::now();
-  novelty_.add(mean.descriptors, mean.valid);
   const int pop = member_.es.population();
   const bool complete = 1 + pop <= n;
   Eigen::VectorXd objective;
-  if (complete)
-    objective = member_.explore ? novelty_.score(evaluations.descriptors.middleCols(1, pop), archive)
-                                : Eigen::VectorXd(evaluations.fitness.segment(1, pop));
-  times_.novelty_s += seconds_since(t0);
-
-  t0 = std::chrono::steady_clock::now();
+  {
+    const NoveltyTimer timer(*this);
+    novelty_.add(mean.descriptors, mean.valid);
+    if (complete && member_.explore)
+      objective = novelty_.score(evaluations.descriptors.middleCols(1, pop), archive);
+  }
+  if (complete && !member_.explore) objective = evaluations.fitness.segment(1, pop);
   if (complete)
     es_step(member_, generation, objective,
             std::vector<uint8_t>(evaluations.valid.begin() + 1, evaluations.valid.begin() + 1 + pop),
             spec_);
-  times_.tell_s += seconds_since(t0);
 
   const bool next_explores = explores(generation + 1);
   if (next_explores != member_.explore && archive.filled() > 0) {
     // The switch: a fresh start from the elite that suits the next phase best.
-    t0 = std::chrono::steady_clock::now();
     const std::vector<int>& cells = archive.selection_order();
     int best = cells.front();
     if (next_explores) {
       Eigen::MatrixXd d(archive.descriptor_dim(), static_cast<Eigen::Index>(cells.size()));
       for (size_t j = 0; j < cells.size(); ++j) d.col(static_cast<Eigen::Index>(j)) = archive.descriptors().col(cells[j]);
+      const NoveltyTimer timer(*this);
       const Eigen::VectorXd nov = novelty_.score(d, archive);
       Eigen::Index arg = 0;
       nov.maxCoeff(&arg);
       best = cells[static_cast<size_t>(arg)];
-      times_.novelty_s += seconds_since(t0);
     } else {
       for (int c : cells)
         if (archive.fitness()[c] > archive.fitness()[best]) best = c;

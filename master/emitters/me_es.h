@@ -25,9 +25,6 @@ class MeEsEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where);
 
   MeEsEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 
@@ -36,6 +33,10 @@ class MeEsEmitter final : public Emitter {
   bool explores(uint64_t generation) const;
 
  private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   config::MeEs config_;
   TaskSpec spec_;
   EsMember member_;

@@ -1,6 +1,5 @@
 #include "master/emitters/me_sampling.h"
 
-#include <chrono>
 #include <cmath>
 
 #include "common/config_error.h"
@@ -19,15 +18,13 @@ MeSamplingEmitter::MeSamplingEmitter(const config::MeSampling& config, const Tas
                                      uint64_t seed)
     : map_elites_(config.map_elites(), spec, seed), samples_(static_cast<int>(config.samples())) {}
 
-CandidateBatch MeSamplingEmitter::ask(uint64_t generation, const Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
+CandidateBatch MeSamplingEmitter::do_ask(uint64_t generation, const Archive& archive) {
   const Eigen::MatrixXf children = map_elites_.children(generation, archive);
   CandidateBatch batch(static_cast<int>(children.rows()));
   for (int c = 0; c < children.cols(); ++c) {
     const int base = batch.add_base(children.col(c));
     for (int s = 0; s < samples_; ++s) batch.add_candidate(base);
   }
-  times_.ask_s += seconds_since(t0);
   return batch;
 }
 
@@ -59,12 +56,9 @@ EvaluatedBatch MeSamplingEmitter::average(const CandidateBatch& candidates,
   return b;
 }
 
-InsertStats MeSamplingEmitter::tell(uint64_t /*generation*/, const CandidateBatch& candidates,
-                                    const Evaluations& evaluations, Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const InsertStats stats = archive.add(average(candidates, evaluations, samples_));
-  times_.tell_s += seconds_since(t0);
-  return stats;
+InsertStats MeSamplingEmitter::do_tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                                       const Evaluations& evaluations, Archive& archive) {
+  return archive.add(average(candidates, evaluations, samples_));
 }
 
 }  // namespace qdfleet

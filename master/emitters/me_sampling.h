@@ -22,15 +22,16 @@ class MeSamplingEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where);
 
   MeSamplingEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
 
   // Mean of each child's valid evaluations (exposed for tests).
   static EvaluatedBatch average(const CandidateBatch& candidates, const Evaluations& evaluations,
                                 int samples);
 
  private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   MapElitesEmitter map_elites_;
   int samples_;
 };

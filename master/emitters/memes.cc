@@ -1,6 +1,5 @@
 #include "master/emitters/memes.h"
 
-#include <chrono>
 #include <cmath>
 
 #include "common/config_error.h"
@@ -31,17 +30,14 @@ MemesEmitter::MemesEmitter(const Config& config, const TaskSpec& spec, uint64_t 
   for (int e = 0; e < explorers; ++e) members_[e].explore = true;
 }
 
-CandidateBatch MemesEmitter::ask(uint64_t generation, const Archive& /*archive*/) {
-  const auto t0 = std::chrono::steady_clock::now();
+CandidateBatch MemesEmitter::do_ask(uint64_t generation, const Archive& /*archive*/) {
   CandidateBatch batch(spec_.genotype_dim);
   for (const EsMember& m : members_) append_es_step(batch, m.es, generation, true);
-  times_.ask_s += seconds_since(t0);
   return batch;
 }
 
-InsertStats MemesEmitter::tell(uint64_t generation, const CandidateBatch& candidates,
-                               const Evaluations& evaluations, Archive& archive) {
-  auto t0 = std::chrono::steady_clock::now();
+InsertStats MemesEmitter::do_tell(uint64_t generation, const CandidateBatch& candidates,
+                                  const Evaluations& evaluations, Archive& archive) {
   const int n = evaluations.size();
   const int g = group_size();
   const int emitters = static_cast<int>(members_.size());
@@ -67,24 +63,23 @@ InsertStats MemesEmitter::tell(uint64_t generation, const CandidateBatch& candid
     m.fitness = evaluations.fitness[e * g];
     m.descriptor = evaluations.descriptors.col(e * g);
   }
-  times_.tell_s += seconds_since(t0);
 
   // Novelty: the offers join the FIFO, then every explorer's samples are scored in one query.
-  t0 = std::chrono::steady_clock::now();
-  novelty_.add(offers_batch.descriptors, offers_batch.valid);
-  std::vector<int> explorers;
-  for (int e = 0; e < emitters; ++e)
-    if (members_[e].explore && (e + 1) * g <= n) explorers.push_back(e);
   const int pop = g - 1;
-  Eigen::MatrixXd queries(spec_.descriptor_dim, static_cast<Eigen::Index>(explorers.size()) * pop);
-  for (size_t j = 0; j < explorers.size(); ++j)
-    queries.middleCols(static_cast<Eigen::Index>(j) * pop, pop) =
-        evaluations.descriptors.middleCols(explorers[j] * g + 1, pop);
-  const Eigen::VectorXd novelty =
-      explorers.empty() ? Eigen::VectorXd() : novelty_.score(queries, archive);
-  times_.novelty_s += seconds_since(t0);
+  Eigen::VectorXd novelty;
+  {
+    const NoveltyTimer timer(*this);
+    novelty_.add(offers_batch.descriptors, offers_batch.valid);
+    std::vector<int> explorers;
+    for (int e = 0; e < emitters; ++e)
+      if (members_[e].explore && (e + 1) * g <= n) explorers.push_back(e);
+    Eigen::MatrixXd queries(spec_.descriptor_dim, static_cast<Eigen::Index>(explorers.size()) * pop);
+    for (size_t j = 0; j < explorers.size(); ++j)
+      queries.middleCols(static_cast<Eigen::Index>(j) * pop, pop) =
+          evaluations.descriptors.middleCols(explorers[j] * g + 1, pop);
+    if (!explorers.empty()) novelty = novelty_.score(queries, archive);
+  }
 
-  t0 = std::chrono::steady_clock::now();
   size_t next_explorer = 0;
   for (int e = 0; e < emitters; ++e) {
     EsMember& m = members_[e];
@@ -105,7 +100,6 @@ InsertStats MemesEmitter::tell(uint64_t generation, const CandidateBatch& candid
       ++restarts_;
     }
   }
-  times_.tell_s += seconds_since(t0);
   return stats;
 }
 

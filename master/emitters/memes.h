@@ -29,9 +29,6 @@ class MemesEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where);
 
   MemesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 
@@ -41,6 +38,10 @@ class MemesEmitter final : public Emitter {
   uint64_t restarts() const { return restarts_; }
 
  private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   int group_size() const { return 1 + members_.front().es.population(); }
 
   config::Memes config_;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <google/protobuf/util/message_differencer.h>
 
+#include "common/clock.h"
 #include "common/config_error.h"
 #include "common/rng.h"
 #include "master/emitters/registry.h"

@@ -57,8 +57,7 @@ uint64_t ReevaluationEmitter::generations() const {
   return (static_cast<uint64_t>(elites_.size()) + per_generation_ - 1) / per_generation_;
 }
 
-CandidateBatch ReevaluationEmitter::ask(uint64_t generation, const Archive& /*archive*/) {
-  const auto t0 = std::chrono::steady_clock::now();
+CandidateBatch ReevaluationEmitter::do_ask(uint64_t generation, const Archive& /*archive*/) {
   CandidateBatch batch(static_cast<int>(genotypes_.rows()));
   const uint64_t first = generation * static_cast<uint64_t>(per_generation_);
   const uint64_t end = std::min<uint64_t>(first + per_generation_, elites_.size());
@@ -66,13 +65,11 @@ CandidateBatch ReevaluationEmitter::ask(uint64_t generation, const Archive& /*ar
     const int base = batch.add_base(genotypes_.col(static_cast<Eigen::Index>(e)));
     for (int r = 0; r < repeats_; ++r) batch.add_candidate(base);
   }
-  times_.ask_s += seconds_since(t0);
   return batch;
 }
 
-InsertStats ReevaluationEmitter::tell(uint64_t generation, const CandidateBatch& candidates,
-                                      const Evaluations& evaluations, Archive& archive) {
-  const auto t0 = std::chrono::steady_clock::now();
+InsertStats ReevaluationEmitter::do_tell(uint64_t generation, const CandidateBatch& candidates,
+                                         const Evaluations& evaluations, Archive& archive) {
   const uint64_t first = generation * static_cast<uint64_t>(per_generation_);
   const int d = archive.descriptor_dim();
   const int n = candidates.size();
@@ -123,7 +120,6 @@ InsertStats ReevaluationEmitter::tell(uint64_t generation, const CandidateBatch&
   InsertStats stats = archive.add(batch);
   stats.offered = static_cast<int>(candidates.bases());
   stats.rejected_invalid += static_cast<int>(candidates.bases()) - m;
-  times_.tell_s += seconds_since(t0);
   return stats;
 }
 

@@ -51,14 +51,6 @@ class ReevaluationEmitter final : public Emitter {
   // repeats < 1 or elites_per_generation < 1.
   ReevaluationEmitter(const Archive& original, int repeats, int elites_per_generation);
 
-  // Generation k: elites [k * elites_per_generation, ...), each one base and `repeats`
-  // candidates of scale 0. Empty past the last generation.
-  CandidateBatch ask(uint64_t generation, const Archive& archive) override;
-  // Medians of the generation's elites over their valid evaluations (valid flag, finite
-  // fitness and descriptor); the elites with at least one are offered to `archive`.
-  InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override;
-
   int elites() const { return static_cast<int>(elites_.size()); }
   int repeats() const { return repeats_; }
   uint64_t generations() const;
@@ -67,6 +59,14 @@ class ReevaluationEmitter final : public Emitter {
   uint64_t invalid_evaluations() const { return invalid_; }
 
  private:
+  // Generation k: elites [k * elites_per_generation, ...), each one base and `repeats`
+  // candidates of scale 0. Empty past the last generation.
+  CandidateBatch do_ask(uint64_t generation, const Archive& archive) override;
+  // Medians of the generation's elites over their valid evaluations (valid flag, finite
+  // fitness and descriptor); the elites with at least one are offered to `archive`.
+  InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override;
+
   int repeats_;
   int per_generation_;
   Eigen::MatrixXf genotypes_;  // genotype_dim x elites, ascending original cell

@@ -29,22 +29,23 @@ class ToyEmitter final : public Emitter {
   ToyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
       : batch_size_(static_cast<int>(config.batch_size())), spec_(spec), seed_(seed) {}
 
-  CandidateBatch ask(uint64_t generation, const Archive& /*archive*/) override {
+  std::string save_state() const override { return std::to_string(told_); }
+  void load_state(const std::string& state) override { told_ = std::stoull(state); }
+
+ private:
+  CandidateBatch do_ask(uint64_t generation, const Archive& /*archive*/) override {
     Rng rng(derive_key(seed_, 1234, generation));
     Eigen::MatrixXf x(spec_.genotype_dim, batch_size_);
     for (int j = 0; j < batch_size_; ++j)
       for (int k = 0; k < spec_.genotype_dim; ++k) x(k, j) = static_cast<float>(rng.uniform());
     return CandidateBatch::from_genotypes(x);
   }
-  InsertStats tell(uint64_t /*generation*/, const CandidateBatch& candidates,
-                   const Evaluations& evaluations, Archive& archive) override {
+  InsertStats do_tell(uint64_t /*generation*/, const CandidateBatch& candidates,
+                      const Evaluations& evaluations, Archive& archive) override {
     told_ += static_cast<uint64_t>(evaluations.size());
     return archive.add(offers(candidates, evaluations));
   }
-  std::string save_state() const override { return std::to_string(told_); }
-  void load_state(const std::string& state) override { told_ = std::stoull(state); }
 
- private:
   int batch_size_;
   TaskSpec spec_;
   uint64_t seed_;
