@@ -37,6 +37,7 @@ static int qd_worker(int argc, char** argv) {
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
+  bus.set_faults(FaultInjector::from_environment());
   if (cli.has("key-file"))
     bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
   Worker worker(io, bus, wo);

@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "common/config_error.h"
-#include "common/es_noise.h"
+#include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -26,17 +26,6 @@ std::string hostname() {
   return buf;
 }
 }  // namespace
-
-bool well_formed(const qdwire::eval_batch_t& unit) {
-  if (unit.count < 0 || unit.genotype_dim < 0 || unit.n_bases < 0 ||
-      unit.n_base_values != static_cast<int64_t>(unit.n_bases) * unit.genotype_dim)
-    return false;
-  for (int i = 0; i < unit.count; ++i)
-    if (unit.base_index[i] < 0 || unit.base_index[i] >= unit.n_bases ||
-        !std::isfinite(unit.noise_scale[i]))
-      return false;
-  return true;
-}
 
 std::string default_worker_id() { return hostname() + "-" + std::to_string(getpid()); }
 
@@ -156,16 +145,8 @@ void Worker::thread_main() {
 void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
                            std::unique_ptr<Evaluator>& evaluator) {
   const auto t0 = std::chrono::steady_clock::now();
-  qdwire::eval_result_t result;
-  result.utime = utime_now();
-  result.run_id = unit.run_id;
-  result.epoch = unit.epoch;
-  result.unit_id = unit.unit_id;
-  result.worker_id = options_.id;
-  result.status = qdwire::eval_result_t::STATUS_OK;
-  result.count = 0;
-  result.descriptor_dim = 0;
-  result.n_descriptor_values = 0;
+  WorkResult answer(unit, options_.id);
+  qdwire::eval_result_t& result = answer.message();
   try {
     // The task travels with every unit; rebuild the evaluator only when it changes.
     std::string task_bytes(unit.task_config.begin(), unit.task_config.end());
@@ -180,12 +161,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
                         std::to_string(evaluator->genotype_dim()));
     const int n = unit.count;
     const int dd = evaluator->descriptor_dim();
-    result.count = n;
-    result.descriptor_dim = dd;
-    result.n_descriptor_values = n * dd;
-    result.fitness.resize(n);
-    result.descriptors.resize(static_cast<size_t>(n) * dd);
-    std::vector<uint8_t> valid(n);
+    answer.resize(n, dd);
     // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
     // samples of a large policy never needs all of them in memory at once.
     const size_t g = static_cast<size_t>(unit.genotype_dim);
@@ -193,30 +169,15 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     std::vector<float> genotypes(static_cast<size_t>(std::min(n, chunk)) * g);
     for (int first = 0; first < n; first += chunk) {
       const int m = std::min(chunk, n - first);
-      for (int j = 0; j < m; ++j) {
-        const int i = first + j;
-        perturb(unit.bases.data() + static_cast<size_t>(unit.base_index[i]) * g, g,
-                static_cast<uint64_t>(unit.noise_key[i]), unit.noise_scale[i],
-                genotypes.data() + static_cast<size_t>(j) * g);
-      }
+      rebuild_genotypes(unit, first, m, genotypes.data());
       evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first,
                           result.fitness.data() + first,
                           result.descriptors.data() + static_cast<size_t>(first) * dd,
-                          valid.data() + first);
+                          reinterpret_cast<uint8_t*>(result.valid.data()) + first);
     }
-    result.valid.assign(valid.begin(), valid.end());
     evaluations_done_ += n;
   } catch (const std::exception& e) {
-    const bool bad_unit = dynamic_cast<const ConfigError*>(&e) != nullptr;
-    result.status = bad_unit ? static_cast<int32_t>(qdwire::eval_result_t::STATUS_BAD_UNIT)
-                             : static_cast<int32_t>(qdwire::eval_result_t::STATUS_TASK_ERROR);
-    result.error = e.what();
-    result.count = 0;
-    result.descriptor_dim = 0;
-    result.n_descriptor_values = 0;
-    result.fitness.clear();
-    result.descriptors.clear();
-    result.valid.clear();
+    answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());
   }
   if (result.status != qdwire::eval_result_t::STATUS_OK && !options_.quiet) {
     std::lock_guard<std::mutex> lock(log_mutex_);

@@ -89,9 +89,6 @@ class Worker {
   int64_t last_seq_ = 0;
 };
 
-// Whether a decoded unit is consistent: array sizes, base indices in range, finite scales.
-bool well_formed(const qdwire::eval_batch_t& unit);
-
 // "host-pid", the default worker id.
 std::string default_worker_id();
 

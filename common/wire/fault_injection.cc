@@ -52,14 +52,9 @@ void FaultInjector::publish(const std::string& channel, const uint8_t* data, siz
   if (rates_.delay_ms > 0)
     std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int64_t>(rates_.delay_ms * 1000)));
   std::lock_guard<std::mutex> lock(mutex_);
-  if (rng_.uniform() < rates_.drop) {
-    ++dropped_;
-    return;
-  }
+  if (rng_.uniform() < rates_.drop) return;
   const bool twice = rng_.uniform() < rates_.duplicate;
-  if (twice) ++duplicated_;
   if (!holding_ && rng_.uniform() < rates_.reorder) {
-    ++reordered_;
     holding_ = true;
     held_channel_ = channel;
     held_.assign(data, data + size);

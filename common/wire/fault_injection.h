@@ -1,7 +1,8 @@
 // A fault-injecting layer under LcmBus::publish, for tests of the protocol: it drops,
-// duplicates and reorders outgoing messages. Off unless the environment variable
-// QDFLEET_FAULTS is set, e.g. QDFLEET_FAULTS="drop=0.05,duplicate=0.1,reorder=0.1,seed=3"
-// (add delay_ms=10 to make a worker slow). Kernel-level packet loss is tested with nftables.
+// duplicates and reorders outgoing messages. The programs hand one to their bus when the
+// environment variable QDFLEET_FAULTS is set, e.g.
+// QDFLEET_FAULTS="drop=0.05,duplicate=0.1,reorder=0.1,seed=3" (add delay_ms=10 to make a
+// worker slow). Kernel-level packet loss is tested with nftables.
 #pragma once
 
 #include <cstdint>
@@ -30,17 +31,13 @@ class FaultInjector {
  public:
   using Send = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
   explicit FaultInjector(FaultRates rates);
-  // From $QDFLEET_FAULTS, or null when unset or empty.
+  // From $QDFLEET_FAULTS, or null when unset or empty. Throws ConfigError on a bad value.
   static std::unique_ptr<FaultInjector> from_environment();
 
   // Thread-safe. Sends through `send` zero, one or two times, now or later.
   void publish(const std::string& channel, const uint8_t* data, size_t size, const Send& send);
   // Sends a held-back message, if any (called periodically so none is held forever).
   void flush(const Send& send);
-
-  uint64_t dropped() const { return dropped_; }
-  uint64_t duplicated() const { return duplicated_; }
-  uint64_t reordered() const { return reordered_; }
 
  private:
   FaultRates rates_;
@@ -49,7 +46,6 @@ class FaultInjector {
   bool holding_ = false;
   std::string held_channel_;
   std::vector<uint8_t> held_;
-  uint64_t dropped_ = 0, duplicated_ = 0, reordered_ = 0;
 };
 
 }  // namespace qdfleet

@@ -35,8 +35,7 @@ LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_ca
       lcm_(url),
       queue_capacity_(queue_capacity),
       fd_(io),
-      safety_timer_(io),
-      faults_(FaultInjector::from_environment()) {
+      safety_timer_(io) {
   if (!lcm_.good())
     throw std::runtime_error("cannot open LCM URL '" + url +
                              "' (for udpm, is there a multicast route? see deploy/README.md)");
@@ -78,12 +77,7 @@ bool LcmBus::publish(const std::string& channel, const void* data, size_t size) 
 }
 
 bool LcmBus::send(const std::string& channel, const uint8_t* data, size_t size) {
-  const int rc = lcm_.publish(channel, data, static_cast<unsigned int>(size));
-  if (rc != 0) {
-    ++publish_failures_;
-    return false;
-  }
-  return true;
+  return lcm_.publish(channel, data, static_cast<unsigned int>(size)) == 0;
 }
 
 void LcmBus::start() {

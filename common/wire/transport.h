@@ -6,7 +6,6 @@
 // and its embedded workers share one instance, which is what makes memq a bus).
 #pragma once
 
-#include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -45,8 +44,11 @@ class LcmBus {
   // Call before start().
   void set_auth(std::shared_ptr<const MessageAuth> auth) { auth_ = std::move(auth); }
 
+  // Injects faults into every publish (tests of the protocol only). Call before start().
+  void set_faults(std::unique_ptr<FaultInjector> faults) { faults_ = std::move(faults); }
+
   // Thread-safe (LCM serialises transmission). Returns false when LCM reports a failure.
-  // Goes through the fault injector when $QDFLEET_FAULTS is set (tests only).
+  // Goes through the fault injector, if one was set.
   bool publish(const std::string& channel, const void* data, size_t size);
   template <class Msg>
   bool publish_message(const std::string& channel, const Msg& msg);
@@ -57,10 +59,8 @@ class LcmBus {
   void stop();
 
   const std::string& url() const { return url_; }
-  uint64_t publish_failures() const { return publish_failures_; }
   // Incoming messages dropped for a missing or wrong HMAC tag (io thread).
   uint64_t auth_rejected() const { return auth_rejected_; }
-  const FaultInjector* faults() const { return faults_.get(); }
 
  private:
   struct Subscription;
@@ -80,7 +80,6 @@ class LcmBus {
   bool running_ = false;
   std::shared_ptr<const MessageAuth> auth_;
   std::unique_ptr<FaultInjector> faults_;
-  std::atomic<uint64_t> publish_failures_{0};
   uint64_t auth_rejected_ = 0;
 };
 

@@ -72,24 +72,23 @@ CandidateBatch CandidateBatch::slice(int first, int count) const {
 }
 
 std::vector<CandidateSpan> split_into_units(const CandidateBatch& batch, int max_count,
-                                            int max_bytes, int overhead_bytes) {
+                                            int max_bytes, const UnitCost& cost) {
   std::vector<CandidateSpan> spans;
-  const int64_t base_bytes = 4LL * batch.genotype_dim();
   std::unordered_set<int> bases;
   CandidateSpan cur;
-  int64_t bytes = overhead_bytes;
+  int64_t bytes = cost.overhead;
   for (int i = 0; i < batch.size(); ++i) {
     const bool new_base = bases.count(batch.base_of(i)) == 0;
-    const int64_t cost = kUnitBytesPerCandidate + (new_base ? base_bytes : 0);
-    const bool too_many_bases = new_base && bases.size() >= kMaxBasesPerUnit;
-    if (cur.count > 0 && (cur.count >= max_count || bytes + cost > max_bytes || too_many_bases)) {
+    const int64_t added = cost.per_candidate + (new_base ? cost.per_base : 0);
+    const bool too_many_bases = new_base && bases.size() >= static_cast<size_t>(cost.max_bases);
+    if (cur.count > 0 && (cur.count >= max_count || bytes + added > max_bytes || too_many_bases)) {
       spans.push_back(cur);
       cur = CandidateSpan{i, 0};
       bases.clear();
-      bytes = overhead_bytes;
+      bytes = cost.overhead;
     }
-    if (bases.insert(batch.base_of(i)).second) bytes += base_bytes;
-    bytes += kUnitBytesPerCandidate;
+    if (bases.insert(batch.base_of(i)).second) bytes += cost.per_base;
+    bytes += cost.per_candidate;
     ++cur.count;
   }
   if (cur.count > 0) spans.push_back(cur);

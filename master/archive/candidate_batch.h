@@ -1,9 +1,10 @@
 // One generation's candidates as an emitter asks for them. Every candidate is a base
 // genotype plus an optional ES perturbation, base + scale * eps(noise_key) (common/es_noise.h):
 // MAP-Elites children are bases of their own with scale 0; ES samples share their mean as
-// the base; ME-Sampling's repeats share one base. Work units carry the bases they refer to
-// once and each candidate as (base, scale, key), so an ES sample costs 14 bytes on the wire
-// instead of a whole genotype, and the master never has to hold every sample's genotype.
+// the base; ME-Sampling's repeats share one base. Work units (common/wire/work_unit.h) carry
+// the bases they refer to once and each candidate as (base, scale, key), so an ES sample
+// costs 22 bytes on the wire instead of a whole genotype, and the master never has to hold
+// every sample's genotype.
 #pragma once
 
 #include <Eigen/Core>
@@ -53,20 +54,22 @@ class CandidateBatch {
   std::vector<uint64_t> noise_key_;
 };
 
-// Work-unit boundaries: contiguous spans of at most max_count candidates whose encoding
-// (fixed overhead, 22 bytes per candidate, 4 * genotype_dim per distinct base) stays within
-// max_bytes, with at most kMaxBasesPerUnit bases; a candidate whose base alone is larger
-// goes in a unit of its own.
+// What a unit of candidates costs in the format that carries it (common/wire/work_unit.h).
+struct UnitCost {
+  int overhead = 0;       // bytes of a unit without candidates or bases
+  int per_candidate = 0;  // bytes each candidate adds
+  int64_t per_base = 0;   // bytes each distinct base adds
+  int max_bases = 0;      // distinct bases a unit may hold
+};
+
+// Work-unit boundaries: contiguous spans of at most max_count candidates whose cost stays
+// within max_bytes, with at most cost.max_bases distinct bases; a candidate whose base
+// alone is larger goes in a unit of its own.
 struct CandidateSpan {
   int first = 0;
   int count = 0;
 };
 std::vector<CandidateSpan> split_into_units(const CandidateBatch& batch, int max_count,
-                                            int max_bytes, int overhead_bytes);
-
-// Bytes a unit adds per candidate (base index, scale, noise key, episode seed).
-constexpr int kUnitBytesPerCandidate = 2 + 4 + 8 + 8;
-// Base indices are int16 on the wire.
-constexpr size_t kMaxBasesPerUnit = 32767;
+                                            int max_bytes, const UnitCost& cost);
 
 }  // namespace qdfleet

@@ -27,6 +27,7 @@ static int qd_run(int argc, char** argv) {
 
   boost::asio::io_context io;
   LcmBus bus(io, "memq://");
+  bus.set_faults(FaultInjector::from_environment());
   apply_key_file(cli, bus);
   WorkerOptions wo;
   wo.id = "embedded";

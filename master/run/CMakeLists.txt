@@ -4,6 +4,8 @@ add_library(qdfleet_run STATIC
   checkpoint.cc
   scheduler.cc
   master.cc
+  run_reporter.cc
+  json.cc
   reevaluation.cc
   launch.cc
 )

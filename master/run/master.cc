@@ -2,11 +2,8 @@
 
 #include <unistd.h>
 
-#include <cmath>
 #include <csignal>
-#include <cstdio>
 #include <iostream>
-#include <sstream>
 
 #include "common/rng.h"
 #include "master/run/checkpoint.h"
@@ -33,45 +30,17 @@ SchedulerOptions scheduler_options(const config::SchedulerConfig& c) {
                           static_cast<int>(c.max_attempts())};
 }
 
-}  // namespace
-
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", x);
-  return buf;
+std::string task_bytes(const Experiment& e) {
+  std::string bytes;
+  e.config.task().SerializeToString(&bytes);
+  return bytes;
 }
+
+}  // namespace
 
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
   const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
   return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
-}
-
-std::string json_counts(const std::map<std::string, uint64_t>& counts) {
-  std::string out = "{";
-  for (const auto& [name, n] : counts)
-    out += (out.size() > 1 ? ",\"" : "\"") + name + "\":" + std::to_string(n);
-  return out + "}";
-}
-
-std::string summary_json(const RunSummary& s) {
-  std::ostringstream os;
-  os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
-     << ",\"wall_s\":" << json_number(s.wall_s) << ",\"setup_s\":" << json_number(s.setup_s)
-     << ",\"eval_per_s\":" << json_number(s.eval_per_s)
-     << ",\"coverage\":" << json_number(s.metrics.coverage)
-     << ",\"qd_score\":" << json_number(s.metrics.qd_score)
-     << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
-     << ",\"completed\":" << (s.completed ? "true" : "false")
-     << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
-     << ",\"quarantined\":" << s.quarantined
-     << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
-     << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
-     << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
-     << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
-     << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
-     << ",\"rejected\":" << json_counts(s.rejected) << "}";
-  return os.str();
 }
 
 Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
@@ -79,16 +48,20 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
     : io_(io),
       bus_(bus),
       exp_(experiment),
-      options_(std::move(options)),
+      options_(options),
       channels_(experiment.config.channel_prefix()),
       run_id_(experiment.run_id != 0 ? experiment.run_id : new_run_id()),
       scheduler_(scheduler_options(experiment.config.scheduler()), run_id_),
+      reporter_(experiment, scheduler_, std::move(options)),
+      writer_(run_id_, static_cast<int32_t>(experiment.epoch), task_bytes(experiment),
+              experiment.spec.genotype_dim),
+      unit_cost_{work_unit::overhead_bytes(task_bytes(experiment).size()),
+                 work_unit::kBytesPerCandidate, work_unit::base_bytes(experiment.spec.genotype_dim),
+                 work_unit::kMaxBases},
       tick_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
-  exp_.config.task().SerializeToString(&task_bytes_);
-  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
 }
 
 double Master::now() const {
@@ -101,7 +74,6 @@ double Master::loop_seconds() const {
 }
 
 void Master::start() {
-  open_metrics_csv();
   bus_.subscribe(channels_.request(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n); });
   bus_.subscribe(channels_.heartbeat(),
@@ -110,9 +82,7 @@ void Master::start() {
                  [this](const std::string&, const uint8_t* d, size_t n) { on_result(d, n); });
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
-  evaluations_at_start_ = exp_.evaluations;
-  last_progress_time_ = loop_start_;
-  last_progress_evals_ = exp_.evaluations;
+  reporter_.start(loop_start_);
   next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
   publish_status(false);  // lets idle workers know at once that a run has started
   next_status_ = loop_start_ + exp_.config.output().status_period_s();
@@ -125,21 +95,18 @@ void Master::start() {
   refill();
 }
 
-void Master::reject(const std::string& reason) {
-  ++rejected_[reason];
-  log_.warn("reject:" + reason, "rejected a message: " + reason);
-}
-
 void Master::on_request(const uint8_t* data, size_t size) {
   qdwire::work_request_t req;
-  if (!decode_exact(data, size, req) || req.worker_id.empty()) return reject("malformed request");
+  if (!decode_exact(data, size, req) || req.worker_id.empty())
+    return reporter_.reject("malformed request");
   scheduler_.on_credit(req.worker_id, req.run_id, req.free_slots, req.last_seq_received, -1, now());
   dispatch();
 }
 
 void Master::on_heartbeat(const uint8_t* data, size_t size) {
   qdwire::worker_heartbeat_t hb;
-  if (!decode_exact(data, size, hb) || hb.worker_id.empty()) return reject("malformed heartbeat");
+  if (!decode_exact(data, size, hb) || hb.worker_id.empty())
+    return reporter_.reject("malformed heartbeat");
   scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads,
                        now());
   dispatch();
@@ -147,20 +114,20 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
 
 void Master::on_result(const uint8_t* data, size_t size) {
   qdwire::eval_result_t r;
-  if (!decode_exact(data, size, r)) return reject("malformed result");
+  if (!decode_exact(data, size, r)) return reporter_.reject("malformed result");
   if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(exp_.epoch))
-    return reject("result from another run or epoch");
+    return reporter_.reject("result from another run or epoch");
   const double t = now();
   const auto unit = units_.find(r.unit_id);
   if (unit == units_.end()) {
     // Not of a batch in flight: a late duplicate of an earlier one, or never issued.
     if (scheduler_.on_result(r.unit_id, r.worker_id, -1, t) == Scheduler::Outcome::kUnknown)
-      reject("result for an unknown unit");
+      reporter_.reject("result for an unknown unit");
     return;
   }
   if (r.status != qdwire::eval_result_t::STATUS_OK) {
-    log_.warn("failed:" + r.worker_id,
-              "worker " + r.worker_id + " could not evaluate a unit: " + r.error);
+    reporter_.warn("failed:" + r.worker_id,
+                   "worker " + r.worker_id + " could not evaluate a unit: " + r.error);
     scheduler_.on_failure(r.unit_id, r.worker_id);
     drop_quarantined();
     dispatch();
@@ -169,14 +136,11 @@ void Master::on_result(const uint8_t* data, size_t size) {
   const UnitSpan span = unit->second.span;
   const uint64_t index = unit->second.batch;
   const int d = exp_.spec.descriptor_dim;
-  if (r.count != span.count || r.descriptor_dim != d ||
-      r.n_descriptor_values != static_cast<int64_t>(r.count) * d ||
-      static_cast<int>(r.fitness.size()) != r.count || static_cast<int>(r.valid.size()) != r.count)
-    return reject("result with wrong sizes");
+  if (!result_fits(r, span.count, d)) return reporter_.reject("result with wrong sizes");
   if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
       Scheduler::Outcome::kAccepted)
     return;  // a duplicate of a unit already answered (counted by the scheduler)
-  result_bytes_ += size;
+  reporter_.accepted_result(size);
   Batch& batch = batches_.at(index);
   for (int i = 0; i < r.count; ++i) {
     const int j = span.first + i;
@@ -236,10 +200,9 @@ void Master::new_batch(uint64_t budget) {
   batch.remaining = n;
   outstanding_ += static_cast<uint64_t>(n);
   std::vector<UnitSpan> spans;
-  const int overhead = 256 + static_cast<int>(task_bytes_.size());
   for (const CandidateSpan& c :
        split_into_units(batch.candidates, unit_count_limit(n),
-                        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), overhead)) {
+                        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), unit_cost_)) {
     UnitSpan u{next_unit_id_++, c.first, c.count};
     units_[u.unit_id] = UnitRef{index, u};
     spans.push_back(u);
@@ -258,45 +221,17 @@ void Master::dispatch() {
     const double t = now();
     exp_.setup_seconds += t - loop_start_;
     loop_start_ = t;
-    last_progress_time_ = t;
+    reporter_.loop_started(t);
   }
-  qdwire::eval_batch_t unit;
-  unit.run_id = run_id_;
-  unit.epoch = static_cast<int32_t>(exp_.epoch);
-  unit.task_config_size = static_cast<int32_t>(task_bytes_.size());
-  unit.task_config.assign(task_bytes_.begin(), task_bytes_.end());
-  const int g = exp_.spec.genotype_dim;
-  unit.genotype_dim = g;
-  std::unordered_map<int, int16_t> slot;  // batch base -> unit base
   for (const Assignment& a : assignments) {
     const UnitRef& ref = units_.at(a.unit.unit_id);
     const Batch& batch = batches_.at(ref.batch);
     const CandidateBatch& c = batch.candidates;
-    unit.utime = utime_now();
-    unit.generation = static_cast<int64_t>(ref.batch);
-    unit.unit_id = a.unit.unit_id;
-    unit.worker_seq = a.worker_seq;
-    unit.first_index = a.unit.first;
-    unit.count = a.unit.count;
-    unit.base_index.resize(a.unit.count);
-    unit.noise_scale.resize(a.unit.count);
-    unit.noise_key.resize(a.unit.count);
-    unit.bases.clear();
-    slot.clear();
-    for (int j = 0; j < a.unit.count; ++j) {
-      const int i = a.unit.first + j;
-      const int base = c.base_of(i);
-      const auto [it, added] = slot.emplace(base, static_cast<int16_t>(slot.size()));
-      if (added) unit.bases.insert(unit.bases.end(), c.base(base), c.base(base) + g);
-      unit.base_index[j] = it->second;
-      unit.noise_scale[j] = c.scale_of(i);
-      unit.noise_key[j] = static_cast<int64_t>(c.noise_key_of(i));
-    }
-    unit.n_bases = static_cast<int32_t>(slot.size());
-    unit.n_base_values = static_cast<int32_t>(unit.bases.size());
-    unit.episode_seeds.assign(batch.seeds.begin() + a.unit.first,
-                              batch.seeds.begin() + a.unit.first + a.unit.count);
-    work_bytes_ += static_cast<uint64_t>(unit.getEncodedSize());
+    writer_.begin(a.unit.unit_id, static_cast<int64_t>(ref.batch), a.unit.first, a.worker_seq);
+    for (int i = a.unit.first; i < a.unit.first + a.unit.count; ++i)
+      writer_.add(c.base_of(i), c.base(c.base_of(i)), c.scale_of(i), c.noise_key_of(i), batch.seeds[i]);
+    const qdwire::eval_batch_t& unit = writer_.unit();
+    reporter_.sent_work(static_cast<size_t>(unit.getEncodedSize()));
     bus_.publish_message(channels_.work(a.worker_id), unit);
   }
 }
@@ -304,10 +239,10 @@ void Master::dispatch() {
 void Master::drop_quarantined() {
   for (const UnitSpan& u : scheduler_.take_quarantined()) {
     // Its candidates stay invalid (never inserted) and are counted, never silently lost.
-    log_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" + std::to_string(u.count) +
-                                " candidates) failed " +
-                                std::to_string(exp_.config.scheduler().max_attempts()) +
-                                " times and is quarantined");
+    reporter_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" +
+                                     std::to_string(u.count) + " candidates) failed " +
+                                     std::to_string(exp_.config.scheduler().max_attempts()) +
+                                     " times and is quarantined");
     exp_.quarantined += static_cast<uint64_t>(u.count);
     const auto ref = units_.find(u.unit_id);
     if (ref != units_.end()) account(ref->second.batch, u.count);
@@ -326,8 +261,7 @@ void Master::complete_batch(uint64_t index) {
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
   }
   exp_.generation += 1;
-  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
-  append_metrics_row();
+  reporter_.generation_done(loop_seconds(), now());
   if (exp_.finished() && outstanding_ == 0) {
     finish(0);
     return;
@@ -347,7 +281,7 @@ void Master::tick() {
       dispatch();
     }
     if (t >= next_progress_) {
-      print_progress();
+      reporter_.progress(t);
       next_progress_ = t + exp_.config.output().progress_period_s();
     }
     if (t >= next_status_) {
@@ -358,126 +292,15 @@ void Master::tick() {
   });
 }
 
-void Master::count_transport_rejects() {
-  const uint64_t auth = bus_.auth_rejected();
-  if (auth == 0) return;
-  uint64_t& known = rejected_["missing or wrong HMAC"];
-  if (auth > known) log_.warn("reject:hmac", "dropped messages without a valid HMAC tag");
-  known = auth;
-}
-
 void Master::publish_status(bool done) {
-  count_transport_rejects();
-  qdwire::master_status_t s;
-  s.utime = utime_now();
-  s.run_id = run_id_;
-  s.epoch = static_cast<int32_t>(exp_.epoch);
-  s.experiment = exp_.config.name();
-  s.generation = static_cast<int64_t>(exp_.generation);
-  s.evaluations = static_cast<int64_t>(exp_.evaluations);
-  s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
-  s.eval_per_s = recent_rate_;
-  s.work_bytes_per_eval = per_evaluation(work_bytes_);
-  s.result_bytes_per_eval = per_evaluation(result_bytes_);
-  s.coverage = metrics_.coverage;
-  s.qd_score = metrics_.qd_score;
-  s.max_fitness = std::isfinite(metrics_.max_fitness) ? metrics_.max_fitness : 0.0;
-  s.workers_alive = scheduler_.workers_alive();
-  s.units_in_flight = scheduler_.in_flight();
-  s.units_queued = scheduler_.queued();
-  s.units_reissued = static_cast<int64_t>(scheduler_.reissued());
-  s.results_duplicate = static_cast<int64_t>(scheduler_.duplicates());
-  s.units_quarantined = static_cast<int64_t>(scheduler_.quarantined());
-  s.messages_rejected = 0;
-  for (const auto& [reason, n] : rejected_) {
-    s.reject_reasons.push_back(reason);
-    s.reject_counts.push_back(static_cast<int64_t>(n));
-    s.messages_rejected += static_cast<int64_t>(n);
-  }
-  s.n_reject_reasons = static_cast<int32_t>(s.reject_reasons.size());
-  s.done = done;
-  bus_.publish_message(channels_.status(), s);
-}
-
-double Master::per_evaluation(uint64_t bytes) const {
-  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
-  return evals > 0 ? static_cast<double>(bytes) / static_cast<double>(evals) : 0.0;
-}
-
-void Master::print_progress() {
-  const double t = now();
-  const double dt = t - last_progress_time_;
-  if (dt > 0) recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
-  last_progress_time_ = t;
-  last_progress_evals_ = exp_.evaluations;
-  if (options_.quiet) return;
-  const uint64_t max_e = exp_.config.budget().max_evaluations();
-  char buf[320];
-  std::string evals = format_count(static_cast<double>(exp_.evaluations));
-  if (max_e > 0) evals += "/" + format_count(static_cast<double>(max_e));
-  std::string eta = "?";
-  if (max_e > 0 && recent_rate_ > 0)
-    eta = format_duration(static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_);
-  std::snprintf(buf, sizeof buf,
-                "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
-                "workers %d (%d threads) | ETA %s",
-                static_cast<unsigned long long>(exp_.generation), evals.c_str(),
-                format_count(recent_rate_).c_str(), metrics_.coverage, metrics_.qd_score,
-                metrics_.max_fitness, scheduler_.workers_alive(), scheduler_.total_threads(),
-                eta.c_str());
-  std::string line = buf;
-  if (scheduler_.workers_alive() == 0) line += " (waiting for workers)";
-  progress_.update(line);
-}
-
-void Master::open_metrics_csv() {
-  if (options_.out_dir.empty()) return;
-  const std::string path = options_.out_dir + "/metrics.csv";
-  std::vector<std::string> kept;
-  if (exp_.epoch > 0) {
-    // Resume: keep the rows up to the checkpoint; later ones are recomputed identically.
-    std::ifstream in(path);
-    std::string row;
-    std::getline(in, row);  // header
-    while (std::getline(in, row)) {
-      const unsigned long long gen = std::strtoull(row.c_str(), nullptr, 10);
-      if (gen <= exp_.generation && !row.empty()) kept.push_back(row);
-    }
-  }
-  metrics_csv_.open(path, std::ios::trunc);
-  if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
-  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
-                  "work_bytes_per_eval,result_bytes_per_eval\n";
-  for (const auto& row : kept) metrics_csv_ << row << "\n";
-  metrics_csv_.flush();
-}
-
-void Master::append_metrics_row() {
-  if (!metrics_csv_.is_open()) return;
-  const double loop = loop_seconds();
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                                    options_.process_start).count();
-  char buf[320];
-  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f\n",
-                static_cast<unsigned long long>(exp_.generation),
-                static_cast<unsigned long long>(exp_.evaluations), wall, loop,
-                loop > 0 ? static_cast<double>(exp_.evaluations) / loop : 0.0, metrics_.coverage,
-                metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
-                per_evaluation(result_bytes_));
-  metrics_csv_ << buf;
-  // Slow generations (physics tasks) should be visible in the file as they finish; fast
-  // ones are flushed at most twice a second.
-  const double t = now();
-  if (t - last_csv_flush_ >= 0.5) {
-    metrics_csv_.flush();
-    last_csv_flush_ = t;
-  }
+  reporter_.transport_rejects(bus_.auth_rejected());
+  bus_.publish_message(channels_.status(), reporter_.status(run_id_, done));
 }
 
 void Master::save_checkpoint() {
   if (options_.out_dir.empty()) return;
   exp_.loop_seconds = loop_seconds();
-  metrics_csv_.flush();
+  reporter_.flush();
   write_checkpoint(exp_.to_checkpoint(), options_.out_dir + "/checkpoint.pb");
 }
 
@@ -487,10 +310,10 @@ void Master::finish(int exit_code) {
   finished_ = true;
   completed_ = exit_code == 0;
   tick_timer_.cancel();
-  print_progress();
-  progress_.finish();
+  reporter_.progress(finish_time_);
+  reporter_.finish();
   save_checkpoint();
-  metrics_csv_.flush();
+  reporter_.flush();
   publish_status(true);
   if (on_finished) on_finished(exit_code);
 }
@@ -506,25 +329,8 @@ void Master::interrupt(int signal_number) {
 }
 
 RunSummary Master::summary() {
-  count_transport_rejects();
-  RunSummary s;
-  s.evaluations = exp_.evaluations;
-  s.generations = exp_.generation;
-  s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                           options_.process_start).count();
-  s.setup_s = exp_.setup_seconds;
-  const double loop = loop_seconds() - loop_base_;
-  s.eval_per_s = loop > 0 ? static_cast<double>(exp_.evaluations - evaluations_at_start_) / loop : 0;
-  s.metrics = metrics_;
-  s.completed = completed_;
-  s.units_reissued = scheduler_.reissued();
-  s.results_duplicate = scheduler_.duplicates();
-  s.quarantined = exp_.quarantined;
-  s.work_bytes_per_eval = per_evaluation(work_bytes_);
-  s.result_bytes_per_eval = per_evaluation(result_bytes_);
-  s.emitter_times = exp_.emitter->times();
-  s.rejected = rejected_;
-  return s;
+  reporter_.transport_rejects(bus_.auth_rejected());
+  return reporter_.summary(loop_seconds() - loop_base_, completed_);
 }
 
 }  // namespace qdfleet

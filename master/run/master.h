@@ -6,60 +6,29 @@
 // In asynchronous mode (scheduler.mode) several batches are out at once and each unit is
 // told to the emitter as it returns.
 //
+// This class is the event loop; what the run reports (progress, STATUS, metrics.csv, the
+// summary) is the RunReporter's, and the unit format is common/wire/work_unit.h's.
 // Everything runs on the io_context's thread; there are no locks.
 #pragma once
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <string>
 #include <unordered_map>
 
-#include "common/progress.h"
 #include "common/wire/transport.h"
-#include "master/archive/metrics.h"
+#include "common/wire/work_unit.h"
 #include "master/run/experiment.h"
+#include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
 
 namespace qdfleet {
 
-struct MasterOptions {
-  std::string out_dir;  // metrics.csv and checkpoint.pb go here; must exist
-  bool quiet = false;   // no progress line on stderr
-  std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
-};
-
-struct RunSummary {
-  uint64_t evaluations = 0;
-  uint64_t generations = 0;
-  double wall_s = 0;
-  double setup_s = 0;
-  double eval_per_s = 0;
-  Metrics metrics;
-  bool completed = false;
-  uint64_t units_reissued = 0;
-  uint64_t results_duplicate = 0;
-  uint64_t quarantined = 0;                  // candidates never evaluated
-  double work_bytes_per_eval = 0;            // master -> workers, this epoch
-  double result_bytes_per_eval = 0;          // workers -> master, this epoch
-  EmitterTimes emitter_times;                // master time in the emitter, this process
-  std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
-};
-
 // The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
-
-// A JSON number with 10 significant digits; null for NaN and infinities.
-std::string json_number(double x);
-
-// {"name":count,...} of a map of counters (names are plain text without quotes).
-std::string json_counts(const std::map<std::string, uint64_t>& counts);
-
-// One JSON object on one line, with the keys promised in the README.
-std::string summary_json(const RunSummary& summary);
 
 class Master {
  public:
@@ -76,13 +45,12 @@ class Master {
 
   RunSummary summary();
   int64_t run_id() const { return run_id_; }
-  const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
+  const std::map<std::string, uint64_t>& rejected() const { return reporter_.rejected(); }
 
  private:
   void on_request(const uint8_t* data, size_t size);
   void on_heartbeat(const uint8_t* data, size_t size);
   void on_result(const uint8_t* data, size_t size);
-  void reject(const std::string& reason);
   // Asks for batches until the mode's number is in flight (1 when synchronous).
   void refill();
   void new_batch(uint64_t budget);
@@ -95,12 +63,6 @@ class Master {
   void tick();
   void finish(int exit_code);
   void publish_status(bool done);
-  void count_transport_rejects();
-  void print_progress();
-  // bytes / evaluations of this epoch (0 before the first).
-  double per_evaluation(uint64_t bytes) const;
-  void open_metrics_csv();
-  void append_metrics_row();
   void save_checkpoint();
   // Most candidates per unit for a batch of `candidates` (bytes aside).
   int unit_count_limit(int candidates) const;
@@ -114,14 +76,13 @@ class Master {
   Channels channels_;
   int64_t run_id_;
   Scheduler scheduler_;
-  std::string task_bytes_;
+  RunReporter reporter_;
+  WorkUnitWriter writer_;
+  UnitCost unit_cost_;
   boost::asio::steady_timer tick_timer_;
   std::chrono::steady_clock::time_point clock_zero_;
-  double loop_start_ = 0;        // now() when this process's loop began (first unit sent)
-  double loop_base_ = 0;         // loop seconds of earlier epochs
-  uint64_t evaluations_at_start_ = 0;
-  uint64_t work_bytes_ = 0;    // encoded work units published this epoch (re-issues included)
-  uint64_t result_bytes_ = 0;  // encoded results accepted this epoch
+  double loop_start_ = 0;  // now() when this process's loop began (first unit sent)
+  double loop_base_ = 0;   // loop seconds of earlier epochs
 
   // Batches in flight: one generation when synchronous, several in asynchronous mode.
   struct Batch {
@@ -141,16 +102,7 @@ class Master {
   uint64_t outstanding_ = 0;  // candidates asked for and not yet back
   int64_t next_unit_id_ = 1;
 
-  Metrics metrics_;
-  std::map<std::string, uint64_t> rejected_;
-  RateLimitedLog log_;
-  ProgressLine progress_;
   double next_progress_ = 0, next_status_ = 0;
-  double last_progress_time_ = 0;
-  uint64_t last_progress_evals_ = 0;
-  double recent_rate_ = 0;
-  std::ofstream metrics_csv_;
-  double last_csv_flush_ = 0;
   bool loop_started_ = false;
   bool finished_ = false;
   bool completed_ = false;

@@ -24,6 +24,7 @@ static int qd_master(int argc, char** argv) {
   Experiment& experiment = launch.master_experiment();
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
+  bus.set_faults(FaultInjector::from_environment());
   apply_key_file(cli, bus);
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)

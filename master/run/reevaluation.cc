@@ -10,6 +10,7 @@
 
 #include "common/config_error.h"
 #include "common/rng.h"
+#include "master/run/json.h"
 
 namespace qdfleet {
 

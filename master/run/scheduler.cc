@@ -176,10 +176,4 @@ double Scheduler::lease_seconds() const {
   return std::max(options_.lease_floor_s, options_.lease_factor * mean_unit_seconds_);
 }
 
-std::vector<std::pair<std::string, double>> Scheduler::workers() const {
-  std::vector<std::pair<std::string, double>> out;
-  for (const auto& [id, w] : workers_) out.emplace_back(id, w.last_seen);
-  return out;
-}
-
 }  // namespace qdfleet

@@ -78,8 +78,6 @@ class Scheduler {
   uint64_t unknown() const { return unknown_; }
   uint64_t quarantined() const { return quarantined_count_; }
   double lease_seconds() const;
-  // Worker ids with their last-seen times (monitoring).
-  std::vector<std::pair<std::string, double>> workers() const;
 
  private:
   struct WorkerState {

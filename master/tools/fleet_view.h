@@ -41,7 +41,6 @@ class FleetView {
   std::string render(int64_t now_us) const;
 
   size_t workers() const { return workers_.size(); }
-  bool has_status() const { return status_.has_value(); }
   // The last STATUS announced the end of the run.
   bool run_done() const { return status_ && status_->done; }
   uint64_t undecoded() const { return undecoded_; }

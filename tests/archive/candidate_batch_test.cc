@@ -33,7 +33,7 @@ CandidateBatch two_groups() {
 
 TEST(CandidateBatch, UnitsRespectCountBytesAndShareBases) {
   const CandidateBatch b = two_groups();
-  const int cost = 300;  // fixed bytes of a unit
+  const UnitCost cost{300, 22, 4000, 32767};
   // Room for both bases: one unit.
   auto spans = split_into_units(b, 1000, 20000, cost);
   ASSERT_EQ(spans.size(), 1u);
@@ -52,7 +52,7 @@ TEST(CandidateBatch, UnitsRespectCountBytesAndShareBases) {
     next += s.count;
   }
   EXPECT_EQ(next, 202);
-  // Base indices are int16 on the wire: never more than 32,767 bases in a unit.
+  // Never more distinct bases in a unit than the cost allows (the wire's int16 indices).
   CandidateBatch many = CandidateBatch::from_genotypes(Eigen::MatrixXf::Zero(1, 40000));
   spans = split_into_units(many, 1 << 30, 1 << 30, cost);
   ASSERT_EQ(spans.size(), 2u);
@@ -61,7 +61,7 @@ TEST(CandidateBatch, UnitsRespectCountBytesAndShareBases) {
 
 TEST(CandidateBatch, ACandidateWhoseBaseAloneIsTooLargeGetsAUnitOfItsOwn) {
   const CandidateBatch b = two_groups();
-  const auto spans = split_into_units(b, 1000, 1000, 300);
+  const auto spans = split_into_units(b, 1000, 1000, UnitCost{300, 22, 4000, 32767});
   ASSERT_EQ(spans.size(), 202u);
   for (const auto& s : spans) EXPECT_EQ(s.count, 1);
 }

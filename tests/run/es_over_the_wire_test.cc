@@ -2,7 +2,7 @@
 // for bit, and the bytes per evaluation must show it.
 #include <gtest/gtest.h>
 
-#include "master/archive/candidate_batch.h"
+#include "common/wire/work_unit.h"
 #include "tests/emitters/emitter_fixture.h"
 #include "tests/run/in_process_fleet.h"
 
@@ -31,7 +31,7 @@ TEST(EsOverTheWire, MemesSendsFarFewerBytesThanGenotypes) {
   EXPECT_EQ(s.evaluations, 780u);
   // A genotype alone is 4,000 bytes; a sample is 22 bytes plus its share of the mean.
   EXPECT_LT(s.work_bytes_per_eval, 4000.0 / 10);
-  EXPECT_GT(s.work_bytes_per_eval, kUnitBytesPerCandidate);
+  EXPECT_GT(s.work_bytes_per_eval, work_unit::kBytesPerCandidate);
   EXPECT_GT(s.result_bytes_per_eval, 8 + 16);
 }
 

@@ -1,0 +1,115 @@
+#include "common/wire/work_unit.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "common/es_noise.h"
+#include "common/wire/transport.h"
+
+namespace qdfleet {
+
+WorkUnitWriter::WorkUnitWriter(int64_t run_id, int32_t epoch, const std::string& task_config,
+                               int genotype_dim) {
+  unit_.run_id = run_id;
+  unit_.epoch = epoch;
+  unit_.task_config_size = static_cast<int32_t>(task_config.size());
+  unit_.task_config.assign(task_config.begin(), task_config.end());
+  unit_.genotype_dim = genotype_dim;
+  begin(0, 0, 0, 0);
+}
+
+void WorkUnitWriter::begin(int64_t unit_id, int64_t generation, int64_t first_index,
+                           int64_t worker_seq) {
+  unit_.unit_id = unit_id;
+  unit_.generation = generation;
+  unit_.first_index = first_index;
+  unit_.worker_seq = worker_seq;
+  unit_.n_bases = 0;
+  unit_.n_base_values = 0;
+  unit_.bases.clear();
+  unit_.count = 0;
+  unit_.base_index.clear();
+  unit_.noise_scale.clear();
+  unit_.noise_key.clear();
+  unit_.episode_seeds.clear();
+  slot_.clear();
+}
+
+void WorkUnitWriter::add(int base_id, const float* base, float scale, uint64_t noise_key,
+                         int64_t episode_seed) {
+  auto it = slot_.find(base_id);
+  if (it == slot_.end()) {
+    if (slot_.size() >= static_cast<size_t>(work_unit::kMaxBases))
+      throw std::length_error("work unit: more than 32,767 bases");
+    it = slot_.emplace(base_id, static_cast<int16_t>(slot_.size())).first;
+    unit_.bases.insert(unit_.bases.end(), base, base + unit_.genotype_dim);
+    unit_.n_bases += 1;
+    unit_.n_base_values += unit_.genotype_dim;
+  }
+  unit_.base_index.push_back(it->second);
+  unit_.noise_scale.push_back(scale);
+  unit_.noise_key.push_back(static_cast<int64_t>(noise_key));
+  unit_.episode_seeds.push_back(episode_seed);
+  unit_.count += 1;
+}
+
+const qdwire::eval_batch_t& WorkUnitWriter::unit() {
+  unit_.utime = utime_now();
+  return unit_;
+}
+
+bool well_formed(const qdwire::eval_batch_t& unit) {
+  if (unit.count < 0 || unit.genotype_dim < 0 || unit.n_bases < 0 ||
+      unit.n_base_values != static_cast<int64_t>(unit.n_bases) * unit.genotype_dim)
+    return false;
+  for (int i = 0; i < unit.count; ++i)
+    if (unit.base_index[i] < 0 || unit.base_index[i] >= unit.n_bases ||
+        !std::isfinite(unit.noise_scale[i]))
+      return false;
+  return true;
+}
+
+void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, float* out) {
+  const size_t g = static_cast<size_t>(unit.genotype_dim);
+  for (int j = 0; j < count; ++j) {
+    const int i = first + j;
+    perturb(unit.bases.data() + static_cast<size_t>(unit.base_index[i]) * g, g,
+            static_cast<uint64_t>(unit.noise_key[i]), unit.noise_scale[i], out + static_cast<size_t>(j) * g);
+  }
+}
+
+WorkResult::WorkResult(const qdwire::eval_batch_t& unit, const std::string& worker_id) {
+  result_.utime = utime_now();
+  result_.run_id = unit.run_id;
+  result_.epoch = unit.epoch;
+  result_.unit_id = unit.unit_id;
+  result_.worker_id = worker_id;
+  result_.status = qdwire::eval_result_t::STATUS_OK;
+  result_.eval_seconds = 0;
+  resize(0, 0);
+}
+
+void WorkResult::resize(int count, int descriptor_dim) {
+  result_.count = count;
+  result_.descriptor_dim = descriptor_dim;
+  result_.n_descriptor_values = count * descriptor_dim;
+  result_.fitness.assign(static_cast<size_t>(count), 0.0);
+  result_.descriptors.assign(static_cast<size_t>(count) * descriptor_dim, 0.0);
+  result_.valid.assign(static_cast<size_t>(count), false);
+}
+
+void WorkResult::fail(bool bad_unit, const std::string& error) {
+  result_.status = bad_unit ? static_cast<int32_t>(qdwire::eval_result_t::STATUS_BAD_UNIT)
+                            : static_cast<int32_t>(qdwire::eval_result_t::STATUS_TASK_ERROR);
+  result_.error = error;
+  resize(0, 0);
+}
+
+bool result_fits(const qdwire::eval_result_t& r, int count, int descriptor_dim) {
+  return r.count == count && r.descriptor_dim == descriptor_dim &&
+         r.n_descriptor_values == static_cast<int64_t>(count) * descriptor_dim &&
+         static_cast<int>(r.fitness.size()) == count && static_cast<int>(r.valid.size()) == count &&
+         r.descriptors.size() == static_cast<size_t>(count) * descriptor_dim;
+}
+
+}  // namespace qdfleet

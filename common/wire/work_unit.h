@@ -1,0 +1,82 @@
+// The work-unit format, both ways: a unit of candidates from the master to one worker
+// (qdwire::eval_batch_t, proto/lcm/eval_batch_t.lcm) and its evaluations back
+// (qdwire::eval_result_t). The master writes units with WorkUnitWriter and checks results
+// with result_fits(); a worker checks units with well_formed(), rebuilds the genotypes with
+// rebuild_genotypes() and answers with a WorkResult.
+//
+// A unit carries each distinct base genotype once and every candidate as (base index, noise
+// scale, noise key, episode seed): genotype = base + scale * eps(key), eps being the
+// project's normal stream (common/es_noise.h), scale 0 the base itself. So an ES sample
+// costs kBytesPerCandidate bytes instead of a whole genotype.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+
+#include "qdwire/eval_batch_t.hpp"
+#include "qdwire/eval_result_t.hpp"
+
+namespace qdfleet {
+namespace work_unit {
+
+// Encoded bytes a candidate adds: base index (int16), scale (float), key and seed (int64).
+constexpr int kBytesPerCandidate = 2 + 4 + 8 + 8;
+// Base indices are int16 on the wire.
+constexpr int kMaxBases = 32767;
+// Encoded bytes of a base genotype.
+inline int64_t base_bytes(int genotype_dim) { return 4LL * genotype_dim; }
+// A bound on the encoded bytes of everything else: the header fields, the array lengths
+// and the task config.
+inline int overhead_bytes(size_t task_config_bytes) { return 256 + static_cast<int>(task_config_bytes); }
+
+}  // namespace work_unit
+
+// Builds the units of one run; the master's only way to write one.
+class WorkUnitWriter {
+ public:
+  // task_config: the serialized config::TaskConfig every unit carries.
+  WorkUnitWriter(int64_t run_id, int32_t epoch, const std::string& task_config, int genotype_dim);
+
+  // Starts unit `unit_id`: its first candidate is candidate `first_index` of batch
+  // `generation`, and it is the worker's `worker_seq`-th unit.
+  void begin(int64_t unit_id, int64_t generation, int64_t first_index, int64_t worker_seq);
+  // Appends a candidate: base + scale * eps(noise_key). `base_id` identifies the base within
+  // its batch, so each distinct base goes into a unit once; `base` points to genotype_dim
+  // floats. Throws std::length_error past work_unit::kMaxBases bases.
+  void add(int base_id, const float* base, float scale, uint64_t noise_key, int64_t episode_seed);
+  // The unit so far, time-stamped now.
+  const qdwire::eval_batch_t& unit();
+
+ private:
+  qdwire::eval_batch_t unit_;
+  std::unordered_map<int, int16_t> slot_;  // base_id -> base index in the unit
+};
+
+// Whether a decoded unit is consistent: array sizes, base indices in range, finite scales.
+bool well_formed(const qdwire::eval_batch_t& unit);
+
+// Writes the genotypes of candidates [first, first + count) of a well-formed unit to `out`
+// (genotype_dim floats each), bit for bit the master's.
+void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, float* out);
+
+// A worker's answer to one unit.
+class WorkResult {
+ public:
+  // An OK answer to `unit` from `worker_id`, with no evaluations yet.
+  WorkResult(const qdwire::eval_batch_t& unit, const std::string& worker_id);
+  // Room for `count` evaluations of `descriptor_dim` values, all invalid until written.
+  void resize(int count, int descriptor_dim);
+  // The unit could not be evaluated: STATUS_BAD_UNIT (bad_unit) or STATUS_TASK_ERROR, no
+  // evaluations.
+  void fail(bool bad_unit, const std::string& error);
+  qdwire::eval_result_t& message() { return result_; }
+
+ private:
+  qdwire::eval_result_t result_;
+};
+
+// Whether an OK result holds exactly `count` evaluations of `descriptor_dim` values.
+bool result_fits(const qdwire::eval_result_t& result, int count, int descriptor_dim);
+
+}  // namespace qdfleet

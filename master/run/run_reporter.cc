@@ -1,0 +1,187 @@
+#include "master/run/run_reporter.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "common/clock.h"
+#include "common/wire/transport.h"
+#include "master/run/json.h"
+
+namespace qdfleet {
+
+std::string summary_json(const RunSummary& s) {
+  std::ostringstream os;
+  os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
+     << ",\"wall_s\":" << json_number(s.wall_s) << ",\"setup_s\":" << json_number(s.setup_s)
+     << ",\"eval_per_s\":" << json_number(s.eval_per_s)
+     << ",\"coverage\":" << json_number(s.metrics.coverage)
+     << ",\"qd_score\":" << json_number(s.metrics.qd_score)
+     << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
+     << ",\"completed\":" << (s.completed ? "true" : "false")
+     << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
+     << ",\"quarantined\":" << s.quarantined
+     << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
+     << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
+     << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
+     << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
+     << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
+     << ",\"rejected\":" << json_counts(s.rejected) << "}";
+  return os.str();
+}
+
+RunReporter::RunReporter(const Experiment& experiment, const Scheduler& scheduler,
+                         MasterOptions options)
+    : exp_(experiment),
+      scheduler_(scheduler),
+      options_(std::move(options)),
+      metrics_(compute_metrics(*experiment.archive, experiment.spec.qd_offset)) {}
+
+void RunReporter::start(double now) {
+  evaluations_at_start_ = exp_.evaluations;
+  last_progress_time_ = now;
+  last_progress_evals_ = exp_.evaluations;
+  if (options_.out_dir.empty()) return;
+  const std::string path = options_.out_dir + "/metrics.csv";
+  std::vector<std::string> kept;
+  if (exp_.epoch > 0) {
+    std::ifstream in(path);
+    std::string row;
+    std::getline(in, row);  // header
+    while (std::getline(in, row)) {
+      const unsigned long long gen = std::strtoull(row.c_str(), nullptr, 10);
+      if (gen <= exp_.generation && !row.empty()) kept.push_back(row);
+    }
+  }
+  metrics_csv_.open(path, std::ios::trunc);
+  if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
+  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
+                  "work_bytes_per_eval,result_bytes_per_eval\n";
+  for (const auto& row : kept) metrics_csv_ << row << "\n";
+  metrics_csv_.flush();
+}
+
+void RunReporter::reject(const std::string& reason) {
+  ++rejected_[reason];
+  log_.warn("reject:" + reason, "rejected a message: " + reason);
+}
+
+void RunReporter::warn(const std::string& key, const std::string& message) { log_.warn(key, message); }
+
+void RunReporter::transport_rejects(uint64_t auth_rejected) {
+  if (auth_rejected == 0) return;
+  uint64_t& known = rejected_["missing or wrong HMAC"];
+  if (auth_rejected > known) log_.warn("reject:hmac", "dropped messages without a valid HMAC tag");
+  known = auth_rejected;
+}
+
+double RunReporter::per_evaluation(uint64_t bytes) const {
+  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
+  return evals > 0 ? static_cast<double>(bytes) / static_cast<double>(evals) : 0.0;
+}
+
+double RunReporter::wall_seconds() const { return seconds_since(options_.process_start); }
+
+void RunReporter::generation_done(double loop_s, double now) {
+  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
+  if (!metrics_csv_.is_open()) return;
+  char buf[320];
+  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f\n",
+                static_cast<unsigned long long>(exp_.generation),
+                static_cast<unsigned long long>(exp_.evaluations), wall_seconds(), loop_s,
+                loop_s > 0 ? static_cast<double>(exp_.evaluations) / loop_s : 0.0, metrics_.coverage,
+                metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
+                per_evaluation(result_bytes_));
+  metrics_csv_ << buf;
+  // Slow generations (physics tasks) should be visible in the file as they finish; fast
+  // ones are flushed at most twice a second.
+  if (now - last_csv_flush_ >= 0.5) {
+    metrics_csv_.flush();
+    last_csv_flush_ = now;
+  }
+}
+
+void RunReporter::progress(double now) {
+  const double dt = now - last_progress_time_;
+  if (dt > 0) recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
+  last_progress_time_ = now;
+  last_progress_evals_ = exp_.evaluations;
+  if (options_.quiet) return;
+  const uint64_t max_e = exp_.config.budget().max_evaluations();
+  char buf[320];
+  std::string evals = format_count(static_cast<double>(exp_.evaluations));
+  if (max_e > 0) evals += "/" + format_count(static_cast<double>(max_e));
+  std::string eta = "?";
+  if (max_e > 0 && recent_rate_ > 0)
+    eta = format_duration(static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_);
+  std::snprintf(buf, sizeof buf,
+                "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
+                "workers %d (%d threads) | ETA %s",
+                static_cast<unsigned long long>(exp_.generation), evals.c_str(),
+                format_count(recent_rate_).c_str(), metrics_.coverage, metrics_.qd_score,
+                metrics_.max_fitness, scheduler_.workers_alive(), scheduler_.total_threads(),
+                eta.c_str());
+  std::string line = buf;
+  if (scheduler_.workers_alive() == 0) line += " (waiting for workers)";
+  progress_.update(line);
+}
+
+qdwire::master_status_t RunReporter::status(int64_t run_id, bool done) const {
+  qdwire::master_status_t s;
+  s.utime = utime_now();
+  s.run_id = run_id;
+  s.epoch = static_cast<int32_t>(exp_.epoch);
+  s.experiment = exp_.config.name();
+  s.generation = static_cast<int64_t>(exp_.generation);
+  s.evaluations = static_cast<int64_t>(exp_.evaluations);
+  s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
+  s.eval_per_s = recent_rate_;
+  s.work_bytes_per_eval = per_evaluation(work_bytes_);
+  s.result_bytes_per_eval = per_evaluation(result_bytes_);
+  s.coverage = metrics_.coverage;
+  s.qd_score = metrics_.qd_score;
+  s.max_fitness = std::isfinite(metrics_.max_fitness) ? metrics_.max_fitness : 0.0;
+  s.workers_alive = scheduler_.workers_alive();
+  s.units_in_flight = scheduler_.in_flight();
+  s.units_queued = scheduler_.queued();
+  s.units_reissued = static_cast<int64_t>(scheduler_.reissued());
+  s.results_duplicate = static_cast<int64_t>(scheduler_.duplicates());
+  s.units_quarantined = static_cast<int64_t>(scheduler_.quarantined());
+  s.messages_rejected = 0;
+  for (const auto& [reason, n] : rejected_) {
+    s.reject_reasons.push_back(reason);
+    s.reject_counts.push_back(static_cast<int64_t>(n));
+    s.messages_rejected += static_cast<int64_t>(n);
+  }
+  s.n_reject_reasons = static_cast<int32_t>(s.reject_reasons.size());
+  s.done = done;
+  return s;
+}
+
+void RunReporter::finish() {
+  progress_.finish();
+  metrics_csv_.flush();
+}
+
+RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed) const {
+  RunSummary s;
+  s.evaluations = exp_.evaluations;
+  s.generations = exp_.generation;
+  s.wall_s = wall_seconds();
+  s.setup_s = exp_.setup_seconds;
+  s.eval_per_s = loop_s_this_epoch > 0
+                     ? static_cast<double>(exp_.evaluations - evaluations_at_start_) / loop_s_this_epoch
+                     : 0;
+  s.metrics = metrics_;
+  s.completed = completed;
+  s.units_reissued = scheduler_.reissued();
+  s.results_duplicate = scheduler_.duplicates();
+  s.quarantined = exp_.quarantined;
+  s.work_bytes_per_eval = per_evaluation(work_bytes_);
+  s.result_bytes_per_eval = per_evaluation(result_bytes_);
+  s.emitter_times = exp_.emitter->times();
+  s.rejected = rejected_;
+  return s;
+}
+
+}  // namespace qdfleet

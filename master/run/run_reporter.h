@@ -1,0 +1,108 @@
+// What a run tells the world while the master's loop runs it: the progress line on stderr,
+// the STATUS message for the bus, metrics.csv, rate-limited warnings, the counters of
+// rejected messages and traffic, and at the end the summary and its JSON line. The master
+// calls it on its io thread; it never touches the bus itself.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include "common/progress.h"
+#include "master/archive/metrics.h"
+#include "master/emitters/emitter.h"
+#include "master/run/experiment.h"
+#include "master/run/scheduler.h"
+#include "qdwire/master_status_t.hpp"
+
+namespace qdfleet {
+
+struct MasterOptions {
+  std::string out_dir;  // metrics.csv and checkpoint.pb go here; must exist ("" for none)
+  bool quiet = false;   // no progress line on stderr
+  std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
+};
+
+struct RunSummary {
+  uint64_t evaluations = 0;
+  uint64_t generations = 0;
+  double wall_s = 0;
+  double setup_s = 0;
+  double eval_per_s = 0;
+  Metrics metrics;
+  bool completed = false;
+  uint64_t units_reissued = 0;
+  uint64_t results_duplicate = 0;
+  uint64_t quarantined = 0;                  // candidates never evaluated
+  double work_bytes_per_eval = 0;            // master -> workers, this epoch
+  double result_bytes_per_eval = 0;          // workers -> master, this epoch
+  EmitterTimes emitter_times;                // master time in the emitter, this process
+  std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
+};
+
+// One JSON object on one line, with the keys promised in the README.
+std::string summary_json(const RunSummary& summary);
+
+class RunReporter {
+ public:
+  // Reads the experiment and the scheduler it is given (both outlive it).
+  RunReporter(const Experiment& experiment, const Scheduler& scheduler, MasterOptions options);
+
+  // Creates out_dir/metrics.csv (nothing without out_dir); a resumed run keeps the rows up to
+  // its checkpoint, since later ones are recomputed identically. Starts the counters of this
+  // epoch at `now` (seconds of the master's clock). Throws std::runtime_error when the file
+  // cannot be written.
+  void start(double now);
+  // The first unit went out at `now`: the rates count from there.
+  void loop_started(double now) { last_progress_time_ = now; }
+  // A dropped message, counted by reason and logged (rate-limited).
+  void reject(const std::string& reason);
+  // A warning on stderr, at most one per key every few seconds.
+  void warn(const std::string& key, const std::string& message);
+  // Messages the transport dropped for a missing or wrong HMAC tag, as it counts them.
+  void transport_rejects(uint64_t auth_rejected);
+  // Encoded bytes of a work unit published (re-issues included) and of a result accepted.
+  void sent_work(size_t bytes) { work_bytes_ += bytes; }
+  void accepted_result(size_t bytes) { result_bytes_ += bytes; }
+
+  // A generation is complete: new metrics and a row of metrics.csv. `loop_s` is the
+  // optimisation-loop time of all epochs so far.
+  void generation_done(double loop_s, double now);
+  // Updates the recent rate and prints the progress line (unless quiet).
+  void progress(double now);
+  // The STATUS message of the run now.
+  qdwire::master_status_t status(int64_t run_id, bool done) const;
+  // Ends the progress line and flushes metrics.csv.
+  void finish();
+
+  // `loop_s_this_epoch`: optimisation-loop seconds of this process.
+  RunSummary summary(double loop_s_this_epoch, bool completed) const;
+  const Metrics& metrics() const { return metrics_; }
+  const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
+  void flush() { metrics_csv_.flush(); }
+
+ private:
+  // bytes / evaluations of this epoch (0 before the first).
+  double per_evaluation(uint64_t bytes) const;
+  double wall_seconds() const;
+
+  const Experiment& exp_;
+  const Scheduler& scheduler_;
+  MasterOptions options_;
+  Metrics metrics_;
+  std::map<std::string, uint64_t> rejected_;
+  RateLimitedLog log_;
+  ProgressLine progress_;
+  std::ofstream metrics_csv_;
+  double last_csv_flush_ = 0;
+  uint64_t evaluations_at_start_ = 0;
+  uint64_t work_bytes_ = 0;    // this epoch
+  uint64_t result_bytes_ = 0;  // this epoch
+  double last_progress_time_ = 0;
+  uint64_t last_progress_evals_ = 0;
+  double recent_rate_ = 0;
+};
+
+}  // namespace qdfleet
