@@ -42,8 +42,7 @@ std::string format_duration(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   char buf[32];
   const long s = static_cast<long>(std::lround(seconds));
-  if (seconds < 10) std::snprintf(buf, sizeof buf, "%.1fs", seconds);
-  else if (s < 60) std::snprintf(buf, sizeof buf, "%lds", s);
+  if (s < 60) std::snprintf(buf, sizeof buf, "%lds", s);
   else if (s < 3600) std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);
   else std::snprintf(buf, sizeof buf, "%ldh%02ldm", s / 3600, (s % 3600) / 60);
   return buf;

@@ -1,4 +1,4 @@
-// The policy network of the physics tasks (SPEC §5): a multilayer perceptron
+// The policy network of the physics tasks (Lim et al. 2022, MEMES): a multilayer perceptron
 // obs -> 64 -> 64 -> actions, tanh after every layer, so actions lie in [-1, 1].
 //
 // Genotype layout (flat float vector, layer by layer, input layer first): for a layer with
@@ -19,7 +19,7 @@ namespace qdfleet {
 
 class MlpPolicy {
  public:
-  // hidden: the hidden layer widths (SPEC: {64, 64}).
+  // hidden: the hidden layer widths (Lim et al. 2022 and MEMES: {64, 64}).
   MlpPolicy(int obs_dim, int action_dim, std::vector<int> hidden = {64, 64});
 
   int obs_dim() const { return sizes_.front(); }

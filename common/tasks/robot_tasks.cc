@@ -114,7 +114,7 @@ std::vector<RobotTaskInfo> make_tasks() {
   humanoid.descriptor = DescriptorKind::kFinalXY;
   humanoid.descriptor_lower = {0, -8};
   humanoid.descriptor_upper = {30, 8};
-  humanoid.offset_per_step = 0.0;  // SPEC §5: offset 0
+  humanoid.offset_per_step = 0.0;  // the reward is positive: +5 a healthy step
   humanoid.default_init_noise = 0.01;  // gym's reset noise for Humanoid
   t.push_back(humanoid);
   return t;

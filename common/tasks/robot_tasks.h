@@ -1,6 +1,7 @@
-// The physics tasks of SPEC §5 as data shared by the master (task specs) and the workers
-// (rollouts): robot, controller, observation and action sizes, episode length, reward
-// coefficients, descriptor and its bounds, QD-score offset. Nothing here touches Bullet.
+// The physics tasks (worker/physics/README.md) as data shared by the master (task specs)
+// and the workers (rollouts): robot, controller, observation and action sizes, episode
+// length, reward coefficients, descriptor and its bounds, QD-score offset. Each entry is one
+// task (and one row of the task table, task_table.h). Nothing here touches Bullet.
 #pragma once
 
 #include <string>
@@ -32,7 +33,7 @@ struct RobotTaskInfo {
   std::string name;
   RobotKind robot = RobotKind::kAnt;
   ControllerKind controller = ControllerKind::kMlp;
-  bool trap = false;          // the U-shaped capsule trap of SPEC §5 (Humanoid: 3 m nearer)
+  bool trap = false;          // the U-shaped capsule trap (episode.h; Humanoid: 3 m nearer)
   bool obs_xy = false;        // the torso (x, y) is part of the observation
   int obs_dim = 0;            // MLP input size (0 for open loop)
   int action_dim = 0;         // actuated joints

@@ -36,7 +36,8 @@ class Archive {
   // Throws std::invalid_argument when locator is null or genotype_dim < 1.
   Archive(std::shared_ptr<const CellLocator> locator, int genotype_dim);
 
-  // Batch insertion, SPEC §1, independent of the order inside the batch:
+  // Batch insertion as in Lim et al. 2022 (Appendix A.1, "Archive Addition"), independent
+  // of the order inside the batch:
   //  (i) drop invalid and non-finite candidates; (ii) per cell keep the best candidate
   //  (ties: the lowest batch index); (iii) it enters if the cell is empty or its fitness is
   //  strictly greater than the elite's; (iv) write genotype, fitness, descriptor.

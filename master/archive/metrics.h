@@ -1,4 +1,6 @@
-// QD metrics of an archive (SPEC §2).
+// QD metrics of an archive: coverage = 100 * filled / cells, QD score = sum over the
+// elites of (fitness + qd_offset), the offset making every fitness positive as the QD score
+// requires (Lim et al. 2022), and the best fitness.
 #pragma once
 
 #include "master/archive/archive.h"

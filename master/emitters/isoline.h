@@ -1,4 +1,4 @@
-// Iso+LineDD variation (Vassiliades & Mouret 2018), SPEC §3:
+// Iso+LineDD variation (Vassiliades & Mouret 2018; the operator of Lim et al. 2022, MEMES):
 //   child = x1 + iso_sigma * N(0, I) + line_sigma * N(0, 1) * (x2 - x1)
 // with one scalar line noise per child, then clipped to the genotype bounds.
 #pragma once

@@ -1,5 +1,6 @@
-// Corrected metrics for uncertain tasks (SPEC §2): every elite of a saved archive is
-// evaluated again R times through the fleet, and the corrected archive holds, per elite, the
+// Corrected metrics for uncertain tasks (MEMES Sec. 4.1.3: 512 re-evaluations per elite,
+// added to an empty archive; archive loss, MEMES Sec. 4.2.1): every elite of a saved archive
+// is evaluated again R times through the fleet, and the corrected archive holds, per elite, the
 // median fitness and the per-dimension median descriptor over its valid evaluations (an
 // elite without one is dropped), inserted into an empty archive of the same cells by the
 // normal batch insertion. The archive loss is the percentage drop of the QD score from the

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <vector>
 
+#include "common/progress.h"
 #include "master/tools/wire_catalog.h"
 
 namespace qdfleet {
@@ -19,16 +20,6 @@ std::string group_thousands(long long v) {
     out += digits[i];
   }
   return neg ? "-" + out : out;
-}
-
-std::string format_duration(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  char buf[32];
-  const long long t = std::llround(s);
-  if (t < 60) std::snprintf(buf, sizeof buf, "%llds", t);
-  else if (t < 3600) std::snprintf(buf, sizeof buf, "%lldm%02llds", t / 60, t % 60);
-  else std::snprintf(buf, sizeof buf, "%lldh%02lldm", t / 3600, (t % 3600) / 60);
-  return buf;
 }
 
 namespace {

@@ -66,7 +66,5 @@ class FleetView {
 
 // 1234567 -> "1,234,567".
 std::string group_thousands(long long v);
-// Seconds -> "42s", "3m07s", "2h05m".
-std::string format_duration(double seconds);
 
 }  // namespace qdfleet

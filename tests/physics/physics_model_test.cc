@@ -168,7 +168,7 @@ TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
     EXPECT_DOUBLE_EQ(robot_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
   }
   {
-    // humanoidtrap (SPEC §5): 47 inputs (45 + trap), 17 actions, offset 0, 250 steps.
+    // humanoidtrap: 47 inputs (45 + trap), 17 actions, offset 0, 250 steps.
     config::TaskConfig c;
     c.set_name("humanoidtrap");
     const TaskSpec spec = robot_task_spec(c);

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "common/config_error.h"
+#include "common/progress.h"
 #include "common/wire/message_auth.h"
 #include "common/wire/transport.h"
 #include "master/archive/cell_locator.h"

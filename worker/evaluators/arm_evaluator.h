@@ -1,5 +1,6 @@
-// The planar arm (SPEC §5): genotype x in [0,1]^n (clipped), joint angles 2*pi*x - pi,
-// fitness -std(x), descriptor = end-effector position mapped to [0,1]^2. The noisy variant
+// The planar arm (Lim et al. 2022; MEMES Sec. 4.1.1): genotype x in [0,1]^n (clipped),
+// joint angles 2*pi*x - pi, fitness -std(x), descriptor = end-effector position mapped to
+// [0,1]^2. The noisy variant
 // perturbs the genotype, then the fitness and descriptor, with draws from the episode seed.
 #pragma once
 

@@ -33,7 +33,9 @@ struct RobotSetup {
 };
 RobotSetup robot_setup(const RobotTaskInfo& task);
 
-// The static capsules of the trap (SPEC §5) for the Ant, and the Humanoid's (the same
+// The static capsules of the trap for the Ant (three capsules of radius 0.5 forming a U
+// open towards the start: back wall at x 12, 5 m long; side walls at y +-3 from x 6.5 to
+// 12.5; worker/physics/README.md), and the Humanoid's (the same
 // shifted by -3 in x).
 std::vector<WorldOptions::Capsule> ant_trap_walls();
 std::vector<WorldOptions::Capsule> humanoid_trap_walls();
