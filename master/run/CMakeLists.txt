@@ -7,10 +7,14 @@ add_library(qdfleet_run STATIC
   run_reporter.cc
   json.cc
   reevaluation.cc
-  launch.cc
 )
-target_link_libraries(qdfleet_run PUBLIC qdfleet_emitters qdfleet_wire PRIVATE qdfleet_plot)
+target_link_libraries(qdfleet_run PUBLIC qdfleet_emitters qdfleet_wire)
+
+# What qd-master and qd-run share at start-up and at the end (options, output directory,
+# signals, the pictures): the one part of a run that draws.
+add_library(qdfleet_launch STATIC launch.cc)
+target_link_libraries(qdfleet_launch PUBLIC qdfleet_run PRIVATE qdfleet_plot)
 
 add_executable(qd-master qd_master_main.cc)
-target_link_libraries(qd-master PRIVATE qdfleet_run)
+target_link_libraries(qd-master PRIVATE qdfleet_launch)
 install(TARGETS qd-master RUNTIME DESTINATION bin)
