@@ -5,6 +5,8 @@
 namespace qdfleet {
 
 TaskSpec arm_task_spec(const config::TaskConfig& config) {
+  if (config.has_robot())
+    throw ConfigError("task.robot: options of the robot tasks; task 'arm' takes task.arm");
   const config::ArmTask& arm = config.arm();
   if (arm.dof() < 1 || arm.dof() > 100000)
     throw ConfigError("task.arm.dof must be in [1, 100000], got " + std::to_string(arm.dof()));
@@ -16,6 +18,8 @@ TaskSpec arm_task_spec(const config::TaskConfig& config) {
   spec.genotype_dim = static_cast<int>(arm.dof());
   spec.genotype_lower = Eigen::VectorXf::Zero(spec.genotype_dim);
   spec.genotype_upper = Eigen::VectorXf::Ones(spec.genotype_dim);
+  spec.init_lower = spec.genotype_lower;
+  spec.init_upper = spec.genotype_upper;
   spec.descriptor_dim = 2;
   spec.descriptor_lower = Eigen::VectorXd::Zero(2);
   spec.descriptor_upper = Eigen::VectorXd::Ones(2);

@@ -21,18 +21,31 @@ MlpPolicy::MlpPolicy(int obs_dim, int action_dim, std::vector<int> hidden) {
   }
 }
 
+void MlpPolicy::init_box(Eigen::VectorXf& lower, Eigen::VectorXf& upper) const {
+  lower.resize(parameter_count_);
+  upper.resize(parameter_count_);
+  int k = 0;
+  for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
+    const int n = sizes_[l], m = sizes_[l + 1];
+    const float limit = std::sqrt(3.0f / static_cast<float>(n));
+    lower.segment(k, m * n).setConstant(-limit);
+    upper.segment(k, m * n).setConstant(limit);
+    k += m * n;
+    lower.segment(k, m).setZero();
+    upper.segment(k, m).setZero();
+    k += m;
+  }
+}
+
 bool MlpPolicy::load(const float* genotype) {
   const float* p = genotype;
   bool finite = true;
   for (size_t l = 0; l < weights_.size(); ++l) {
     const int n = sizes_[l], m = sizes_[l + 1];
-    const float w_scale = std::sqrt(6.0f / static_cast<float>(n + m));
-    const float b_scale = 1.0f / std::sqrt(static_cast<float>(n));
-    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-        w(p, m, n);
-    weights_[l] = w * w_scale;
+    weights_[l] =
+        Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p, m, n);
     p += static_cast<size_t>(m) * n;
-    biases_[l] = Eigen::Map<const Eigen::VectorXf>(p, m) * b_scale;
+    biases_[l] = Eigen::Map<const Eigen::VectorXf>(p, m);
     p += m;
     finite = finite && weights_[l].allFinite() && biases_[l].allFinite();
   }
@@ -41,13 +54,18 @@ bool MlpPolicy::load(const float* genotype) {
 
 void MlpPolicy::forward(const float* obs, float* actions) {
   const Eigen::Map<const Eigen::VectorXf> x(obs, sizes_.front());
+  const size_t last = weights_.size() - 1;
   for (size_t l = 0; l < weights_.size(); ++l) {
     Eigen::VectorXf& out = activations_[l];
     if (l == 0)
       out.noalias() = weights_[l] * x;
     else
       out.noalias() = weights_[l] * activations_[l - 1];
-    out = (out + biases_[l]).array().tanh().matrix();
+    out += biases_[l];
+    if (l == last)
+      out = out.array().tanh().matrix();
+    else
+      out = out.cwiseMax(0.0f);
   }
   Eigen::Map<Eigen::VectorXf>(actions, sizes_.back()) = activations_.back();
 }

@@ -1,15 +1,13 @@
-// The policy network of the physics tasks (Lim et al. 2022, MEMES): a multilayer perceptron
-// obs -> 64 -> 64 -> actions, tanh after every layer, so actions lie in [-1, 1].
+// The policy network of the physics tasks, as QDax's MLP (Lim et al. 2022, MEMES, PBT-ME):
+// obs -> hidden... -> actions, ReLU after every hidden layer and tanh after the last, so
+// actions lie in [-1, 1]. Hidden sizes are a task option: 64-64 (Lim et al., MEMES),
+// 256-256 (PBT-ME).
 //
-// Genotype layout (flat float vector, layer by layer, input layer first): for a layer with
-// fan_in n and fan_out m, first the m*n weights row by row (the weight from input j to
-// output i at offset i*n + j), then the m biases. The genotype holds the parameters in
-// units of their initialisation scale:
-//   weight = gene * sqrt(6 / (n + m))   (Glorot/Xavier uniform limit)
-//   bias   = gene * 1 / sqrt(n)         (LeCun uniform limit)
-// so genes drawn uniformly in [-1, 1] (the master's initial population for genotype bounds
-// [-1, 1]) are exactly Xavier-uniform weights and LeCun-uniform biases, and one mutation
-// step size fits every layer.
+// The genotype is the raw parameter vector, layer by layer, input layer first: for a layer
+// with fan_in n and fan_out m, first the m*n weights row by row (the weight from input j to
+// output i at offset i*n + j), then the m biases. The initial population is drawn as the
+// reference initialises its networks: weights LeCun-uniform, U(-sqrt(3/n), sqrt(3/n)), and
+// biases 0 (init_box()).
 #pragma once
 
 #include <Eigen/Core>
@@ -19,13 +17,17 @@ namespace qdfleet {
 
 class MlpPolicy {
  public:
-  // hidden: the hidden layer widths (Lim et al. 2022 and MEMES: {64, 64}).
+  // Throws std::invalid_argument on an empty layer.
   MlpPolicy(int obs_dim, int action_dim, std::vector<int> hidden = {64, 64});
 
   int obs_dim() const { return sizes_.front(); }
   int action_dim() const { return sizes_.back(); }
   // Number of genes (= network parameters).
   int parameter_count() const { return parameter_count_; }
+
+  // Per gene, the interval its initial value is drawn from uniformly (layout above):
+  // +-sqrt(3 / fan_in) for a weight, [0, 0] for a bias.
+  void init_box(Eigen::VectorXf& lower, Eigen::VectorXf& upper) const;
 
   // Loads the network from a genotype of parameter_count() genes (layout above). Returns
   // false, and leaves the network unusable, if a gene is not finite.

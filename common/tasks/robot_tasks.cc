@@ -1,6 +1,7 @@
 #include "common/tasks/robot_tasks.h"
 
 #include <cmath>
+#include <limits>
 
 #include "common/config_error.h"
 #include "common/tasks/policy_mlp.h"
@@ -89,11 +90,14 @@ std::vector<RobotTaskInfo> make_tasks() {
   hexapod.robot = RobotKind::kHexapod;
   hexapod.controller = ControllerKind::kSinusoid;
   hexapod.action_dim = 18;
-  hexapod.default_episode_length = 150;  // 3 s at 0.02 s per step
+  // MEMES A.3.2 and its reference: 12 independent joints (coxa and femur of each leg; the
+  // tibia mirrors the femur), 250 control steps (5 s at 0.02 s), final (x, y) in [-2, 2]^2.
+  hexapod.independent_joints = 12;
+  hexapod.default_episode_length = 250;
   hexapod.reward = RewardKind::kCircleHeading;
   hexapod.descriptor = DescriptorKind::kFinalXY;
-  hexapod.descriptor_lower = {-1.5, -1.5};
-  hexapod.descriptor_upper = {1.5, 1.5};
+  hexapod.descriptor_lower = {-2, -2};
+  hexapod.descriptor_upper = {2, 2};
   hexapod.offset_total = kPi;  // the heading error is at most pi
   t.push_back(hexapod);
 
@@ -133,9 +137,10 @@ const RobotTaskInfo* find_robot_task(const std::string& name) {
   return nullptr;
 }
 
-int robot_genotype_dim(const RobotTaskInfo& info) {
-  if (info.controller == ControllerKind::kSinusoid) return 2 * info.action_dim;
-  return MlpPolicy(info.obs_dim, info.action_dim).parameter_count();
+int robot_genotype_dim(const RobotTaskInfo& info, const RobotTaskParams& params) {
+  if (info.controller == ControllerKind::kSinusoid)
+    return kSinusoidGenesPerJoint * info.independent_joints;
+  return MlpPolicy(info.obs_dim, info.action_dim, params.hidden).parameter_count();
 }
 
 RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskConfig& config) {
@@ -149,27 +154,47 @@ RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskC
   p.init_noise = r.has_init_noise() ? r.init_noise() : info.default_init_noise;
   if (!(p.init_noise >= 0 && p.init_noise <= 1))
     throw ConfigError("task.robot.init_noise must be in [0, 1]");
-  p.genotype_bound = r.genotype_bound();
-  if (!(p.genotype_bound > 0 && p.genotype_bound <= 1000))
-    throw ConfigError("task.robot.genotype_bound must be in (0, 1000]");
+  if (r.has_genotype_bound()) {
+    p.genotype_bound = r.genotype_bound();
+    if (!(p.genotype_bound > 0 && std::isfinite(p.genotype_bound)))
+      throw ConfigError("task.robot.genotype_bound must be finite and > 0 (unset: no bound)");
+  }
+  if (r.hidden_sizes_size() > 0) {
+    if (info.controller != ControllerKind::kMlp)
+      throw ConfigError("task.robot.hidden_sizes: " + info.name +
+                        " has an open-loop controller, not a policy network");
+    if (r.hidden_sizes_size() > 8) throw ConfigError("task.robot.hidden_sizes: at most 8 layers");
+    p.hidden.clear();
+    for (uint32_t h : r.hidden_sizes()) {
+      if (h < 1 || h > 4096) throw ConfigError("task.robot.hidden_sizes entries must be in [1, 4096]");
+      p.hidden.push_back(static_cast<int>(h));
+    }
+  }
   return p;
 }
 
 TaskSpec robot_task_spec(const config::TaskConfig& config) {
   const RobotTaskInfo* info = find_robot_task(config.name());
   if (info == nullptr) throw ConfigError("unknown physics task '" + config.name() + "'");
+  if (config.has_arm())
+    throw ConfigError("task.arm: options of the arm; task '" + info->name + "' takes task.robot");
   const RobotTaskParams p = robot_task_params(*info, config);
   TaskSpec spec;
   spec.name = info->name;
-  spec.genotype_dim = robot_genotype_dim(*info);
+  spec.genotype_dim = robot_genotype_dim(*info, p);
+  const float bound = p.genotype_bound > 0 ? static_cast<float>(p.genotype_bound)
+                                           : std::numeric_limits<float>::infinity();
+  spec.genotype_lower = Eigen::VectorXf::Constant(spec.genotype_dim, -bound);
+  spec.genotype_upper = Eigen::VectorXf::Constant(spec.genotype_dim, bound);
   if (info->controller == ControllerKind::kSinusoid) {
-    spec.genotype_lower = Eigen::VectorXf::Zero(spec.genotype_dim);
-    spec.genotype_upper = Eigen::VectorXf::Ones(spec.genotype_dim);
+    // Amplitudes and phases in [-1, 1] span the joints' ranges (MEMES reference).
+    spec.init_lower = Eigen::VectorXf::Constant(spec.genotype_dim, -1.0f);
+    spec.init_upper = Eigen::VectorXf::Constant(spec.genotype_dim, 1.0f);
   } else {
-    const float b = static_cast<float>(p.genotype_bound);
-    spec.genotype_lower = Eigen::VectorXf::Constant(spec.genotype_dim, -b);
-    spec.genotype_upper = Eigen::VectorXf::Constant(spec.genotype_dim, b);
+    MlpPolicy(info->obs_dim, info->action_dim, p.hidden).init_box(spec.init_lower, spec.init_upper);
   }
+  spec.init_lower = spec.init_lower.cwiseMax(spec.genotype_lower);
+  spec.init_upper = spec.init_upper.cwiseMin(spec.genotype_upper);
   spec.descriptor_dim = static_cast<int>(info->descriptor_lower.size());
   spec.descriptor_lower =
       Eigen::Map<const Eigen::VectorXd>(info->descriptor_lower.data(), spec.descriptor_dim);

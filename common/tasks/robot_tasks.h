@@ -15,7 +15,7 @@ namespace qdfleet {
 enum class RobotKind { kAnt, kWalker2d, kHalfCheetah, kHexapod, kHumanoid };
 enum class ControllerKind {
   kMlp,       // MlpPolicy on the observation vector, actions in [-1, 1]
-  kSinusoid,  // open loop: amplitude and phase per joint, genes in [0, 1]
+  kSinusoid,  // open loop: amplitude and phase of each coxa and femur (hexapod)
 };
 enum class DescriptorKind {
   kFeetContact,  // fraction of steps each foot touches the ground
@@ -37,6 +37,7 @@ struct RobotTaskInfo {
   bool obs_xy = false;        // the torso (x, y) is part of the observation
   int obs_dim = 0;            // MLP input size (0 for open loop)
   int action_dim = 0;         // actuated joints
+  int independent_joints = 0; // open loop: joints with genes of their own (the others follow)
   int default_episode_length = 0;  // control steps
   RewardKind reward = RewardKind::kLocomotion;
   double forward_weight = 0, survive_bonus = 0, ctrl_cost = 0;
@@ -57,13 +58,17 @@ struct RobotTaskParams {
   int episode_length = 0;
   bool uncertain = false;
   double init_noise = 0;
-  double genotype_bound = 1;  // MLP genes are clipped to [-bound, bound]
+  double genotype_bound = 0;  // > 0: genes are clipped to [-bound, bound]
+  std::vector<int> hidden = {64, 64};  // MLP hidden layer widths
 };
-// Validates config.robot() for `info`; throws ConfigError on bad values.
+// Validates config.robot() for `info`; throws ConfigError naming the field on bad values
+// or on an option the task cannot use (hidden sizes of an open-loop controller).
 RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskConfig& config);
 
-// Genotype size of the task (MLP parameters, or 2 genes per joint for open loop).
-int robot_genotype_dim(const RobotTaskInfo& info);
+// Genes of the open-loop controller: amplitude and phase of each independent joint.
+constexpr int kSinusoidGenesPerJoint = 2;
+// Genotype size of the task: MLP parameters, or the open-loop genes.
+int robot_genotype_dim(const RobotTaskInfo& info, const RobotTaskParams& params);
 
 // The master-side spec of a physics task. Throws ConfigError for bad parameters.
 TaskSpec robot_task_spec(const config::TaskConfig& config);

@@ -13,8 +13,10 @@ namespace qdfleet {
 struct TaskSpec {
   std::string name;
   int genotype_dim = 0;
-  Eigen::VectorXf genotype_lower;  // genotypes are clipped to [lower, upper]
+  Eigen::VectorXf genotype_lower;  // genotypes are clipped to [lower, upper] (+-inf: never)
   Eigen::VectorXf genotype_upper;
+  Eigen::VectorXf init_lower;      // initial genotypes are uniform in [init_lower, init_upper]
+  Eigen::VectorXf init_upper;
   int descriptor_dim = 0;
   Eigen::VectorXd descriptor_lower;
   Eigen::VectorXd descriptor_upper;

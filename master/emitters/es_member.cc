@@ -38,8 +38,7 @@ Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key) {
   Rng rng(key);
   Eigen::VectorXf x(spec.genotype_dim);
   for (int k = 0; k < spec.genotype_dim; ++k)
-    x[k] = spec.genotype_lower[k] +
-           (spec.genotype_upper[k] - spec.genotype_lower[k]) * static_cast<float>(rng.uniform());
+    x[k] = spec.init_lower[k] + (spec.init_upper[k] - spec.init_lower[k]) * static_cast<float>(rng.uniform());
   return x;
 }
 

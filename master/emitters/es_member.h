@@ -42,7 +42,7 @@ EsParameters es_parameters(const config::EsParameters& config, int default_popul
 void validate_es_parameters(const config::EsParameters& config, const std::string& where);
 void validate_novelty(const config::NoveltyConfig& config, const std::string& where);
 
-// A uniform random genotype inside the task's bounds, keyed by `key`.
+// A random initial genotype (uniform in the task's initialisation box), keyed by `key`.
 Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key);
 
 // Members with uniform random means; member m's noise key is derive_key(seed, kEs, m).

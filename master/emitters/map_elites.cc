@@ -29,6 +29,8 @@ MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSp
       line_sigma_(static_cast<float>(config.isoline().line_sigma())),
       lower_(spec.genotype_lower),
       upper_(spec.genotype_upper),
+      init_lower_(spec.init_lower),
+      init_upper_(spec.init_upper),
       seed_(seed) {}
 
 CandidateBatch MapElitesEmitter::do_ask(uint64_t generation, const Archive& archive) {
@@ -43,7 +45,7 @@ Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& a
     Eigen::MatrixXf x(g, n);
     for (int j = 0; j < n; ++j)
       for (int k = 0; k < g; ++k)
-        x(k, j) = lower_[k] + (upper_[k] - lower_[k]) * static_cast<float>(rng.uniform());
+        x(k, j) = init_lower_[k] + (init_upper_[k] - init_lower_[k]) * static_cast<float>(rng.uniform());
     return x;
   }
   const std::vector<int> cells = archive.sample_cells(2 * batch_size_, rng);

@@ -1,6 +1,7 @@
 // MAP-Elites (Mouret & Clune 2015) with Iso+LineDD variation: generation 0 (or any
-// generation that finds the archive empty) samples uniform random genotypes; afterwards
-// each child comes from two parents drawn uniformly from the filled cells.
+// generation that finds the archive empty) draws initial genotypes as the task initialises
+// them (TaskSpec::init_lower/upper); afterwards each child comes from two parents drawn
+// uniformly from the filled cells.
 #pragma once
 
 #include <string>
@@ -31,7 +32,8 @@ class MapElitesEmitter final : public Emitter {
   int batch_size_;
   int initial_population_;
   float iso_sigma_, line_sigma_;
-  Eigen::VectorXf lower_, upper_;
+  Eigen::VectorXf lower_, upper_;            // clipping bounds
+  Eigen::VectorXf init_lower_, init_upper_;  // initial genotypes
   uint64_t seed_;
 };
 

@@ -67,6 +67,10 @@ checkpoint::Checkpoint read_checkpoint(const std::string& path) {
   checkpoint::Checkpoint cp;
   if (!cp.ParseFromString(ss.str()))
     throw ConfigError(path + ": not a qdfleet checkpoint (protobuf decode failed)");
+  if (cp.format_version() == 1)
+    throw ConfigError(path + ": checkpoint format 1 was written by an earlier qdfleet whose policy "
+                             "genotypes were scaled and clipped and whose hexapod had 36 genes; "
+                             "this version cannot resume or read it (rerun the experiment)");
   if (cp.format_version() != kCheckpointFormat)
     throw ConfigError(path + ": checkpoint format " + std::to_string(cp.format_version()) +
                       " is not supported (expected " + std::to_string(kCheckpointFormat) + ")");

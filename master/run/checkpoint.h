@@ -8,7 +8,9 @@
 
 namespace qdfleet {
 
-constexpr uint32_t kCheckpointFormat = 1;
+// 2: policy genotypes are raw network parameters and the hexapod has 24 genes; format 1
+// (genes in units of their initialisation limit, clipped) is refused, not misread.
+constexpr uint32_t kCheckpointFormat = 2;
 
 // Throws std::runtime_error when the file cannot be written (the old file is kept).
 void write_checkpoint(const checkpoint::Checkpoint& checkpoint, const std::string& path);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/rng.h"
+#include "common/tasks/task_spec.h"
 #include "worker/evaluators/evaluator.h"
 #include "worker/evaluators/robot_evaluator.h"
 #include "worker/physics/episode.h"
@@ -21,13 +22,19 @@ config::TaskConfig task_config(const std::string& name, bool uncertain = false) 
   return c;
 }
 
-std::vector<float> random_genotypes(const RobotTaskInfo& t, int dim, int n, uint64_t key,
-                                    float scale = 1.0f) {
+// `n` initial genotypes of the task (uniform in its initialisation box), scaled by `scale`.
+std::vector<float> random_genotypes(const RobotTaskInfo& t, int n, uint64_t key, float scale = 1.0f) {
+  config::TaskConfig c;
+  c.set_name(t.name);
+  const TaskSpec spec = make_task_spec(c);
+  const int dim = spec.genotype_dim;
   std::vector<float> g(static_cast<size_t>(dim) * n);
   Rng rng(key);
-  for (float& x : g)
-    x = t.controller == ControllerKind::kSinusoid ? static_cast<float>(rng.uniform())
-                                                  : scale * static_cast<float>(2 * rng.uniform() - 1);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < dim; ++k)
+      g[static_cast<size_t>(i) * dim + k] =
+          scale * (spec.init_lower[k] + (spec.init_upper[k] - spec.init_lower[k]) *
+                                            static_cast<float>(rng.uniform()));
   return g;
 }
 
@@ -70,7 +77,7 @@ TEST_P(RandomPolicies, GiveFiniteResultsInsideTheBounds) {
   RobotEvaluator eval(c);
   const RobotTaskInfo& t = eval.episode().task();
   const int n = 200, d = eval.descriptor_dim();
-  const auto g = random_genotypes(t, eval.genotype_dim(), n, 11, 3.0f);
+  const auto g = random_genotypes(t, n, 11, 3.0f);
   std::vector<int64_t> seeds(n, 0);
   std::vector<double> f(n), desc(static_cast<size_t>(n) * d);
   std::vector<uint8_t> v(n);
@@ -98,7 +105,7 @@ TEST(RobotEpisode, ContactFractionsAreFractionsOfCountedSteps) {
   for (const char* name : {"ant_uni", "walker2d_uni", "halfcheetah_uni"}) {
     const RobotTaskInfo& t = *find_robot_task(name);
     RobotEpisode ep(t, robot_task_params(t, task_config(name)));
-    const auto g = random_genotypes(t, ep.genotype_dim(), 5, 3);
+    const auto g = random_genotypes(t, 5, 3);
     for (int i = 0; i < 5; ++i) {
       EpisodeTrace trace;
       const EpisodeResult r = ep.run(g.data() + static_cast<size_t>(i) * ep.genotype_dim(), 0, &trace);
@@ -127,7 +134,7 @@ TEST(RobotEpisode, FitnessAndDescriptorStopAtTheFirstTermination) {
   // including the first unhealthy step, the descriptor averages those steps only.
   const RobotTaskInfo& t = *find_robot_task("walker2d_uni");
   RobotEpisode ep(t, robot_task_params(t, task_config("walker2d_uni")));
-  const auto g = random_genotypes(t, ep.genotype_dim(), 10, 5);
+  const auto g = random_genotypes(t, 10, 5);
   int terminated = 0;
   for (int i = 0; i < 10; ++i) {
     EpisodeTrace trace;
@@ -150,7 +157,7 @@ TEST(RobotEpisode, FitnessAndDescriptorStopAtTheFirstTermination) {
   // Final-position descriptors take the position after the last counted step.
   const RobotTaskInfo& a = *find_robot_task("ant_omni");
   RobotEpisode ant(a, robot_task_params(a, task_config("ant_omni")));
-  const auto ga = random_genotypes(a, ant.genotype_dim(), 1, 9);
+  const auto ga = random_genotypes(a, 1, 9);
   EpisodeTrace trace;
   const EpisodeResult r = ant.run(ga.data(), 0, &trace);
   EXPECT_DOUBLE_EQ(r.descriptor[0], trace.root[r.steps - 1].x());
@@ -248,7 +255,7 @@ TEST(RobotEpisode, BitIdenticalAcrossThreadsOrdersAndResets) {
       const config::TaskConfig c = task_config(name, uncertain);
       const RobotTaskInfo& t = *find_robot_task(name);
       const int n = 6;
-      const auto g = random_genotypes(t, robot_genotype_dim(t), n, 21);
+      const auto g = random_genotypes(t, n, 21);
       const std::vector<int64_t> seeds = {1, 2, 3, 4, 5, 6};
       std::vector<double> f1, d1, f2, d2, f3, d3;
       evaluate_order(c, g, seeds, {0, 1, 2, 3, 4, 5}, f1, d1);
@@ -278,7 +285,7 @@ TEST(RobotEpisode, UncertainVariantDependsOnTheSeedOnly) {
   const config::TaskConfig c = task_config("ant_omni", true);
   RobotEvaluator eval(c);
   const RobotTaskInfo& t = eval.episode().task();
-  auto g = random_genotypes(t, eval.genotype_dim(), 1, 2);
+  auto g = random_genotypes(t, 1, 2);
   g.insert(g.end(), g.begin(), g.end());
   g.insert(g.end(), g.begin(), g.begin() + eval.genotype_dim());
   int64_t seeds[3] = {7, 7, 8};

@@ -119,28 +119,47 @@ TEST(MlpPolicy, ParameterCountAndLayout) {
   ASSERT_TRUE(p.load(g.data()));
   p.forward(obs.data(), act.data());
   for (float a : act) EXPECT_EQ(a, 0.0f);
-  // The last gene is the bias of the last action, in units of 1/sqrt(64).
-  g.back() = 1.0f;
+  // The last gene is the raw bias of the last action.
+  g.back() = 0.25f;
   ASSERT_TRUE(p.load(g.data()));
   p.forward(obs.data(), act.data());
-  EXPECT_FLOAT_EQ(act[7], std::tanh(1.0f / 8.0f));
+  EXPECT_FLOAT_EQ(act[7], std::tanh(0.25f));
   EXPECT_EQ(act[6], 0.0f);
-  // Weight from input 3 to hidden unit 0 of layer 1 sits at offset 3; its scale is
-  // sqrt(6 / (27 + 64)). With only that weight and the output-0 path set, check one path.
+  // The weight from input 3 to hidden unit 0 of layer 1 sits at offset 3. One path through
+  // ReLU hidden layers: input 3 -> h1[0] -> h2[0] -> action 0.
   std::fill(g.begin(), g.end(), 0.0f);
-  g[3] = 1.0f;
-  ASSERT_TRUE(p.load(g.data()));
   obs.assign(27, 0.0f);
   obs[3] = 2.0f;
+  g[3] = 0.5f;
   const int l2 = 27 * 64 + 64;  // layer 2 starts here
-  g[l2 + 0] = 1.0f;             // hidden1 unit 0 -> hidden2 unit 0
+  g[l2 + 0] = 1.5f;             // h1[0] -> h2[0]
   const int l3 = l2 + 64 * 64 + 64;
-  g[l3 + 0] = 1.0f;  // hidden2 unit 0 -> action 0
+  g[l3 + 0] = 0.3f;  // h2[0] -> action 0
   ASSERT_TRUE(p.load(g.data()));
   p.forward(obs.data(), act.data());
-  const float h1 = std::tanh(2.0f * std::sqrt(6.0f / 91.0f));
-  const float h2 = std::tanh(h1 * std::sqrt(6.0f / 128.0f));
-  EXPECT_NEAR(act[0], std::tanh(h2 * std::sqrt(6.0f / 72.0f)), 1e-6);
+  EXPECT_FLOAT_EQ(act[0], std::tanh(0.3f * 1.5f * 0.5f * 2.0f));
+  // ReLU: a negative pre-activation stops the path.
+  g[3] = -0.5f;
+  ASSERT_TRUE(p.load(g.data()));
+  p.forward(obs.data(), act.data());
+  EXPECT_EQ(act[0], 0.0f);
+}
+
+TEST(MlpPolicy, InitialisationBoxIsLeCunUniformWeightsAndZeroBiases) {
+  MlpPolicy p(29, 8, {256, 256});
+  Eigen::VectorXf lo, hi;
+  p.init_box(lo, hi);
+  ASSERT_EQ(lo.size(), p.parameter_count());
+  // Layer 1: 256 x 29 weights within +-sqrt(3 / 29), then 256 zero biases.
+  EXPECT_FLOAT_EQ(hi[0], std::sqrt(3.0f / 29.0f));
+  EXPECT_FLOAT_EQ(lo[256 * 29 - 1], -std::sqrt(3.0f / 29.0f));
+  EXPECT_EQ(lo[256 * 29], 0.0f);
+  EXPECT_EQ(hi[256 * 29 + 255], 0.0f);
+  // Layer 2's weights: fan_in 256.
+  EXPECT_FLOAT_EQ(hi[256 * 29 + 256], std::sqrt(3.0f / 256.0f));
+  // The output layer's biases close the vector.
+  EXPECT_EQ(hi[p.parameter_count() - 1], 0.0f);
+  EXPECT_FLOAT_EQ(hi[p.parameter_count() - 9], std::sqrt(3.0f / 256.0f));
 }
 
 TEST(MlpPolicy, NonFiniteGenotypeIsRejected) {
@@ -183,10 +202,48 @@ TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
   EXPECT_EQ(make_task_spec(c).genotype_dim, 29 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
   EXPECT_DOUBLE_EQ(make_task_spec(c).qd_offset, 300.0);
   c.set_name("hexapod_omni");
-  EXPECT_EQ(make_task_spec(c).genotype_dim, 36);
+  EXPECT_EQ(make_task_spec(c).genotype_dim, 24);  // coxa and femur amplitude and phase, 6 legs
   c.set_name("ant_uni");
   c.mutable_robot()->set_init_noise(-1);
   EXPECT_THROW(make_task_spec(c), ConfigError);
+}
+
+TEST(RobotTasks, PolicyGenotypesAreRawUnboundedParametersOfTheConfiguredNetwork) {
+  config::TaskConfig c;
+  c.set_name("ant_uni");
+  TaskSpec spec = make_task_spec(c);
+  EXPECT_TRUE(std::isinf(spec.genotype_lower[0]) && spec.genotype_lower[0] < 0);
+  EXPECT_TRUE(std::isinf(spec.genotype_upper[0]) && spec.genotype_upper[0] > 0);
+  Eigen::VectorXf lo, hi;
+  MlpPolicy(27, 8).init_box(lo, hi);
+  EXPECT_EQ(spec.init_lower, lo);
+  EXPECT_EQ(spec.init_upper, hi);
+  // PBT-ME's 256-256 networks, and a safety bound.
+  c.mutable_robot()->add_hidden_sizes(256);
+  c.mutable_robot()->add_hidden_sizes(256);
+  c.mutable_robot()->set_genotype_bound(10);
+  spec = make_task_spec(c);
+  EXPECT_EQ(spec.genotype_dim, 27 * 256 + 256 + 256 * 256 + 256 + 256 * 8 + 8);
+  EXPECT_EQ(spec.genotype_upper[0], 10.0f);
+  EXPECT_EQ(make_evaluator(c)->genotype_dim(), spec.genotype_dim);
+  // Options a task cannot use, and bad values, name their field.
+  auto error_of = [](const config::TaskConfig& t) {
+    try {
+      make_task_spec(t);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  config::TaskConfig hex;
+  hex.set_name("hexapod_omni");
+  hex.mutable_robot()->add_hidden_sizes(64);
+  EXPECT_NE(error_of(hex).find("task.robot.hidden_sizes"), std::string::npos);
+  c.mutable_robot()->set_genotype_bound(0);
+  EXPECT_NE(error_of(c).find("task.robot.genotype_bound"), std::string::npos);
+  c.mutable_robot()->clear_genotype_bound();
+  c.mutable_robot()->set_hidden_sizes(0, 0);
+  EXPECT_NE(error_of(c).find("task.robot.hidden_sizes"), std::string::npos);
 }
 
 }  // namespace

@@ -61,5 +61,25 @@ TEST(TaskTable, ArmSpecShapesAndOffset) {
   EXPECT_THROW(make_task_spec(t), ConfigError);
 }
 
+TEST(TaskTable, OptionsOfAnotherTaskFamilyAreRefusedByName) {
+  config::TaskConfig arm;
+  arm.mutable_robot()->add_hidden_sizes(64);
+  try {
+    make_task_spec(arm);
+    FAIL() << "robot options accepted on the arm";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("task.robot"), std::string::npos) << e.what();
+  }
+  config::TaskConfig ant;
+  ant.set_name("ant_uni");
+  ant.mutable_arm()->set_dof(10);
+  try {
+    make_task_spec(ant);
+    FAIL() << "arm options accepted on ant_uni";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("task.arm"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace qdfleet

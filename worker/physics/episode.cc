@@ -82,8 +82,6 @@ RobotSetup robot_setup(const RobotTaskInfo& task) {
       s.world.dt = 0.01;
       s.substeps = 2;  // 0.02 s control step
       s.world.position_servos = true;
-      s.gait_period = 1.0;
-      s.gait_amplitude = kPi / 4;
       break;
   }
   return s;
@@ -91,10 +89,10 @@ RobotSetup robot_setup(const RobotTaskInfo& task) {
 
 RobotEpisode::RobotEpisode(const RobotTaskInfo& task, const RobotTaskParams& params)
     : task_(task), params_(params), setup_(robot_setup(task)) {
-  genotype_dim_ = robot_genotype_dim(task_);
+  genotype_dim_ = robot_genotype_dim(task_, params_);
   world_ = std::make_unique<PhysicsWorld>(setup_.model, setup_.world);
   if (task_.controller == ControllerKind::kMlp)
-    policy_ = std::make_unique<MlpPolicy>(task_.obs_dim, task_.action_dim);
+    policy_ = std::make_unique<MlpPolicy>(task_.obs_dim, task_.action_dim, params_.hidden);
   obs_.assign(std::max(1, task_.obs_dim), 0.0f);
   action_.assign(task_.action_dim, 0.0f);
   torque_.assign(task_.action_dim, 0.0);
@@ -157,6 +155,21 @@ void RobotEpisode::observe(float* obs) const {
   }
 }
 
+void RobotEpisode::gait_targets(const float* genes, int step, double* targets) const {
+  const RobotModel& m = setup_.model;
+  const int legs = m.num_joints() / 3;
+  const double w = 2 * kPi * step / setup_.gait_period_steps;
+  for (int leg = 0; leg < legs; ++leg) {
+    const double coxa = genes[leg] * std::sin(w + genes[legs + leg] * kPi);
+    const double femur = genes[2 * legs + leg] * std::sin(w + genes[3 * legs + leg] * kPi);
+    const double s[3] = {coxa, femur, -femur};
+    for (int k = 0; k < 3; ++k) {
+      const Body& b = m.bodies[3 * leg + k + 1];
+      targets[3 * leg + k] = std::clamp(s[k] * b.upper, b.lower, b.upper);
+    }
+  }
+}
+
 EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrace* trace) {
   EpisodeResult res;
   const int dd = descriptor_dim();
@@ -166,15 +179,14 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
   const int feet = static_cast<int>(m.feet.size());
   const bool open_loop = task_.controller == ControllerKind::kSinusoid;
 
-  // Genes: MLP parameters (clipped to the bounds, as the master does), or per joint an
-  // amplitude in [0, 1] and a phase in [0, 1].
+  // Genes: MLP parameters, or the open-loop amplitudes and phases; clipped only to a
+  // configured bound, as the master does.
   thread_local std::vector<float> genes;
   genes.assign(genotype, genotype + genotype_dim_);
+  const float bound = static_cast<float>(params_.genotype_bound);
   for (float& g : genes) {
     if (!std::isfinite(g)) return res;  // invalid
-    g = open_loop ? std::clamp(g, 0.0f, 1.0f)
-                  : std::clamp(g, static_cast<float>(-params_.genotype_bound),
-                               static_cast<float>(params_.genotype_bound));
+    if (bound > 0) g = std::clamp(g, -bound, bound);
   }
   if (policy_ && !policy_->load(genes.data())) return res;
 
@@ -188,10 +200,11 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
   const double control_dt = setup_.world.dt * setup_.substeps;
   bool alive = true, valid = true;
   int counted = 0;
-  double t = 0;
   for (int step = 0; step < params_.episode_length; ++step) {
     if (open_loop) {
       std::fill(action_.begin(), action_.end(), 0.0f);
+      gait_targets(genes.data(), step, torque_.data());
+      w.set_position_targets(torque_.data());
     } else {
       observe(obs_.data());
       policy_->forward(obs_.data(), action_.data());
@@ -205,14 +218,7 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
     if (!valid) break;
     const double x_before = w.root_position().x();
     for (int s = 0; s < setup_.substeps; ++s) {
-      if (open_loop) {
-        t += setup_.world.dt;
-        for (int j = 0; j < n; ++j) {
-          const double amp = setup_.gait_amplitude * genes[2 * j];
-          torque_[j] = amp * std::sin(2 * kPi * (t / setup_.gait_period + genes[2 * j + 1]));
-        }
-        w.set_position_targets(torque_.data());
-      } else {
+      if (!open_loop) {
         for (int j = 0; j < n; ++j) {
           const Body& b = m.bodies[j + 1];
           torque_[j] = b.gear * action_[j] - b.stiffness * w.joint_pos(j) -

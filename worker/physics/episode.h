@@ -28,8 +28,7 @@ struct RobotSetup {
   double min_z = -1e9, max_z = 1e9;        // healthy root height
   double max_abs_pitch = 1e9;    // healthy |pitch| (planar robots)
   bool terminates = false;       // whether unhealthy ends the episode
-  double gait_period = 1.0;      // open-loop sinusoid period, s
-  double gait_amplitude = 0.0;   // open-loop amplitude at gene 1, rad
+  int gait_period_steps = 25;    // open-loop sinusoid period, control steps
 };
 RobotSetup robot_setup(const RobotTaskInfo& task);
 
@@ -74,6 +73,12 @@ class RobotEpisode {
   void reset_world(int64_t seed);
   // The current observation (task().obs_dim values).
   void observe(float* obs) const;
+  // The open-loop controller's joint targets at control step `step` (MEMES A.3.2 and its
+  // reference): each leg's coxa and femur follow s = A sin(2 pi step / period + phi pi)
+  // and the tibia follows -s of the femur, s = 1 being the joint's upper limit; genes
+  // [0, 6) are the coxa amplitudes, [6, 12) their phases, [12, 18) the femur amplitudes,
+  // [18, 24) their phases.
+  void gait_targets(const float* genes, int step, double* targets) const;
 
  private:
   const RobotTaskInfo task_;
