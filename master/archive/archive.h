@@ -29,6 +29,13 @@ struct InsertStats {
   int added_new_cell = 0;    // entered an empty cell
   int improved = 0;          // replaced a worse elite
   int inserted() const { return added_new_cell + improved; }
+  InsertStats& operator+=(const InsertStats& o) {
+    offered += o.offered;
+    rejected_invalid += o.rejected_invalid;
+    added_new_cell += o.added_new_cell;
+    improved += o.improved;
+    return *this;
+  }
 };
 
 class Archive {

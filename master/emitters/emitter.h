@@ -46,6 +46,10 @@ class Emitter {
   // share at a time. Timed as tell, less its novelty time.
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive);
+  // How many of `candidates` (ask()'s batch, possibly cut by the budget, before it is told)
+  // the algorithm's paper counts as evaluations: MEMES and the ES family count the samples
+  // of their steps, not the evaluations of the means they offer. Default: all of them.
+  virtual int counted_evaluations(const CandidateBatch& candidates) const { return candidates.size(); }
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }
   // Throws ConfigError on a state it cannot read.

@@ -69,6 +69,11 @@ int EsFamilyEmitter::choose(uint64_t generation, const Archive& archive) {
   return m - 1;
 }
 
+int EsFamilyEmitter::counted_evaluations(const CandidateBatch& candidates) const {
+  // The samples of the step; the means that lead the batch are not counted.
+  return candidates.size() - std::min(candidates.size(), static_cast<int>(mean_members_.size()));
+}
+
 CandidateBatch EsFamilyEmitter::do_ask(uint64_t generation, const Archive& archive) {
   chosen_ = choose(generation, archive);
   CandidateBatch batch(spec_.genotype_dim);
@@ -87,8 +92,8 @@ InsertStats EsFamilyEmitter::do_tell(uint64_t generation, const CandidateBatch& 
   const int n = evaluations.size();
   const int means = std::min(n, static_cast<int>(mean_members_.size()));
   std::vector<int> offered;
-  const bool had_best = has_best_;
-  bool improved = false;
+  bool any_valid = false;
+  double lowest = 0, highest = 0;  // of this generation's valid means
   for (int j = 0; j < means; ++j) {
     EsMember& m = members_[mean_members_[j]];
     m.evaluated = true;
@@ -96,22 +101,19 @@ InsertStats EsFamilyEmitter::do_tell(uint64_t generation, const CandidateBatch& 
     m.fitness = evaluations.fitness[j];
     m.descriptor = evaluations.descriptors.col(j);
     offered.push_back(j);
-    if (m.valid && (!has_best_ || m.fitness > best_fitness_)) {
-      improved = had_best;  // the first valid mean sets the baseline
-      has_best_ = true;
-      best_fitness_ = m.fitness;
-    }
+    if (!m.valid) continue;
+    lowest = any_valid ? std::min(lowest, m.fitness) : m.fitness;
+    highest = any_valid ? std::max(highest, m.fitness) : m.fitness;
+    any_valid = true;
   }
   const EvaluatedBatch offers_batch = offers(candidates, evaluations, offered);
   const InsertStats stats = archive.add(offers_batch);
-  if (config_.objective() == config::EsFamily::ADAPTIVE && had_best) {
-    if (improved) {
-      weight_ = std::min(1.0, weight_ + config_.weight_step());
-      stagnation_ = 0;
-    } else if (++stagnation_ >= static_cast<int>(config_.stagnation_generations())) {
-      weight_ = std::max(0.0, weight_ - config_.weight_step());
-      stagnation_ = 0;
-    }
+  if (any_valid && !has_best_) {
+    best_fitness_ = lowest;
+    has_best_ = true;
+  } else if (any_valid) {
+    if (config_.objective() == config::EsFamily::ADAPTIVE) adapt_weight(highest);
+    best_fitness_ = std::max(best_fitness_, highest);
   }
 
   EsMember& member = members_[chosen_];
@@ -134,12 +136,28 @@ InsertStats EsFamilyEmitter::do_tell(uint64_t generation, const CandidateBatch& 
     case config::EsFamily::FITNESS: objective = fitness; break;
     case config::EsFamily::NOVELTY: objective = novelty; break;
     default:
-      objective = (weight_ * ranks_valid_first(fitness, valid).cast<double>() +
-                   (1 - weight_) * ranks_valid_first(novelty, valid).cast<double>());
+      if (config_.weight_ranks())
+        objective = weight_ * ranks_valid_first(fitness, valid).cast<double>() +
+                    (1 - weight_) * ranks_valid_first(novelty, valid).cast<double>();
+      else
+        objective = weight_ * fitness + (1 - weight_) * novelty;
       break;
   }
   es_step(member, generation, objective, valid, spec_);
   return stats;
+}
+
+void EsFamilyEmitter::adapt_weight(double fitness) {
+  stagnation_ = fitness <= best_fitness_ ? stagnation_ + 1 : 0;
+  if (decreasing_) {
+    decreasing_ = fitness < best_fitness_;
+    stagnation_ = 0;
+  } else if (stagnation_ > static_cast<int>(config_.stagnation_generations())) {
+    decreasing_ = true;
+    stagnation_ = 0;
+  }
+  weight_ = decreasing_ ? std::max(0.0, weight_ - config_.weight_step())
+                        : std::min(1.0, weight_ + config_.weight_step());
 }
 
 std::string EsFamilyEmitter::save_state() const {
@@ -150,6 +168,7 @@ std::string EsFamilyEmitter::save_state() const {
   s.set_stagnation(static_cast<uint32_t>(stagnation_));
   s.set_has_best(has_best_);
   s.set_best_fitness(best_fitness_);
+  s.set_decreasing(decreasing_);
   return s.SerializeAsString();
 }
 
@@ -162,6 +181,7 @@ void EsFamilyEmitter::load_state(const std::string& state) {
   stagnation_ = static_cast<int>(s.stagnation());
   has_best_ = s.has_best();
   best_fitness_ = s.best_fitness();
+  decreasing_ = s.decreasing();
 }
 
 }  // namespace qdfleet

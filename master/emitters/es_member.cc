@@ -8,13 +8,19 @@
 
 namespace qdfleet {
 
-EsParameters es_parameters(const config::EsParameters& c, int default_population) {
+EsParameters es_parameters(const config::EsParameters& c, int default_population, float default_l2) {
   EsParameters p;
   p.population = c.has_population() ? static_cast<int>(c.population()) : default_population;
   p.sigma = static_cast<float>(c.sigma());
   p.learning_rate = static_cast<float>(c.learning_rate());
-  p.l2_coefficient = static_cast<float>(c.l2_coefficient());
+  p.l2_coefficient = c.has_l2_coefficient() ? static_cast<float>(c.l2_coefficient()) : default_l2;
   return p;
+}
+
+void restart_member(EsMember& member, const Eigen::Ref<const Eigen::VectorXf>& genotype) {
+  member.es.restart(genotype);
+  member.evaluated = false;
+  member.restarted = true;
 }
 
 void validate_es_parameters(const config::EsParameters& es, const std::string& where) {
@@ -50,7 +56,7 @@ std::vector<EsMember> make_members(int count, const EsParameters& parameters,
     const uint64_t key = derive_key(seed, static_cast<uint64_t>(Stream::kEs), static_cast<uint64_t>(m));
     members.push_back(
         EsMember{EsOptimizer(random_genotype(spec, derive_key(key, 0)), parameters, derive_key(key, 1)),
-                 false, 0, false, false, 0.0, Eigen::VectorXd()});
+                 false, 0, false, false, 0.0, Eigen::VectorXd(), false});
   }
   return members;
 }
@@ -85,6 +91,7 @@ bool es_step(EsMember& member, uint64_t step, const Eigen::VectorXd& objective,
   for (size_t i = 0; i < valid.size(); ++i) n_valid += valid[i] && std::isfinite(objective[i]);
   if (n_valid < 2) return false;
   member.es.update(step, ranks_valid_first(objective, valid));
+  member.restarted = false;
   member.es.set_mean(member.es.mean().cwiseMax(spec.genotype_lower).cwiseMin(spec.genotype_upper));
   member.evaluated = false;
   return true;
@@ -121,6 +128,7 @@ void save_members(const std::vector<EsMember>& members, checkpoint::EsEmitterSta
     s->set_valid(m.valid);
     s->set_fitness(m.fitness);
     s->mutable_behaviour()->Add(m.descriptor.data(), m.descriptor.data() + m.descriptor.size());
+    s->set_restarted(m.restarted);
   }
 }
 
@@ -138,6 +146,7 @@ void load_members(const checkpoint::EsEmitterState& state, std::vector<EsMember>
     m.valid = s.valid();
     m.fitness = s.fitness();
     m.descriptor = Eigen::Map<const Eigen::VectorXd>(s.behaviour().data(), s.behaviour_size());
+    m.restarted = s.restarted();
   }
 }
 

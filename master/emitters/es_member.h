@@ -33,10 +33,14 @@ struct EsMember {
   bool valid = false;
   double fitness = 0;
   Eigen::VectorXd descriptor;
+  // Restarted from an elite: the mean is in the archive already, so the next step
+  // evaluates only the samples around it.
+  bool restarted = false;
 };
 
-// Optimiser settings from the config; `default_population` when population is unset.
-EsParameters es_parameters(const config::EsParameters& config, int default_population);
+// Optimiser settings from the config; the algorithm's defaults where a field is unset.
+EsParameters es_parameters(const config::EsParameters& config, int default_population,
+                           float default_l2 = 0.0f);
 
 // Checks of the shared settings; `where` names them ("emitter.memes.es"). Throw ConfigError.
 void validate_es_parameters(const config::EsParameters& config, const std::string& where);
@@ -52,6 +56,10 @@ std::vector<EsMember> make_members(int count, const EsParameters& parameters,
 // Appends member's step `step` to `batch` ([mean] if with_mean, then the samples).
 // Returns the index of its first candidate.
 int append_es_step(CandidateBatch& batch, const EsOptimizer& es, uint64_t step, bool with_mean);
+
+// Restarts `member` from `genotype` with a fresh optimiser (restarted: no mean evaluated
+// at its next step).
+void restart_member(EsMember& member, const Eigen::Ref<const Eigen::VectorXf>& genotype);
 
 // The ES step of `member` from its samples' objective values (higher is better); invalid
 // samples rank below every valid one. No step when fewer than two samples are valid.

@@ -103,6 +103,7 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   e.epoch = cp.epoch() + 1;
   e.generation = cp.generation();
   e.evaluations = cp.evaluations();
+  e.paper_evaluations = cp.paper_evaluations();
   e.loop_seconds = cp.loop_seconds();
   e.setup_seconds = seconds_since(t0);
   return e;
@@ -127,6 +128,7 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   cp.set_epoch(epoch);
   cp.set_generation(generation);
   cp.set_evaluations(evaluations);
+  cp.set_paper_evaluations(paper_evaluations);
   cp.set_loop_seconds(loop_seconds);
   cp.set_emitter_state(emitter->save_state());
   checkpoint::Archive* a = cp.mutable_archive();

@@ -22,7 +22,8 @@ struct Experiment {
   uint32_t epoch = 0;          // 0 for a fresh run, +1 per resume
   uint64_t quarantined = 0;    // candidates whose unit ran out of attempts
   uint64_t generation = 0;     // generations completed
-  uint64_t evaluations = 0;    // evaluations completed
+  uint64_t evaluations = 0;    // evaluations completed (every candidate evaluated)
+  uint64_t paper_evaluations = 0;  // the same, counted as the algorithm's paper counts them
   double loop_seconds = 0;     // optimisation-loop time of all epochs so far
   double setup_seconds = 0;    // this process's start-up (CVT centroids, checkpoint load)
 

@@ -150,8 +150,10 @@ void Master::on_result(const uint8_t* data, size_t size) {
   }
   if (async_) {
     // Steady state: this unit's candidates go into the archive now.
-    exp_.emitter->tell(index, batch.candidates.slice(span.first, span.count),
-                       batch.results.slice(span.first, span.count), *exp_.archive);
+    const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
+    exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(unit_candidates));
+    exp_.emitter->tell(index, unit_candidates, batch.results.slice(span.first, span.count),
+                       *exp_.archive);
   }
   account(index, span.count);
   dispatch();
@@ -257,6 +259,7 @@ void Master::complete_batch(uint64_t index) {
     else ++it;
   }
   if (!async_) {
+    exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(batch.candidates));
     exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
   }

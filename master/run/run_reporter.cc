@@ -12,7 +12,8 @@ namespace qdfleet {
 
 std::string summary_json(const RunSummary& s) {
   std::ostringstream os;
-  os << "{\"evaluations\":" << s.evaluations << ",\"generations\":" << s.generations
+  os << "{\"evaluations\":" << s.evaluations << ",\"paper_evaluations\":" << s.paper_evaluations
+     << ",\"generations\":" << s.generations
      << ",\"wall_s\":" << json_number(s.wall_s) << ",\"setup_s\":" << json_number(s.setup_s)
      << ",\"eval_per_s\":" << json_number(s.eval_per_s)
      << ",\"coverage\":" << json_number(s.metrics.coverage)
@@ -56,7 +57,7 @@ void RunReporter::start(double now) {
   metrics_csv_.open(path, std::ios::trunc);
   if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
   metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
-                  "work_bytes_per_eval,result_bytes_per_eval\n";
+                  "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations\n";
   for (const auto& row : kept) metrics_csv_ << row << "\n";
   metrics_csv_.flush();
 }
@@ -86,12 +87,13 @@ void RunReporter::generation_done(double loop_s, double now) {
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
   if (!metrics_csv_.is_open()) return;
   char buf[320];
-  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f\n",
+  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f,%llu\n",
                 static_cast<unsigned long long>(exp_.generation),
                 static_cast<unsigned long long>(exp_.evaluations), wall_seconds(), loop_s,
                 loop_s > 0 ? static_cast<double>(exp_.evaluations) / loop_s : 0.0, metrics_.coverage,
                 metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
-                per_evaluation(result_bytes_));
+                per_evaluation(result_bytes_),
+                static_cast<unsigned long long>(exp_.paper_evaluations));
   metrics_csv_ << buf;
   // Slow generations (physics tasks) should be visible in the file as they finish; fast
   // ones are flushed at most twice a second.
@@ -166,6 +168,7 @@ void RunReporter::finish() {
 RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed) const {
   RunSummary s;
   s.evaluations = exp_.evaluations;
+  s.paper_evaluations = exp_.paper_evaluations;
   s.generations = exp_.generation;
   s.wall_s = wall_seconds();
   s.setup_s = exp_.setup_seconds;

@@ -27,6 +27,7 @@ struct MasterOptions {
 
 struct RunSummary {
   uint64_t evaluations = 0;
+  uint64_t paper_evaluations = 0;  // as the algorithm's paper counts them
   uint64_t generations = 0;
   double wall_s = 0;
   double setup_s = 0;

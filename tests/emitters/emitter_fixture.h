@@ -52,6 +52,7 @@ inline void run_local(Experiment& e, uint64_t generations) {
     CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
     const uint64_t left = e.remaining_evaluations();
     if (static_cast<uint64_t>(c.size()) > left) c.truncate(static_cast<int>(left));
+    e.paper_evaluations += static_cast<uint64_t>(e.emitter->counted_evaluations(c));
     e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
     e.generation += 1;
     e.evaluations += static_cast<uint64_t>(c.size());

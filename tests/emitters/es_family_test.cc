@@ -24,11 +24,13 @@ TEST(EsFamily, NoveltyVariantsKeepFiveMembersAndEvaluateOnlyMovedMeans) {
   auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
   ASSERT_EQ(es.members().size(), 5u);
   EXPECT_EQ(e.emitter->ask(0, *e.archive).size(), 5 + 20);  // all five means, then samples
+  EXPECT_EQ(e.emitter->counted_evaluations(e.emitter->ask(0, *e.archive)), 20);  // as the paper
   run_local(e, 1);
   EXPECT_EQ(e.emitter->ask(1, *e.archive).size(), 1 + 20);  // only the member that moved
 }
 
-TEST(EsFamily, NsraWeightRisesOnImprovementAndFallsAfterStagnation) {
+// The MEMES reference's schedule, step by step (stagnation period 3 here).
+TEST(EsFamily, NsraWeightFollowsTheReferenceSchedule) {
   Experiment e = make(kNsraEs);
   auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
   EXPECT_DOUBLE_EQ(es.fitness_weight(), 1.0);
@@ -39,18 +41,38 @@ TEST(EsFamily, NsraWeightRisesOnImprovementAndFallsAfterStagnation) {
     for (int j = 0; j < means; ++j) r.fitness[j] = mean_fitness - 0.001 * j;
     es.tell(t, c, r, *e.archive);
   };
-  tell_means(0, -0.4);  // the first best: no change
+  tell_means(0, -0.4);  // five means: the lowest, -0.404, is the first best; w unchanged
   EXPECT_DOUBLE_EQ(es.fitness_weight(), 1.0);
-  // Three generations without improvement: w falls by one step.
-  for (uint64_t t = 1; t <= 3; ++t) tell_means(t, -0.45);
+  for (uint64_t t = 1; t <= 3; ++t) tell_means(t, -0.45);  // three stagnating generations
+  EXPECT_EQ(es.stagnation(), 3);
+  EXPECT_FALSE(es.decreasing());
+  EXPECT_DOUBLE_EQ(es.fitness_weight(), 1.0);  // rising, capped at 1
+  tell_means(4, -0.45);  // more than 3: decrease mode
+  EXPECT_TRUE(es.decreasing());
   EXPECT_NEAR(es.fitness_weight(), 0.95, 1e-12);
-  tell_means(4, -0.45);
-  tell_means(5, -0.45);
-  EXPECT_EQ(es.stagnation(), 2);
-  // An improvement: w rises again and the counter resets.
-  tell_means(6, -0.1);
+  tell_means(5, -0.45);  // still below the best: down again
+  EXPECT_NEAR(es.fitness_weight(), 0.90, 1e-12);
+  tell_means(6, -0.1);   // the best is beaten: rising again
+  EXPECT_FALSE(es.decreasing());
+  EXPECT_NEAR(es.fitness_weight(), 0.95, 1e-12);
+  tell_means(7, -0.2);   // not better than -0.1, but not in decrease mode: still rising
   EXPECT_NEAR(es.fitness_weight(), 1.0, 1e-12);
-  EXPECT_EQ(es.stagnation(), 0);
+  EXPECT_EQ(es.stagnation(), 1);
+}
+
+TEST(EsFamily, NsrObjectiveRanksTheWeightedRawValuesUnlessAskedToWeightRanks) {
+  // Ranking w * fitness + (1 - w) * novelty and weighting the two ranks are different
+  // objectives: from the same start they must move the means differently.
+  Experiment raw = make("es { objective: NOVELTY_FITNESS es { population: 20 } }");
+  Experiment ranks = make("es { objective: NOVELTY_FITNESS es { population: 20 } weight_ranks: true }");
+  run_local(raw, 4);
+  run_local(ranks, 4);
+  const auto& a = dynamic_cast<EsFamilyEmitter&>(*raw.emitter);
+  const auto& b = dynamic_cast<EsFamilyEmitter&>(*ranks.emitter);
+  bool differ = false;
+  for (size_t m = 0; m < a.members().size(); ++m)
+    differ |= !(a.members()[m].es.mean().array() == b.members()[m].es.mean().array()).all();
+  EXPECT_TRUE(differ);
 }
 
 TEST(EsFamily, BadSettingsAreRejectedWithTheirName) {

@@ -75,6 +75,74 @@ TEST(Memes, ImprovesTheArchiveOnTheArm) {
   EXPECT_GT(late.max_fitness, early.max_fitness);
 }
 
+TEST(Memes, ARestartedEmitterSpendsItsNextGenerationOnSamplesAroundTheElite) {
+  Experiment e = make("memes { emitters: 2 es { population: 4 } max_stale: 0 explore_proportion: 0 }");
+  auto& memes = dynamic_cast<MemesEmitter&>(*e.emitter);
+  // Both means land in one cell: one enters, the other's counter passes max_stale 0 and it
+  // restarts at once, from the elite there.
+  Evaluations r;
+  r.fitness = Eigen::VectorXd::LinSpaced(10, -1, 0);
+  r.descriptors = Eigen::MatrixXd::Constant(2, 10, 0.3);
+  r.valid.assign(10, 1);
+  memes.tell(0, memes.ask(0, *e.archive), r, *e.archive);
+  e.generation = 1;
+  ASSERT_EQ(memes.restarts(), 1u);
+  const std::vector<MemesEmitter::Group> groups = memes.layout();
+  int without_mean = 0;
+  for (size_t k = 0; k < groups.size(); ++k) {
+    if (groups[k].with_mean) continue;
+    ++without_mean;
+    const EsMember& m = memes.members()[k];
+    EXPECT_TRUE(m.restarted);
+    bool elite = false;
+    for (int c : e.archive->selection_order())
+      elite |= (e.archive->genotypes().col(c).array() == m.es.mean().array()).all();
+    EXPECT_TRUE(elite) << "restarted from an elite";
+  }
+  EXPECT_EQ(without_mean, static_cast<int>(memes.restarts()));
+  EXPECT_EQ(e.emitter->ask(1, *e.archive).size(), 2 * 5 - without_mean);
+  run_local(e, 1);  // the restarted emitter steps from the elite without re-offering it
+  for (const EsMember& m : memes.members()) {
+    EXPECT_GT(m.es.steps(), 0u);
+    EXPECT_FALSE(m.restarted);
+  }
+}
+
+TEST(MemesAll, OnlyMeansFeedTheNoveltyArchiveAndTheStaleCounters) {
+  Experiment e = make("memes { emitters: 1 es { population: 4 } explore_proportion: 1 offer_samples: true }");
+  auto& memes = dynamic_cast<MemesEmitter&>(*e.emitter);
+  // Every sample beats the mean in the mean's own cell: the mean never enters the archive,
+  // but it enters the archive of gradient offspring, which is what resets the counter.
+  auto evals = [&](double mean_fitness) {
+    Evaluations r;
+    r.fitness = Eigen::VectorXd::Constant(5, 1.0);
+    r.fitness[0] = mean_fitness;
+    r.descriptors = Eigen::MatrixXd::Constant(2, 5, 0.3);
+    r.valid.assign(5, 1);
+    return r;
+  };
+  memes.tell(0, memes.ask(0, *e.archive), evals(0.0), *e.archive);
+  EXPECT_EQ(memes.novelty().archive().size(), 1);  // the mean, not the four samples
+  EXPECT_EQ(memes.members()[0].stale, 0);
+  EXPECT_EQ(e.archive->fitness()[e.archive->selection_order()[0]], 1.0);  // a sample's
+  memes.tell(1, memes.ask(1, *e.archive), evals(0.0), *e.archive);
+  EXPECT_EQ(memes.members()[0].stale, 1);  // no better than the first mean
+  memes.tell(2, memes.ask(2, *e.archive), evals(0.5), *e.archive);
+  EXPECT_EQ(memes.members()[0].stale, 0);  // a better mean, though the sample still rules
+  EXPECT_EQ(memes.novelty().archive().size(), 3);
+}
+
+TEST(Memes, CountsEvaluationsAsThePaper) {
+  // MEMES counts its emitters' samples (32 x 512 = 16,384 a generation in the paper), not the
+  // means; MEMES-all counts everything it offers.
+  Experiment plain = make(kMemes), all = make(kMemesAll);
+  EXPECT_EQ(plain.emitter->counted_evaluations(plain.emitter->ask(0, *plain.archive)), 4 * 16);
+  EXPECT_EQ(all.emitter->counted_evaluations(all.emitter->ask(0, *all.archive)), 4 * 17);
+  CandidateBatch cut = plain.emitter->ask(0, *plain.archive);
+  cut.truncate(17 + 5);  // the first group and the second's mean and four samples
+  EXPECT_EQ(plain.emitter->counted_evaluations(cut), 16 + 4);
+}
+
 TEST(Memes, BadSettingsAreRejectedWithTheirName) {
   EXPECT_NE(config_error_of("memes { es { population: 7 } }").find("emitter.memes.es.population"), std::string::npos);
   EXPECT_NE(config_error_of("memes { es { sigma: 0 } }").find("emitter.memes.es.sigma"), std::string::npos);
