@@ -2,6 +2,7 @@ pkg_check_modules(NANOFLANN REQUIRED IMPORTED_TARGET nanoflann)
 add_library(qdfleet_emitters STATIC
   emitter.cc
   isoline.cc
+  mutation.cc
   map_elites.cc
   me_sampling.cc
   es_optimizer.cc

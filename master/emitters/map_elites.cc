@@ -5,6 +5,7 @@
 #include "common/config_error.h"
 #include "common/rng.h"
 #include "master/emitters/isoline.h"
+#include "master/emitters/mutation.h"
 
 namespace qdfleet {
 
@@ -17,21 +18,66 @@ void MapElitesEmitter::validate(const Config& me, const std::string& where) {
           "config: " + where + ".isoline.iso_sigma must be finite and >= 0");
   require(me.isoline().line_sigma() >= 0 && std::isfinite(me.isoline().line_sigma()),
           "config: " + where + ".isoline.line_sigma must be finite and >= 0");
+  require(me.gaussian().sigma() > 0 && std::isfinite(me.gaussian().sigma()),
+          "config: " + where + ".gaussian.sigma must be finite and > 0");
+  auto check_polynomial = [&](const config::PolynomialMutation& p, const std::string& at) {
+    require(p.eta() > 0 && std::isfinite(p.eta()), "config: " + at + ".eta must be finite and > 0");
+    require(p.rate() >= 0 && p.rate() <= 1, "config: " + at + ".rate must be in [0, 1]");
+    require(!p.has_range() || p.range().min() < p.range().max(),
+            "config: " + at + ".range: min must be below max");
+  };
+  check_polynomial(me.polynomial(), where + ".polynomial");
+  check_polynomial(me.sbx().mutation(), where + ".sbx.mutation");
+  require(me.sbx().eta() > 0 && std::isfinite(me.sbx().eta()), "config: " + where + ".sbx.eta must be finite and > 0");
+  require(me.sbx().rate() >= 0 && me.sbx().rate() <= 1, "config: " + where + ".sbx.rate must be in [0, 1]");
+  require(!me.sbx().has_range() || me.sbx().range().min() < me.sbx().range().max(),
+          "config: " + where + ".sbx.range: min must be below max");
+  require(!me.sbx().mutation().has_range(),
+          "config: " + where + ".sbx.mutation.range: the crossover and its mutation share sbx.range");
 }
+
+namespace {
+
+// The interval polynomial mutation and SBX work on: the configured one, else the task's
+// bounds when they are finite and the same for every gene.
+void gene_range(const config::GeneRange* range, const TaskSpec& spec, const std::string& where,
+                double& min, double& max) {
+  if (range != nullptr) {
+    min = range->min();
+    max = range->max();
+    return;
+  }
+  const bool uniform = spec.genotype_lower.size() > 0 &&
+                       (spec.genotype_lower.array() == spec.genotype_lower[0]).all() &&
+                       (spec.genotype_upper.array() == spec.genotype_upper[0]).all();
+  if (!uniform || !std::isfinite(spec.genotype_lower[0]) || !std::isfinite(spec.genotype_upper[0]))
+    throw ConfigError("config: " + where + ".range: task '" + spec.name +
+                      "' has no finite genotype bounds; give range { min: .. max: .. }");
+  min = spec.genotype_lower[0];
+  max = spec.genotype_upper[0];
+}
+
+}  // namespace
 
 MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSpec& spec,
                                    uint64_t seed)
-    : batch_size_(static_cast<int>(config.batch_size())),
+    : config_(config),
+      batch_size_(static_cast<int>(config.batch_size())),
       initial_population_(config.initial_population() > 0
                               ? static_cast<int>(config.initial_population())
                               : static_cast<int>(config.batch_size())),
-      iso_sigma_(static_cast<float>(config.isoline().iso_sigma())),
-      line_sigma_(static_cast<float>(config.isoline().line_sigma())),
       lower_(spec.genotype_lower),
       upper_(spec.genotype_upper),
       init_lower_(spec.init_lower),
       init_upper_(spec.init_upper),
-      seed_(seed) {}
+      seed_(seed) {
+  if (config.has_polynomial())
+    gene_range(config.polynomial().has_range() ? &config.polynomial().range() : nullptr, spec,
+               "emitter.map_elites.polynomial", range_min_, range_max_);
+  if (config.has_sbx())
+    gene_range(config.sbx().has_range() ? &config.sbx().range() : nullptr, spec,
+               "emitter.map_elites.sbx", range_min_, range_max_);
+}
 
 CandidateBatch MapElitesEmitter::do_ask(uint64_t generation, const Archive& archive) {
   return CandidateBatch::from_genotypes(children(generation, archive));
@@ -48,13 +94,47 @@ Eigen::MatrixXf MapElitesEmitter::children(uint64_t generation, const Archive& a
         x(k, j) = init_lower_[k] + (init_upper_[k] - init_lower_[k]) * static_cast<float>(rng.uniform());
     return x;
   }
-  const std::vector<int> cells = archive.sample_cells(2 * batch_size_, rng);
-  Eigen::MatrixXf p1(g, batch_size_), p2(g, batch_size_);
-  for (int j = 0; j < batch_size_; ++j) {
-    p1.col(j) = archive.genotypes().col(cells[j]);
-    p2.col(j) = archive.genotypes().col(cells[batch_size_ + j]);
+  return vary(archive, rng);
+}
+
+Eigen::MatrixXf MapElitesEmitter::vary(const Archive& archive, Rng& rng) const {
+  const int g = archive.genotype_dim();
+  auto parents = [&](const std::vector<int>& cells, int first, int n) {
+    Eigen::MatrixXf p(g, n);
+    for (int j = 0; j < n; ++j) p.col(j) = archive.genotypes().col(cells[first + j]);
+    return p;
+  };
+  switch (config_.variation_case()) {
+    case config::MapElites::kGaussian: {
+      const std::vector<int> cells = archive.sample_cells(batch_size_, rng);
+      return gaussian_mutation(parents(cells, 0, batch_size_),
+                               static_cast<float>(config_.gaussian().sigma()), lower_, upper_, rng);
+    }
+    case config::MapElites::kPolynomial: {
+      const std::vector<int> cells = archive.sample_cells(batch_size_, rng);
+      Eigen::MatrixXf x = parents(cells, 0, batch_size_);
+      const config::PolynomialMutation& p = config_.polynomial();
+      polynomial_mutation(x, p.eta(), p.rate(), range_min_, range_max_, lower_, upper_, rng);
+      return x;
+    }
+    case config::MapElites::kSbx: {
+      const int pairs = (batch_size_ + 1) / 2;
+      const std::vector<int> cells = archive.sample_cells(2 * pairs, rng);
+      const config::SbxCrossover& s = config_.sbx();
+      Eigen::MatrixXf x = sbx_crossover(parents(cells, 0, pairs), parents(cells, pairs, pairs), s.eta(),
+                                        s.rate(), range_min_, range_max_, lower_, upper_, rng);
+      polynomial_mutation(x, s.mutation().eta(), s.mutation().rate(), range_min_, range_max_,
+                          lower_, upper_, rng);
+      return x.leftCols(batch_size_);
+    }
+    case config::MapElites::kIsoline:
+    case config::MapElites::VARIATION_NOT_SET:
+      break;
   }
-  return isoline_variation(p1, p2, iso_sigma_, line_sigma_, lower_, upper_, rng);
+  const std::vector<int> cells = archive.sample_cells(2 * batch_size_, rng);
+  return isoline_variation(parents(cells, 0, batch_size_), parents(cells, batch_size_, batch_size_),
+                           static_cast<float>(config_.isoline().iso_sigma()),
+                           static_cast<float>(config_.isoline().line_sigma()), lower_, upper_, rng);
 }
 
 InsertStats MapElitesEmitter::do_tell(uint64_t /*generation*/, const CandidateBatch& candidates,

@@ -1,10 +1,13 @@
-// MAP-Elites (Mouret & Clune 2015) with Iso+LineDD variation: generation 0 (or any
-// generation that finds the archive empty) draws initial genotypes as the task initialises
-// them (TaskSpec::init_lower/upper); afterwards each child comes from two parents drawn
-// uniformly from the filled cells.
+// MAP-Elites (Mouret & Clune 2015): generation 0 (or any generation that finds the archive
+// empty) draws initial genotypes as the task initialises them (TaskSpec::init_lower/upper);
+// afterwards the children come from parents drawn uniformly from the filled cells, varied
+// by Iso+LineDD (two parents a child; the default), Gaussian or polynomial mutation (one
+// parent a child) or SBX crossover with polynomial mutation (two children a pair).
 #pragma once
 
 #include <string>
+
+#include "common/rng.h"
 
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
@@ -19,6 +22,8 @@ class MapElitesEmitter final : public Emitter {
   // Throws ConfigError naming `where`.batch_size, ... on values out of range.
   static void validate(const Config& config, const std::string& where);
 
+  // Throws ConfigError when polynomial mutation or SBX have no finite range (see
+  // config::GeneRange).
   MapElitesEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
 
   // The genotypes ask() proposes, for emitters built on MAP-Elites (ME-Sampling).
@@ -29,9 +34,13 @@ class MapElitesEmitter final : public Emitter {
   InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
                       const Evaluations& evaluations, Archive& archive) override;
 
+  // The children of parents drawn with `rng` from a non-empty archive.
+  Eigen::MatrixXf vary(const Archive& archive, Rng& rng) const;
+
+  config::MapElites config_;
   int batch_size_;
   int initial_population_;
-  float iso_sigma_, line_sigma_;
+  double range_min_ = 0, range_max_ = 0;     // polynomial mutation and SBX
   Eigen::VectorXf lower_, upper_;            // clipping bounds
   Eigen::VectorXf init_lower_, init_upper_;  // initial genotypes
   uint64_t seed_;
