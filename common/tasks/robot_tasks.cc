@@ -15,7 +15,10 @@ constexpr double kPi = 3.14159265358979323846;
 std::vector<RobotTaskInfo> make_tasks() {
   std::vector<RobotTaskInfo> t;
   // Ant observation: torso z, torso quaternion (w, x, y, z), 8 joint angles, torso linear
-  // and angular velocity (world frame), 8 joint velocities = 27 values.
+  // and angular velocity (world frame), 8 joint velocities = 27 values. Episode lengths are
+  // the protocol of the paper each task's config reproduces: 100 steps for ant_omni and
+  // ant_uni (Lim et al.), 250 for anttrap (the MEMES reference), 250 for walker2d_uni (Lim
+  // et al.), 1,000 for halfcheetah_uni and humanoidtrap (PBT-ME, the only paper with them).
   RobotTaskInfo ant;
   ant.robot = RobotKind::kAnt;
   ant.controller = ControllerKind::kMlp;
@@ -26,9 +29,7 @@ std::vector<RobotTaskInfo> make_tasks() {
   ant.ctrl_cost = 0.5;
 
   RobotTaskInfo omni = ant;
-  omni.name = "ant_omni";
-  omni.obs_xy = true;  // + torso (x, y), as the reference keeps positions for omni tasks
-  omni.obs_dim = 29;
+  omni.name = "ant_omni";  // QDax excludes the position from the observation
   omni.forward_weight = 0.0;
   omni.descriptor = DescriptorKind::kFinalXY;
   omni.descriptor_lower = {-30, -30};
@@ -48,7 +49,9 @@ std::vector<RobotTaskInfo> make_tasks() {
   RobotTaskInfo trap = ant;
   trap.name = "anttrap";
   trap.trap = true;
-  trap.obs_dim = 29;  // + (xy - (15, 0)) / (15, 8)
+  trap.trap_obs = true;  // + (xy - (15, 0)) / (15, 8), as QDax's and the MEMES reference's
+  trap.obs_dim = 29;
+  trap.default_episode_length = 250;
   trap.forward_weight = 1.0;
   trap.descriptor = DescriptorKind::kFinalXY;
   trap.descriptor_lower = {0, -8};
@@ -82,6 +85,7 @@ std::vector<RobotTaskInfo> make_tasks() {
   cheetah.ctrl_cost = 0.1;
   cheetah.offset_per_step = 9.231;
   cheetah.default_init_noise = 0.1;
+  cheetah.default_episode_length = 1000;
   t.push_back(cheetah);
 
   // Hexapod: 18 joints, open-loop sinusoids; no observation.
@@ -98,20 +102,23 @@ std::vector<RobotTaskInfo> make_tasks() {
   hexapod.descriptor = DescriptorKind::kFinalXY;
   hexapod.descriptor_lower = {-2, -2};
   hexapod.descriptor_upper = {2, 2};
+  hexapod.prestep_descriptors = false;  // MEMES A.3.2: the position after T seconds
   hexapod.offset_total = kPi;  // the heading error is at most pi
   t.push_back(hexapod);
 
   // Humanoid observation (gym's Humanoid without the cinert/cvel/qfrc/cfrc terms): torso
   // z, torso quaternion (w, x, y, z), 17 joint angles, torso linear and angular velocity
-  // (world frame), 17 joint velocities = 45; humanoidtrap appends (xy - (15, 0)) / (15, 8).
+  // (world frame), 17 joint velocities = 45. humanoidtrap, as QDax's: no position in the
+  // observation, the centre of mass's velocity in the reward; PBT-ME's 1,000 steps (15 s).
   RobotTaskInfo humanoid;
   humanoid.name = "humanoidtrap";
   humanoid.robot = RobotKind::kHumanoid;
   humanoid.controller = ControllerKind::kMlp;
   humanoid.trap = true;
-  humanoid.obs_dim = 47;
+  humanoid.obs_dim = 45;
   humanoid.action_dim = 17;
-  humanoid.default_episode_length = 250;  // 3.75 s at 0.015 s per step
+  humanoid.default_episode_length = 1000;
+  humanoid.com_velocity = true;
   humanoid.forward_weight = 1.25;
   humanoid.survive_bonus = 5.0;
   humanoid.ctrl_cost = 0.01;

@@ -35,6 +35,11 @@ struct RobotTaskInfo {
   ControllerKind controller = ControllerKind::kMlp;
   bool trap = false;          // the U-shaped capsule trap (episode.h; Humanoid: 3 m nearer)
   bool obs_xy = false;        // the torso (x, y) is part of the observation
+  bool trap_obs = false;      // the observation ends with (xy - (15, 0)) / (15, 8)
+  bool com_velocity = false;  // the forward reward is the centre of mass's x velocity
+  // Descriptors from the state before each step (QDax: the feet contacts of the states
+  // the policy saw, the final (x, y) before the last step), else from the state after it.
+  bool prestep_descriptors = true;
   int obs_dim = 0;            // MLP input size (0 for open loop)
   int action_dim = 0;         // actuated joints
   int independent_joints = 0; // open loop: joints with genes of their own (the others follow)

@@ -55,8 +55,9 @@ TEST(RobotEpisode, ZeroActionStaysFiniteAndHealthyOrTerminatesAsDefined) {
     if (t.robot == RobotKind::kAnt) {
       // The Ant settles on its legs and stays healthy: 1.0 per step, no control cost.
       EXPECT_FALSE(r.terminated) << name;
-      EXPECT_EQ(r.steps, 100);
-      EXPECT_NEAR(r.fitness, 100.0 * t.survive_bonus, 1.0) << name;
+      const int length = ep.params().episode_length;
+      EXPECT_EQ(r.steps, length);
+      EXPECT_NEAR(r.fitness, length * t.survive_bonus, 1.0) << name;
       for (const auto& p : trace.root) EXPECT_GT(p.z(), 0.2);
     } else if (r.terminated) {
       EXPECT_FALSE(trace.healthy[r.steps - 1]) << name;
@@ -154,14 +155,21 @@ TEST(RobotEpisode, FitnessAndDescriptorStopAtTheFirstTermination) {
     EXPECT_EQ(q.descriptor, r.descriptor);
   }
   EXPECT_GT(terminated, 0);
-  // Final-position descriptors take the position after the last counted step.
+  // Final-position descriptors take the position before the last counted step (QDax's
+  // pre-step state), that is after the one before it; the hexapod's, after the last.
   const RobotTaskInfo& a = *find_robot_task("ant_omni");
   RobotEpisode ant(a, robot_task_params(a, task_config("ant_omni")));
   const auto ga = random_genotypes(a, 1, 9);
   EpisodeTrace trace;
   const EpisodeResult r = ant.run(ga.data(), 0, &trace);
-  EXPECT_DOUBLE_EQ(r.descriptor[0], trace.root[r.steps - 1].x());
-  EXPECT_DOUBLE_EQ(r.descriptor[1], trace.root[r.steps - 1].y());
+  ASSERT_GE(r.steps, 2);
+  EXPECT_DOUBLE_EQ(r.descriptor[0], trace.root[r.steps - 2].x());
+  EXPECT_DOUBLE_EQ(r.descriptor[1], trace.root[r.steps - 2].y());
+  const RobotTaskInfo& h = *find_robot_task("hexapod_omni");
+  RobotEpisode hex(h, robot_task_params(h, task_config("hexapod_omni")));
+  const auto gh = random_genotypes(h, 1, 9);
+  const EpisodeResult rh = hex.run(gh.data(), 0, &trace);
+  EXPECT_DOUBLE_EQ(rh.descriptor[0], std::clamp(trace.root[rh.steps - 1].x(), -2.0, 2.0));
 }
 
 TEST(RobotEpisode, NonFiniteOrHugeGenotypesNeverCrash) {
@@ -188,18 +196,80 @@ TEST(RobotEpisode, TrapWallsBlockARobotDrivenStraightAtThem) {
     RobotEpisode ep(t, robot_task_params(t, task_config(name)));
     ep.reset_world(0);
     PhysicsWorld& w = ep.world();
+    // The torso pushed along +x at 3 m/s for 6 s. Forced on, its servo-stiffened legs can
+    // climb the 1 m wall, but only by lifting the torso out of the healthy range (z < 1),
+    // which ends an episode: while healthy it stays in front of the back wall.
+    double healthy_x = 0;
     for (int s = 0; s < 600; ++s) {
       btMultiBody* mb = w.multibody();
       btVector3 v = mb->getBaseVel();
-      mb->setBaseVel(btVector3(3.0, 0.0, v.z()));  // pushed along +x at 3 m/s
+      mb->setBaseVel(btVector3(3.0, 0.0, v.z()));
       w.step();
+      const Eigen::Vector3d p = w.root_position();
+      if (p.z() > 0.2 && p.z() < 1.0) healthy_x = std::max(healthy_x, p.x());
     }
-    const double x = w.root_position().x();
     if (t.trap)
-      EXPECT_LT(x, 12.0 - 0.5 - 0.2) << "the back wall of the trap stops the torso";
+      EXPECT_LT(healthy_x, 12.0) << "the back wall (axis at x 12, radius 0.5) stops the torso";
     else
-      EXPECT_GT(x, 14.0) << "nothing stops the torso without the trap";
+      EXPECT_GT(healthy_x, 14.0) << "nothing stops the torso without the trap";
   }
+}
+
+// An open-loop trot found by a hill climb over sinusoid actions (amplitude, phase, offset
+// per joint at 3.11 Hz): with MuJoCo's actuation (gear 150, armature 1, damping 1) the Ant
+// runs 1.6 m/s (more than 1.5), so in the 250 steps of the anttrap protocol (12.5 s) it can
+// travel 20 m, enough to go round the trap; in 5 s it could not.
+TEST(RobotEpisode, AnOpenLoopTrotRunsTheAntAtMoreThanOneAndAHalfMetresASecond) {
+  const RobotTaskInfo& t = *find_robot_task("ant_uni");
+  RobotEpisode ep(t, robot_task_params(t, task_config("ant_uni")));
+  const double frequency = 3.1095;
+  const double gait[8][3] = {{0.0000, 1.4622, -0.1993}, {1.0587, 5.0721, -0.0370},
+                             {1.0737, 0.1692, 0.1047},  {1.0767, 3.0470, -0.2736},
+                             {1.3851, 6.0843, 0.6745},  {0.5720, 6.5382, -0.7028},
+                             {0.0000, 4.7939, -0.8833}, {0.0385, 3.7187, 0.8049}};
+  const RobotEpisode::ActionFn trot = [&](int step, const float*, float* a) {
+    const double time = step * 0.05;
+    for (int j = 0; j < 8; ++j)
+      a[j] = static_cast<float>(gait[j][2] + gait[j][0] * std::sin(2 * M_PI * frequency * time + gait[j][1]));
+  };
+  EpisodeTrace trace;
+  const EpisodeResult r = ep.run_actions(trot, 0, &trace);
+  ASSERT_TRUE(r.valid);
+  EXPECT_FALSE(r.terminated);
+  const double speed = trace.root.back().x() / (r.steps * 0.05);
+  EXPECT_GT(speed, 1.5);
+  EXPECT_LT(speed, 2.5);
+}
+
+// The trap is passable within the protocol's episode: the torso dragged at the trot's
+// 1.6 m/s along a path round the side wall, (0, 0) -> (6, 4.5) -> (13, 4.5), is never
+// stopped by the walls and ends past the trap's back wall within anttrap's 250 steps.
+TEST(RobotEpisode, TheAntTrapCanBePassedWithinItsEpisodeAtTheAntsSpeed) {
+  const RobotTaskInfo& t = *find_robot_task("anttrap");
+  RobotEpisode ep(t, robot_task_params(t, task_config("anttrap")));
+  ASSERT_EQ(ep.params().episode_length, 250);
+  ep.reset_world(0);
+  PhysicsWorld& w = ep.world();
+  const Eigen::Vector2d waypoints[] = {{6.0, 4.5}, {13.0, 4.5}};
+  const double speed = 1.6, dt = ep.setup().world.dt;
+  const int physics_steps = ep.params().episode_length * ep.setup().substeps;
+  size_t next = 0;
+  int arrived_at = -1;
+  for (int s = 0; s < physics_steps && arrived_at < 0; ++s) {
+    const Eigen::Vector3d p = w.root_position();
+    Eigen::Vector2d to = waypoints[next] - p.head<2>();
+    if (to.norm() < 0.05 && ++next == 2) arrived_at = s;
+    if (arrived_at >= 0) break;
+    to = (waypoints[next] - p.head<2>()).normalized() * speed;
+    btMultiBody* mb = w.multibody();
+    mb->setBaseVel(btVector3(to.x(), to.y(), mb->getBaseVel().z()));
+    w.step();
+    EXPECT_GT(w.root_position().z(), 0.2);
+    EXPECT_LT(w.root_position().z(), 1.0);
+  }
+  ASSERT_GE(arrived_at, 0) << "the path was blocked";
+  EXPECT_LT(arrived_at * dt, 250 * 0.05);
+  EXPECT_GT(w.root_position().x(), 12.5);
 }
 
 TEST(RobotEpisode, HumanoidTrapWallsAre3mNearerAndBlockAHumanoidPushedAtThem) {

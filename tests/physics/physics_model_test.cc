@@ -187,19 +187,23 @@ TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
     EXPECT_DOUBLE_EQ(robot_task_spec(c).qd_offset, t.offset_per_step * 40 + t.offset_total);
   }
   {
-    // humanoidtrap: 47 inputs (45 + trap), 17 actions, offset 0, 250 steps.
+    // humanoidtrap, as QDax's: 45 inputs (no position), 17 actions, offset 0, PBT-ME's
+    // 1,000 steps.
     config::TaskConfig c;
     c.set_name("humanoidtrap");
     const TaskSpec spec = robot_task_spec(c);
-    EXPECT_EQ(spec.genotype_dim, 47 * 64 + 64 + 64 * 64 + 64 + 64 * 17 + 17);
+    EXPECT_EQ(spec.genotype_dim, 45 * 64 + 64 + 64 * 64 + 64 + 64 * 17 + 17);
     EXPECT_DOUBLE_EQ(spec.qd_offset, 0.0);
-    EXPECT_EQ(find_robot_task("humanoidtrap")->default_episode_length, 250);
+    EXPECT_EQ(find_robot_task("humanoidtrap")->default_episode_length, 1000);
     EXPECT_EQ(spec.descriptor_lower, Eigen::Vector2d(0, -8));
     EXPECT_EQ(spec.descriptor_upper, Eigen::Vector2d(30, 8));
   }
   config::TaskConfig c;
-  c.set_name("ant_omni");
+  c.set_name("ant_omni");  // QDax's: no position in the observation
+  EXPECT_EQ(make_task_spec(c).genotype_dim, 27 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
+  c.set_name("anttrap");  // + the normalised position, as QDax and the MEMES reference
   EXPECT_EQ(make_task_spec(c).genotype_dim, 29 * 64 + 64 + 64 * 64 + 64 + 64 * 8 + 8);
+  c.set_name("ant_omni");
   EXPECT_DOUBLE_EQ(make_task_spec(c).qd_offset, 300.0);
   c.set_name("hexapod_omni");
   EXPECT_EQ(make_task_spec(c).genotype_dim, 24);  // coxa and femur amplitude and phase, 6 legs

@@ -10,10 +10,12 @@ namespace qdfleet {
 
 namespace {
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
-// Torque = kAntGear * action. MuJoCo's gear 150 relies on its joint armature of 1; without
-// armature the joints' effective inertia is ~0.005 kg m^2 and gear 150 launches the robot.
-// At gear 3 random policies walk up to a few metres in 5 s and rarely flip.
-constexpr double kAntGear = 3.0;
+// ant.xml's actuation: gear 150, and on every hinge armature 1 and damping 1. The armature
+// (rotor inertia, 200 times a leg's own ~0.005 kg m^2) is what makes gear 150 usable; it
+// lives in joint space (the episode's armature servos, episode.h), not in the links.
+constexpr double kAntGear = 150.0;
+constexpr double kAntArmature = 1.0;
+constexpr double kAntDamping = 1.0;
 }
 
 RobotModel ant_model() {
@@ -55,10 +57,9 @@ RobotModel ant_model() {
     hip.geoms.push_back(Geom::capsule(hip_at, ankle_at, r));
     hip.joint_anchor = hip_at;
     hip.joint_axis = Eigen::Vector3d::UnitZ();
-
-
-
     hip.gear = kAntGear;
+    hip.armature = kAntArmature;
+    hip.damping = kAntDamping;
     hip.lower = -30 * kDeg;
     hip.upper = 30 * kDeg;
     const int hip_index = static_cast<int>(m.bodies.size());
@@ -71,10 +72,9 @@ RobotModel ant_model() {
     ankle.geoms.push_back(Geom::capsule(ankle_at, torso + 0.8 * d, r));
     ankle.joint_anchor = ankle_at;
     ankle.joint_axis = leg.ankle_axis.normalized();
-
-
-
     ankle.gear = kAntGear;
+    ankle.armature = kAntArmature;
+    ankle.damping = kAntDamping;
     ankle.lower = leg.lo * kDeg;
     ankle.upper = leg.hi * kDeg;
     m.feet.push_back(static_cast<int>(m.bodies.size()));

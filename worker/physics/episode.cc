@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "common/rng.h"
 
@@ -52,6 +53,7 @@ RobotSetup robot_setup(const RobotTaskInfo& task) {
       s.min_z = 0.2;
       s.max_z = 1.0;
       s.terminates = true;
+      s.world.armature_servos = true;
       if (task.trap) s.world.obstacles = ant_trap_walls();
       break;
     case RobotKind::kWalker2d:
@@ -137,7 +139,7 @@ void RobotEpisode::observe(float* obs) const {
     for (int i = 0; i < 3; ++i) put(v[i]);
     for (int i = 0; i < 3; ++i) put(om[i]);
     for (int j = 0; j < n; ++j) put(w.joint_vel(j));
-    if (task_.trap) {
+    if (task_.trap_obs) {
       put((p.x() - 15.0) / 15.0);
       put(p.y() / 8.0);
     }
@@ -153,6 +155,15 @@ void RobotEpisode::observe(float* obs) const {
     put(clip(w.planar_qd(2)));
     for (int j = 0; j < n; ++j) put(clip(w.joint_vel(j)));
   }
+}
+
+double armature_velocity(const Body& b, double q, double qd, double torque, double dt) {
+  double v = qd + dt * torque / b.armature;
+  // A joint driven into its limit would have the servo fight the limit constraint with up
+  // to gear N m; it stops at the limit instead (MuJoCo's limit absorbs that torque).
+  if (q + dt * v > b.upper) v = std::max(0.0, (b.upper - q) / dt);
+  if (q + dt * v < b.lower) v = std::min(0.0, (b.lower - q) / dt);
+  return v;
 }
 
 void RobotEpisode::gait_targets(const float* genes, int step, double* targets) const {
@@ -171,24 +182,40 @@ void RobotEpisode::gait_targets(const float* genes, int step, double* targets) c
 }
 
 EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrace* trace) {
-  EpisodeResult res;
-  const int dd = descriptor_dim();
-  res.descriptor.assign(dd, 0.0);
-  const RobotModel& m = setup_.model;
-  const int n = m.num_joints();
-  const int feet = static_cast<int>(m.feet.size());
-  const bool open_loop = task_.controller == ControllerKind::kSinusoid;
-
   // Genes: MLP parameters, or the open-loop amplitudes and phases; clipped only to a
   // configured bound, as the master does.
   thread_local std::vector<float> genes;
   genes.assign(genotype, genotype + genotype_dim_);
   const float bound = static_cast<float>(params_.genotype_bound);
   for (float& g : genes) {
-    if (!std::isfinite(g)) return res;  // invalid
+    if (!std::isfinite(g)) return invalid_result();
     if (bound > 0) g = std::clamp(g, -bound, bound);
   }
-  if (policy_ && !policy_->load(genes.data())) return res;
+  if (task_.controller == ControllerKind::kSinusoid) return rollout(genes.data(), nullptr, seed, trace);
+  if (!policy_->load(genes.data())) return invalid_result();
+  const ActionFn policy = [this](int, const float* obs, float* actions) { policy_->forward(obs, actions); };
+  return rollout(nullptr, &policy, seed, trace);
+}
+
+EpisodeResult RobotEpisode::run_actions(const ActionFn& act, int64_t seed, EpisodeTrace* trace) {
+  if (task_.controller != ControllerKind::kMlp)
+    throw std::invalid_argument("run_actions: " + task_.name + " has an open-loop controller");
+  return rollout(nullptr, &act, seed, trace);
+}
+
+EpisodeResult RobotEpisode::invalid_result() const {
+  EpisodeResult res;
+  res.descriptor.assign(descriptor_dim(), 0.0);
+  return res;
+}
+
+EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int64_t seed,
+                                    EpisodeTrace* trace) {
+  EpisodeResult res = invalid_result();
+  const int dd = descriptor_dim();
+  const RobotModel& m = setup_.model;
+  const int n = m.num_joints();
+  const int feet = static_cast<int>(m.feet.size());
 
   reset_world(seed);
   PhysicsWorld& w = *world_;
@@ -201,13 +228,16 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
   bool alive = true, valid = true;
   int counted = 0;
   for (int step = 0; step < params_.episode_length; ++step) {
-    if (open_loop) {
+    // The state the controller sees: the descriptors of the reference are taken here.
+    const Eigen::Vector3d root_before = w.root_position();
+    if (feet > 0) w.foot_contacts(contact_.data());
+    if (gait != nullptr) {
       std::fill(action_.begin(), action_.end(), 0.0f);
-      gait_targets(genes.data(), step, torque_.data());
+      gait_targets(gait, step, torque_.data());
       w.set_position_targets(torque_.data());
     } else {
       observe(obs_.data());
-      policy_->forward(obs_.data(), action_.data());
+      (*act)(step, obs_.data(), action_.data());
     }
     double ctrl = 0;
     for (int j = 0; j < n; ++j) {
@@ -216,15 +246,18 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
       ctrl += static_cast<double>(action_[j]) * action_[j];
     }
     if (!valid) break;
-    const double x_before = w.root_position().x();
+    const double x_before = task_.com_velocity ? w.com_position().x() : root_before.x();
     for (int s = 0; s < setup_.substeps; ++s) {
-      if (!open_loop) {
+      if (gait == nullptr) {
         for (int j = 0; j < n; ++j) {
           const Body& b = m.bodies[j + 1];
           torque_[j] = b.gear * action_[j] - b.stiffness * w.joint_pos(j) -
                        b.damping * w.joint_vel(j);
+          if (setup_.world.armature_servos)
+            torque_[j] = armature_velocity(b, w.joint_pos(j), w.joint_vel(j), torque_[j], setup_.world.dt);
         }
-        w.set_torques(torque_.data());
+        if (setup_.world.armature_servos) w.set_velocity_targets(torque_.data());
+        else w.set_torques(torque_.data());
       }
       w.step();
     }
@@ -233,13 +266,14 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
       break;
     }
     const Eigen::Vector3d root = w.root_position();
-    const double vel_x = (root.x() - x_before) / control_dt;
+    const double x_after = task_.com_velocity ? w.com_position().x() : root.x();
+    const double vel_x = (x_after - x_before) / control_dt;
     double reward = 0;
     if (task_.reward == RewardKind::kLocomotion)
       reward = task_.forward_weight * vel_x + task_.survive_bonus - task_.ctrl_cost * ctrl;
     bool healthy = root.z() > setup_.min_z && root.z() < setup_.max_z;
     if (m.root == RobotModel::Root::kPlanar) healthy = healthy && std::abs(w.planar_q(2)) < setup_.max_abs_pitch;
-    if (feet > 0) w.foot_contacts(contact_.data());
+    if (feet > 0 && !task_.prestep_descriptors) w.foot_contacts(contact_.data());
     if (trace) {
       trace->reward.push_back(reward);
       trace->healthy.push_back(healthy ? 1 : 0);
@@ -249,7 +283,7 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
     if (alive) {
       fitness += reward;
       for (int f = 0; f < feet; ++f) contact_sum[f] += contact_[f];
-      final_root = root;
+      final_root = task_.prestep_descriptors ? root_before : root;
       ++counted;
       if (setup_.terminates && !healthy) {
         alive = false;
@@ -258,7 +292,7 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
     }
     if (!alive && !trace) break;
   }
-  if (!valid) return res;
+  if (!valid) return invalid_result();
 
   if (task_.reward == RewardKind::kCircleHeading) {
     const Eigen::Vector3d d = final_root - start_root;

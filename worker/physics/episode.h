@@ -4,13 +4,15 @@
 // Per control step: observation -> controller -> actions in [-1, 1] -> `substeps` physics
 // steps with the actions held -> reward -> termination check. Fitness is the sum of the
 // rewards of steps 1..T, where T is the first step after which the robot is unhealthy
-// (that step's reward included) or the episode length. Feet-contact descriptors average
-// the contacts of steps 1..T; final-position descriptors take the root (x, y) after step
-// T, clipped to the descriptor bounds. An episode whose state becomes non-finite or
-// absurd, or whose actions are not finite, is invalid.
+// (that step's reward included) or the episode length. As QDax, descriptors come from the
+// states before steps 1..T: feet-contact descriptors average their contacts, final-position
+// descriptors take the root (x, y) before step T (the hexapod, as MEMES: after step T),
+// clipped to the descriptor bounds. An episode whose state becomes non-finite or absurd, or
+// whose actions are not finite, is invalid.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -31,6 +33,12 @@ struct RobotSetup {
   int gait_period_steps = 25;    // open-loop sinusoid period, control steps
 };
 RobotSetup robot_setup(const RobotTaskInfo& task);
+
+// The armature servos' velocity target of a joint (WorldOptions::armature_servos): the
+// velocity after dt of MuJoCo's joint equation armature * qdd = torque (gear * action -
+// stiffness * q - damping * qd), the joint's own inertia being small next to its
+// armature; it stops at the joint's limits.
+double armature_velocity(const Body& b, double q, double qd, double torque, double dt);
 
 // The static capsules of the trap for the Ant (three capsules of radius 0.5 forming a U
 // open towards the start: back wall at x 12, 5 m long; side walls at y +-3 from x 6.5 to
@@ -69,6 +77,11 @@ class RobotEpisode {
   // the whole episode length is recorded (steps after termination too).
   EpisodeResult run(const float* genotype, int64_t seed, EpisodeTrace* trace = nullptr);
 
+  // The same with the policy replaced by `act` (tests and tools drive a robot with
+  // scripted actions). Throws std::invalid_argument for an open-loop task.
+  using ActionFn = std::function<void(int step, const float* obs, float* actions)>;
+  EpisodeResult run_actions(const ActionFn& act, int64_t seed, EpisodeTrace* trace = nullptr);
+
   // Resets the world to the episode's initial state (rest pose; uncertain: noisy joints).
   void reset_world(int64_t seed);
   // The current observation (task().obs_dim values).
@@ -81,6 +94,10 @@ class RobotEpisode {
   void gait_targets(const float* genes, int step, double* targets) const;
 
  private:
+  // One episode driven by the open-loop `gait` genes, or else by `act`.
+  EpisodeResult rollout(const float* gait, const ActionFn* act, int64_t seed, EpisodeTrace* trace);
+  EpisodeResult invalid_result() const;
+
   const RobotTaskInfo task_;
   const RobotTaskParams params_;
   RobotSetup setup_;

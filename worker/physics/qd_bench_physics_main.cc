@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "common/rng.h"
+#include "common/tasks/task_spec.h"
 #include "worker/physics/episode.h"
 
 using namespace qdfleet;
@@ -30,12 +31,17 @@ struct Timing {
   long episodes = 0, steps = 0;
 };
 
-std::vector<float> random_genotypes(const RobotTaskInfo& task, int dim, int n, uint64_t key) {
-  std::vector<float> g(static_cast<size_t>(dim) * n);
+// `n` initial genotypes of the task (uniform in its initialisation box).
+std::vector<float> random_genotypes(const RobotTaskInfo& task, int n, uint64_t key) {
+  config::TaskConfig c;
+  c.set_name(task.name);
+  const TaskSpec spec = make_task_spec(c);
+  std::vector<float> g(static_cast<size_t>(spec.genotype_dim) * n);
   Rng rng(key);
-  const bool unit = task.controller == ControllerKind::kSinusoid;
-  for (float& x : g) x = unit ? static_cast<float>(rng.uniform())
-                              : static_cast<float>(2 * rng.uniform() - 1);
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < spec.genotype_dim; ++k)
+      g[static_cast<size_t>(i) * spec.genotype_dim + k] =
+          spec.init_lower[k] + (spec.init_upper[k] - spec.init_lower[k]) * static_cast<float>(rng.uniform());
   return g;
 }
 
@@ -47,7 +53,7 @@ Timing run_pipeline(const RobotTaskInfo& task, const RobotTaskParams& params, in
   for (int t = 0; t < threads; ++t)
     pool.emplace_back([&, t] {
       RobotEpisode ep(task, params);
-      const auto g = random_genotypes(task, ep.genotype_dim(), episodes, 1000 + t);
+      const auto g = random_genotypes(task, episodes, 1000 + t);
       for (int i = 0; i < episodes; ++i) {
         const EpisodeResult r =
             ep.run(g.data() + static_cast<size_t>(i) * ep.genotype_dim(), i);

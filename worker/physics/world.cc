@@ -36,7 +36,7 @@ struct LinkFrame {
   Eigen::Vector3d inertia = Eigen::Vector3d::Zero();        // principal moments
 };
 
-LinkFrame link_frame(const Body& body) {
+LinkFrame link_frame(const Body& body, bool armature_in_joint_space) {
   const MassProperties p = mass_properties(body);
   LinkFrame f;
   f.mass = p.mass;
@@ -44,7 +44,8 @@ LinkFrame link_frame(const Body& body) {
   // MuJoCo's joint armature (rotor inertia) has no btMultiBody counterpart; it is added to
   // the link's inertia about the joint axis.
   const Eigen::Vector3d u = body.joint_axis.normalized();
-  const Eigen::Matrix3d I = p.inertia + body.armature * u * u.transpose();
+  const double armature = armature_in_joint_space ? 0.0 : body.armature;
+  const Eigen::Matrix3d I = p.inertia + armature * u * u.transpose();
   const double off = std::abs(I(0, 1)) + std::abs(I(0, 2)) + std::abs(I(1, 2));
   if (off <= 1e-12 * I.trace()) {
     f.inertia = I.diagonal();
@@ -256,7 +257,7 @@ PhysicsWorld::PhysicsWorld(RobotModel model, WorldOptions options)
   const int nb = static_cast<int>(model_.bodies.size());
   std::vector<LinkFrame> frames(nb);
   for (int i = 0; i < nb; ++i) {
-    frames[i] = link_frame(model_.bodies[i]);
+    frames[i] = link_frame(model_.bodies[i], options_.armature_servos);
     if (i > 0 && !(model_.bodies[i].parent >= 0 && model_.bodies[i].parent < i))
       throw std::invalid_argument("PhysicsWorld: parents must precede children");
   }
@@ -345,6 +346,12 @@ PhysicsWorld::PhysicsWorld(RobotModel model, WorldOptions options)
       motor->setVelocityTarget(0.0, 1.0);
       w.world->addMultiBodyConstraint(motor.get());
       w.motors.push_back(std::move(motor));
+    } else if (options_.armature_servos) {
+      auto motor = std::make_unique<btMultiBodyJointMotor>(w.mb.get(), link, 0.0, body.gear * options_.dt);
+      motor->setPositionTarget(0.0, 0.0);
+      motor->setVelocityTarget(0.0, 1.0);
+      w.world->addMultiBodyConstraint(motor.get());
+      w.motors.push_back(std::move(motor));
     }
   }
   w.torques.assign(model_.num_joints(), 0.0);
@@ -392,7 +399,10 @@ void PhysicsWorld::reset(const double* q, const double* qd) {
                                                    &w.dispatcher);
   }
   w.solver.reset();
-  for (auto& m : w.motors) m->setPositionTarget(0.0, options_.servo_gain);
+  for (auto& m : w.motors) {
+    if (options_.armature_servos) m->setVelocityTarget(0.0, 1.0);
+    else m->setPositionTarget(0.0, options_.servo_gain);
+  }
   std::fill(w.torques.begin(), w.torques.end(), 0.0);
 }
 
@@ -403,6 +413,10 @@ void PhysicsWorld::set_torques(const double* tau) {
 void PhysicsWorld::set_position_targets(const double* q) {
   for (size_t j = 0; j < impl_->motors.size(); ++j)
     impl_->motors[j]->setPositionTarget(q[j], options_.servo_gain);
+}
+
+void PhysicsWorld::set_velocity_targets(const double* qd) {
+  for (size_t j = 0; j < impl_->motors.size(); ++j) impl_->motors[j]->setVelocityTarget(qd[j], 1.0);
 }
 
 void PhysicsWorld::step() {
@@ -426,6 +440,19 @@ Eigen::Vector3d PhysicsWorld::root_position() const {
     return model_.root_origin + Eigen::Vector3d(mb.getJointPos(0), 0, mb.getJointPos(1));
   const btVector3& p = mb.getBasePos();
   return {p.x(), p.y(), p.z()};
+}
+
+Eigen::Vector3d PhysicsWorld::com_position() const {
+  const btMultiBody& mb = *impl_->mb;
+  // Link frames sit at the links' centres of mass (link_frame).
+  btVector3 sum = mb.getBaseMass() * mb.getBasePos();
+  btScalar mass = mb.getBaseMass();
+  for (int i = 0; i < mb.getNumLinks(); ++i) {
+    sum += mb.getLinkMass(i) * mb.localPosToWorld(i, btVector3(0, 0, 0));
+    mass += mb.getLinkMass(i);
+  }
+  sum /= mass;
+  return {sum.x(), sum.y(), sum.z()};
 }
 
 Eigen::Vector4d PhysicsWorld::root_quaternion() const {

@@ -31,6 +31,11 @@ struct WorldOptions {
   bool position_servos = false;
   double servo_max_torque = 4.0;  // N m
   double servo_gain = 0.3;        // Bullet's position gain (fraction of the error per step)
+  // Armature in joint space (MuJoCo's rotor inertia, which btMultiBody lacks): every joint
+  // is driven by a velocity motor of at most its gear in torque, towards the velocity its
+  // MuJoCo equation gives (RobotEpisode computes it), and armature is not added to the
+  // links' inertia.
+  bool armature_servos = false;
   double contact_distance = 0.005;  // a foot touches the ground below this distance, m
   // Bullet clamps joint speeds at max_coordinate_speed, which hides blow-ups; a joint
   // faster than max_joint_speed (well below the clamp) marks the episode as blown up.
@@ -59,6 +64,8 @@ class PhysicsWorld {
   void set_torques(const double* tau);
   // Joint position targets for the next step (servo control).
   void set_position_targets(const double* q);
+  // Joint velocity targets for the next step (armature servos).
+  void set_velocity_targets(const double* qd);
   // One physics step of dt seconds.
   void step();
 
@@ -66,6 +73,8 @@ class PhysicsWorld {
   double joint_vel(int j) const;
   // Root (torso) state. Free root: COM; planar root: the pivot. World frame.
   Eigen::Vector3d root_position() const;
+  // The robot's centre of mass, world frame.
+  Eigen::Vector3d com_position() const;
   Eigen::Vector4d root_quaternion() const;  // (w, x, y, z), root body frame to world
   Eigen::Vector3d root_velocity() const;
   Eigen::Vector3d root_angular_velocity() const;
