@@ -86,7 +86,8 @@ TEST(Config, UnknownTaskIsRejected) {
 
 TEST(Config, ShippedExampleConfigsAreValid) {
   int checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(std::string(QD_SOURCE_DIR) + "/deploy/configs")) {
+  for (const auto& entry :
+       std::filesystem::recursive_directory_iterator(std::string(QD_SOURCE_DIR) + "/deploy/configs")) {
     if (entry.path().extension() != ".pbtxt") continue;
     const config::ExperimentConfig cfg = load_config(entry.path().string());
     if (cfg.archive().has_cvt()) {  // skip the k-means: the shape and the rest are checked
