@@ -26,7 +26,7 @@ for algo in memes map_elites; do
   config=deploy/configs/memes_arm.pbtxt
   [ "$algo" = map_elites ] && config=deploy/configs/map_elites_arm1000.pbtxt
   for seed in "${seeds[@]}"; do
-    json=$("$bin/qd-run" "$config" --workers 2 --quiet --no-plot --out "$out/$algo-$seed" \
+    json=$("$bin/qd-run" "$config" --workers 2 --quiet --no-plot --overwrite --out "$out/$algo-$seed" \
       --set "seed: $seed budget { max_evaluations: $budget }")
     gens=$(echo "$json" | field generations)
     wall=$(echo "$json" | field wall_s)

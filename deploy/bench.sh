@@ -17,7 +17,7 @@ field() { sed -n "s/.*\"$1\":\([^,}]*\).*/\1/p"; }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
 
 run_embedded() {
-  "$bin/qd-run" "$config" --workers "$1" --out "$out/e" --quiet --no-plot
+  "$bin/qd-run" "$config" --workers "$1" --out "$out/e" --overwrite --quiet --no-plot
 }
 
 run_fleet() {
@@ -29,7 +29,7 @@ run_fleet() {
     for i in $(seq 1 '"$1"'); do
       "'"$bin"'/qd-worker" --lcm-url "$url" --id "b$i" --exit-on-done --quiet & pids+=($!)
     done
-    "'"$bin"'/qd-master" "'"$config"'" --lcm-url "$url" --out "'"$out"'/f" --quiet --no-plot
+    "'"$bin"'/qd-master" "'"$config"'" --lcm-url "$url" --out "'"$out"'/f" --overwrite --quiet --no-plot
     for p in "${pids[@]}"; do wait "$p" || true; done'
 }
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs dependencies, builds, and runs the arm example embedded (master + worker threads
-# in one process), with progress on screen. Results land in out/arm/.
+# in one process), with progress on screen. Results land in out/<name>/ (out/arm/), which
+# the example replaces each time unless you give --out, --resume or --continue.
 #   bash deploy/run-example.sh [CONFIG] [qd-run options...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,4 +10,6 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j "$(nproc)"
 config=${1:-deploy/configs/arm.pbtxt}
 [ $# -gt 0 ] && shift
-./build/qd-run "$config" "$@"
+fresh=(--overwrite)
+for a in "$@"; do case $a in --out | --resume | --continue | --out=* | --resume=*) fresh=() ;; esac; done
+./build/qd-run "$config" "${fresh[@]}" "$@"

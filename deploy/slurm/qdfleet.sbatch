@@ -47,7 +47,7 @@ srun --overlap --nodes="$SLURM_JOB_NUM_NODES" --ntasks-per-node=1 --cpus-per-tas
 workers=$!
 
 set +e
-"$bin/qd-master" "$config" "$@" --lcm-url "$url" --key-file "$key" --out "$out"
+"$bin/qd-master" "$config" "$@" --lcm-url "$url" --key-file "$key" --out "$out" --continue
 rc=$?
 set -e
 # Workers leave on the master's final STATUS; do not let a stuck one hold the allocation.

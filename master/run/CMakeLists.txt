@@ -7,6 +7,7 @@ add_library(qdfleet_run STATIC
   run_reporter.cc
   json.cc
   reevaluation.cc
+  output_directory.cc
 )
 target_link_libraries(qdfleet_run PUBLIC qdfleet_emitters qdfleet_wire)
 

@@ -32,7 +32,7 @@ void write_all(int fd, const std::string& data, const std::string& path) {
 void write_checkpoint(const checkpoint::Checkpoint& checkpoint, const std::string& path) {
   std::string bytes;
   if (!checkpoint.SerializeToString(&bytes)) throw std::runtime_error("cannot serialize checkpoint");
-  const std::string tmp = path + ".tmp";
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error("open " + tmp + ": " + errno_text());
   try {

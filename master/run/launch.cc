@@ -1,6 +1,7 @@
 #include "master/run/launch.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <boost/asio/signal_set.hpp>
 #include <cerrno>
@@ -15,6 +16,7 @@
 #include "master/plot/curves_plot.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
+#include "master/run/output_directory.h"
 
 namespace qdfleet {
 
@@ -24,7 +26,13 @@ std::vector<CliOption> experiment_cli_options() {
       {"set", "TEXT", "merge a text-format fragment into the config, e.g. "
                       "'budget { max_evaluations: 100000 }'", true},
       {"resume", "CHECKPOINT", "continue the run saved in CHECKPOINT (epoch + 1)"},
-      {"out", "DIR", "output directory for metrics.csv and checkpoint.pb (default out/<name>)"},
+      {"out", "DIR", "output directory for metrics.csv and checkpoint.pb (default out/<name>, or "
+                     "with --resume the checkpoint's directory); a directory holding another run "
+                     "is refused"},
+      {"overwrite", "", "start a new run in --out even if it holds one (its files are replaced)"},
+      {"continue", "", "resume the run --out holds, if it holds one (as --resume DIR/checkpoint.pb, "
+                       "CONFIG checked against it), else start CONFIG: the command to repeat after "
+                       "a stop"},
       {"print-config", "", "print the effective config with all defaults and exit"},
       {"quiet", "", "no progress line on stderr"},
       {"no-plot", "", "do not draw archive.png at the end"},
@@ -46,21 +54,6 @@ config::ExperimentConfig cli_overlay(const CommandLine& cli) {
   return overlay;
 }
 
-// mkdir -p.
-void make_dirs(const std::string& dir) {
-  std::string partial;
-  for (size_t i = 0; i <= dir.size(); ++i) {
-    if (i == dir.size() || dir[i] == '/') {
-      if (!partial.empty() && ::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST)
-        throw ConfigError("--out: cannot create " + partial + ": " + std::strerror(errno));
-    }
-    if (i < dir.size()) partial += dir[i];
-  }
-  struct stat st {};
-  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
-    throw ConfigError("--out: " + dir + " is not a directory");
-}
-
 std::string parent_dir(const std::string& path) {
   const std::string::size_type slash = path.find_last_of('/');
   if (slash == std::string::npos) return ".";
@@ -73,17 +66,29 @@ bool same_file(const std::string& a, const std::string& b) {
          sa.st_ino == sb.st_ino;
 }
 
-// The corrected results' directory: --out DIR or <checkpoint's directory>/corrected, created;
+// The corrected results' directory: --out DIR or <checkpoint's directory>/corrected;
 // never the directory of the checkpoint (or of another link to it), whose checkpoint.pb and
 // metrics.csv belong to the original run.
-std::string prepare_corrected_dir(const CommandLine& cli, const Reevaluation& r) {
+std::unique_ptr<OutputDirectory> corrected_dir(const CommandLine& cli, const Reevaluation& r) {
   const std::string source_dir = parent_dir(r.checkpoint_path);
   const std::string dir = cli.get("out", source_dir == "/" ? "/corrected" : source_dir + "/corrected");
   if (same_file(dir, source_dir) || same_file(dir + "/checkpoint.pb", r.checkpoint_path))
     throw ConfigError("--out: " + dir + " holds the checkpoint being re-evaluated; the corrected "
                       "archive must not overwrite the original run's files (give another --out)");
-  make_dirs(dir);
-  return dir;
+  return std::make_unique<OutputDirectory>(dir, OutputDirectory::Use::kResults, cli.has("overwrite"));
+}
+
+// The run's directory: --out DIR, by default the resumed checkpoint's directory or
+// out/<experiment name>.
+std::unique_ptr<OutputDirectory> run_dir(const CommandLine& cli, const Launch& launch) {
+  const Experiment& e = launch.experiment;
+  if (!launch.resumed_from.empty()) {
+    if (cli.has("overwrite")) throw ConfigError("--overwrite starts a new run; it cannot resume one");
+    return std::make_unique<OutputDirectory>(cli.get("out", parent_dir(launch.resumed_from)),
+                                             OutputDirectory::Use::kResume, false, e.run_id);
+  }
+  return std::make_unique<OutputDirectory>(cli.get("out", "out/" + e.config.name()),
+                                           OutputDirectory::Use::kNewRun, cli.has("overwrite"));
 }
 
 // Writes the corrected results of a completed re-evaluation, then prints its JSON line.
@@ -134,7 +139,7 @@ std::string Launch::description() const {
 Launch load_launch(const CommandLine& cli) {
   Launch launch;
   if (!cli.has("reevaluate")) {
-    launch.experiment = load_experiment(cli);
+    launch.experiment = load_experiment(cli, &launch.resumed_from);
     return launch;
   }
   const int repeats = static_cast<int>(cli.get_int("reevaluate", 0, 1, kMaxReevaluations));
@@ -147,6 +152,7 @@ Launch load_launch(const CommandLine& cli) {
   if (overlay.has_budget())
     throw ConfigError("--reevaluate: the budget is elites x R evaluations; drop --set 'budget ...'");
   const std::string path = cli.get("resume");
+  launch.resumed_from = path;
   checkpoint::Checkpoint source = read_checkpoint(path);
   Experiment original = Experiment::resume(source, overlay);
   launch.reevaluation = std::make_unique<Reevaluation>(
@@ -154,7 +160,7 @@ Launch load_launch(const CommandLine& cli) {
   return launch;
 }
 
-Experiment load_experiment(const CommandLine& cli) {
+Experiment load_experiment(const CommandLine& cli, std::string* resumed_from) {
   const auto& pos = cli.positionals();
   if (pos.size() > 1) throw ConfigError("expected at most one CONFIG argument");
   if (!pos.empty() && cli.has("config")) throw ConfigError("give CONFIG or --config, not both");
@@ -164,18 +170,23 @@ Experiment load_experiment(const CommandLine& cli) {
 
   if (cli.has("resume")) {
     if (!path.empty()) throw ConfigError("--resume takes its config from the checkpoint; drop CONFIG");
-    return Experiment::resume(read_checkpoint(cli.get("resume")), overlay);
+    if (cli.has("continue")) throw ConfigError("give --resume CHECKPOINT or --continue, not both");
+    *resumed_from = cli.get("resume");
+    return Experiment::resume(read_checkpoint(*resumed_from), overlay);
   }
   if (path.empty()) throw ConfigError("no config given (CONFIG, --config FILE or --resume FILE)");
   config::ExperimentConfig cfg = load_config(path);
   overlay_config(overlay, cfg);
+  if (cli.has("continue")) {
+    // The run this command started before, if it left a checkpoint: the same experiment
+    // (resume refuses a CONFIG whose search differs), budget and scheduler as given now.
+    const std::string checkpoint = cli.get("out", "out/" + cfg.name()) + "/checkpoint.pb";
+    if (::access(checkpoint.c_str(), F_OK) == 0) {
+      *resumed_from = checkpoint;
+      return Experiment::resume(read_checkpoint(checkpoint), cfg);
+    }
+  }
   return Experiment::create(cfg);
-}
-
-std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment) {
-  const std::string dir = cli.get("out", "out/" + experiment.config.name());
-  make_dirs(dir);
-  return dir;
 }
 
 bool print_config_requested(const CommandLine& cli, const Experiment& experiment) {
@@ -190,9 +201,11 @@ MasterOptions master_options(const CommandLine& cli, Launch& launch,
   if (launch.reevaluation) {
     // The results are written once the re-evaluation is complete; the master itself writes
     // nothing (its checkpoint would be of the re-evaluation, not of an archive).
-    launch.out_dir = prepare_corrected_dir(cli, *launch.reevaluation);
+    launch.out = corrected_dir(cli, *launch.reevaluation);
+    launch.out_dir = launch.out->path();
   } else {
-    launch.out_dir = prepare_out_dir(cli, launch.experiment);
+    launch.out = run_dir(cli, launch);
+    launch.out_dir = launch.out->path();
     mo.out_dir = launch.out_dir;
   }
   mo.quiet = cli.has("quiet");

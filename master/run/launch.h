@@ -12,6 +12,7 @@
 #include "common/wire/transport.h"
 #include "master/run/experiment.h"
 #include "master/run/master.h"
+#include "master/run/output_directory.h"
 #include "master/run/reevaluation.h"
 
 namespace qdfleet {
@@ -22,14 +23,18 @@ std::vector<CliOption> experiment_cli_options();
 // Builds the experiment from `cli`: positional CONFIG or --config, then every --set in
 // order; or --resume CHECKPOINT (with --set limited to budget/scheduler/output).
 // Throws ConfigError.
-Experiment load_experiment(const CommandLine& cli);
+// --continue: the run --out holds, if it has a checkpoint. `resumed_from` is set to the
+// checkpoint resumed (empty for a fresh run).
+Experiment load_experiment(const CommandLine& cli, std::string* resumed_from);
 
 // What a master-side program runs: an experiment (fresh or resumed), or with
 // --reevaluate R --resume CHECKPOINT the re-evaluation of the checkpoint's elites.
 struct Launch {
   Experiment experiment;                       // without --reevaluate
   std::unique_ptr<Reevaluation> reevaluation;  // with --reevaluate
-  std::string out_dir;                         // set by master_options
+  std::string resumed_from;                    // the checkpoint resumed, if any
+  std::unique_ptr<OutputDirectory> out;        // set by master_options (holds its lock)
+  std::string out_dir;                         // out->path()
 
   // The experiment the master runs.
   Experiment& master_experiment() { return reevaluation ? reevaluation->experiment : experiment; }
@@ -44,17 +49,14 @@ struct Launch {
 // ConfigError (R < 1, no --resume, an empty archive, ...).
 Launch load_launch(const CommandLine& cli);
 
-// --out DIR (default out/<experiment name>), created if missing. Throws ConfigError when it
-// cannot be created.
-std::string prepare_out_dir(const CommandLine& cli, const Experiment& experiment);
-
 // Prints the effective config and returns true when --print-config was given.
 bool print_config_requested(const CommandLine& cli, const Experiment& experiment);
 
-// Output directory (created, stored in launch.out_dir), --quiet, and the process start time
-// for wall_s. A re-evaluation writes to --out DIR (default <checkpoint's directory>/corrected),
-// never to the checkpoint's own directory, and its master writes no metrics.csv or
-// checkpoint of its own. Throws ConfigError.
+// Output directory (output_directory.h: created, locked, checked; stored in launch.out),
+// --quiet, and the process start time for wall_s. A run writes to --out DIR (default
+// out/<name>; resumed: the checkpoint's directory); a re-evaluation to --out DIR (default
+// <checkpoint's directory>/corrected), never to the checkpoint's own directory, and its
+// master writes no metrics.csv or checkpoint of its own. Throws ConfigError.
 MasterOptions master_options(const CommandLine& cli, Launch& launch,
                              std::chrono::steady_clock::time_point process_start);
 
