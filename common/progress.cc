@@ -63,4 +63,17 @@ void RateLimitedLog::warn(const std::string& key, const std::string& message) {
   e.suppressed = 0;
 }
 
+void ActiveWarnings::set(const std::string& key, const std::string& text) {
+  active_[key] = text;
+  if (!quiet_) log_.warn(key, text);
+}
+
+void ActiveWarnings::clear(const std::string& key) { active_.erase(key); }
+
+std::vector<std::string> ActiveWarnings::texts() const {
+  std::vector<std::string> out;
+  for (const auto& [key, text] : active_) out.push_back(text);
+  return out;
+}
+
 }  // namespace qdfleet

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace qdfleet {
 
@@ -41,6 +42,27 @@ class RateLimitedLog {
   };
   double period_s_;
   std::map<std::string, Entry> entries_;
+};
+
+// Conditions that are wrong for as long as they last (no worker heard, two masters on one
+// prefix, a key mismatch, ...): each is logged on stderr when it appears and again every
+// `repeat_s` while it lasts, and listed for the STATUS or heartbeat message. Not thread-safe.
+class ActiveWarnings {
+ public:
+  explicit ActiveWarnings(double repeat_s = 30.0) : log_(repeat_s) {}
+  // The condition `key` holds now, described by `text`.
+  void set(const std::string& key, const std::string& text);
+  void clear(const std::string& key);
+  bool has(const std::string& key) const { return active_.count(key) > 0; }
+  // The texts of the conditions that hold, by key.
+  std::vector<std::string> texts() const;
+  // No stderr output (the conditions are still listed).
+  void set_quiet(bool quiet) { quiet_ = quiet; }
+
+ private:
+  RateLimitedLog log_;
+  std::map<std::string, std::string> active_;
+  bool quiet_ = false;
 };
 
 }  // namespace qdfleet

@@ -46,8 +46,15 @@ Worker::~Worker() { stop(); }
 void Worker::start() {
   bus_.subscribe(channels_.work(options_.id),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
-  bus_.subscribe(channels_.status(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  // Every prefix's STATUS: its own prefix's drives the worker; the others say where the
+  // masters are when none is heard on its own.
+  bus_.subscribe(".*/STATUS", [this](const std::string& channel, const uint8_t* d, size_t n) {
+    if (channel == channels_.status()) on_status(d, n);
+    else other_prefixes_[channel.substr(0, channel.size() - 7)] = std::chrono::steady_clock::now();
+  });
+  started_ = std::chrono::steady_clock::now();
+  last_status_ = started_;
+  warnings_.set_quiet(options_.quiet);
   for (int i = 0; i < options_.threads; ++i) pool_.emplace_back([this] { thread_main(); });
   // Announce once the io loop runs: on memq a message published before the master has
   // subscribed is dropped, and this costs nothing on udpm.
@@ -106,7 +113,24 @@ void Worker::on_work(const uint8_t* data, size_t size) {
 
 void Worker::on_status(const uint8_t* data, size_t size) {
   qdwire::master_status_t status;
-  if (!decode_exact(data, size, status)) return;
+  if (!decode_exact(data, size, status)) {
+    if (!bus_.has_auth() && signed_message(data, size, status))
+      warnings_.set("signed", "the master signs its messages (--key-file) but this worker has no "
+                              "key: give it the master's --key-file");
+    return;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  last_status_ = now;
+  if (!status.done) {
+    // Two runs on one prefix: both masters hand this worker units.
+    if (status.run_id != last_run_id_ && last_run_id_ != 0 &&
+        std::chrono::duration<double>(now - last_run_seen_).count() < 3.0)
+      warnings_.set("two-masters", "two masters (runs " + std::to_string(last_run_id_) + " and " +
+                                       std::to_string(status.run_id) + ") publish on prefix " +
+                                       channels_.prefix + ": give one its own channel_prefix");
+    last_run_id_ = status.run_id;
+    last_run_seen_ = now;
+  }
   if (status.run_id != announced_run_id_ && !status.done) {
     // A master we have not talked to yet (new or restarted): announce at once instead of
     // at the next heartbeat.
@@ -114,7 +138,9 @@ void Worker::on_status(const uint8_t* data, size_t size) {
     send_heartbeat();
     send_request();
   }
-  if (status.done && options_.exit_on_done && status.run_id != done_run_id_) {
+  // Only a completed run sends the workers home: an interrupted one will be resumed.
+  if (status.state == qdwire::master_status_t::STATE_COMPLETED && options_.exit_on_done &&
+      status.run_id != done_run_id_) {
     done_run_id_ = status.run_id;
     if (on_done) on_done();
   }
@@ -203,7 +229,35 @@ void Worker::send_request() {
   bus_.publish_message(channels_.request(), req);
 }
 
+void Worker::update_warnings() {
+  const auto now = std::chrono::steady_clock::now();
+  const double silent = std::chrono::duration<double>(now - last_status_).count();
+  if (silent > options_.no_master_warning_s) {
+    std::string others;
+    for (const auto& [prefix, seen] : other_prefixes_)
+      if (std::chrono::duration<double>(now - seen).count() < silent)
+        others += (others.empty() ? "" : ", ") + prefix;
+    warnings_.set("no-master", "no master heard on prefix " + channels_.prefix + " for " +
+                                   std::to_string(static_cast<int>(silent)) + " s" +
+                                   (others.empty() ? "" : " (masters heard on prefix " + others +
+                                                              ": see --prefix)"));
+  } else {
+    warnings_.clear("no-master");
+  }
+  const uint64_t rejected = bus_.auth_rejected();
+  if (rejected > auth_rejected_)
+    warnings_.set("hmac", "dropped " + std::to_string(rejected) +
+                              " messages without a valid HMAC tag: does the master use this "
+                              "worker's --key-file?");
+  else
+    warnings_.clear("hmac");
+  auth_rejected_ = rejected;
+  if (std::chrono::duration<double>(now - last_run_seen_).count() > 3.0) warnings_.clear("two-masters");
+  if (silent < 1.0) warnings_.clear("signed");
+}
+
 void Worker::send_heartbeat() {
+  update_warnings();
   qdwire::worker_heartbeat_t hb;
   hb.utime = utime_now();
   hb.worker_id = options_.id;
@@ -219,6 +273,8 @@ void Worker::send_heartbeat() {
   hb.evaluations_done = evaluations_done_;
   hb.units_rejected = units_rejected_;
   hb.busy_seconds = static_cast<double>(busy_us_) * 1e-6;
+  hb.warnings = warnings_.texts();
+  hb.n_warnings = static_cast<int32_t>(hb.warnings.size());
   bus_.publish_message(channels_.heartbeat(), hb);
 }
 

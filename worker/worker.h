@@ -8,7 +8,9 @@
 #include <boost/asio/steady_timer.hpp>
 #include <condition_variable>
 #include <deque>
+#include <chrono>
 #include <functional>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -26,7 +28,8 @@ struct WorkerOptions {
   int slots_per_thread = 2;     // units held per thread (one running, one queued)
   double heartbeat_period_s = 1.0;
   std::string channel_prefix = "QD";
-  bool exit_on_done = false;    // call on_done when the master announces the end of a run
+  bool exit_on_done = false;    // call on_done when the master announces a completed run
+  double no_master_warning_s = 10.0;  // no STATUS on its prefix for this long: a warning
   bool quiet = false;
 };
 
@@ -39,7 +42,8 @@ class Worker {
 
   void start();
   void stop();
-  // Called on the io thread when a master status says done (only with exit_on_done).
+  // Called on the io thread when a master's STATUS says its run completed (only with
+  // exit_on_done; an interrupted run is left to be resumed).
   std::function<void()> on_done;
 
   const std::string& id() const { return options_.id; }
@@ -54,6 +58,8 @@ class Worker {
                      std::unique_ptr<class Evaluator>& evaluator);
   void send_request();
   void send_heartbeat();
+  // The conditions of the heartbeat's warnings (io thread).
+  void update_warnings();
   void schedule_heartbeat();
   struct Credit {
     int free_slots;
@@ -84,6 +90,12 @@ class Worker {
   std::mutex log_mutex_;  // log_ is shared by the io thread and the pool
   RateLimitedLog log_;
   int64_t done_run_id_ = 0;
+  // What the io thread knows of the masters, for the warnings.
+  ActiveWarnings warnings_;
+  std::chrono::steady_clock::time_point started_, last_status_, last_run_seen_;
+  int64_t last_run_id_ = 0;
+  std::map<std::string, std::chrono::steady_clock::time_point> other_prefixes_;
+  uint64_t auth_rejected_ = 0;
   int64_t announced_run_id_ = 0;
   int64_t seq_run_id_ = 0;  // guarded by mutex_, with last_seq_
   int64_t last_seq_ = 0;

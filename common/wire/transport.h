@@ -43,6 +43,7 @@ class LcmBus {
   // Signs every outgoing message and drops every incoming one without a valid tag.
   // Call before start().
   void set_auth(std::shared_ptr<const MessageAuth> auth) { auth_ = std::move(auth); }
+  bool has_auth() const { return auth_ != nullptr; }
 
   // Injects faults into every publish (tests of the protocol only). Call before start().
   void set_faults(std::unique_ptr<FaultInjector> faults) { faults_ = std::move(faults); }
@@ -96,6 +97,13 @@ bool decode_exact(const uint8_t* data, size_t size, Msg& out) {
   } catch (...) {
     return false;
   }
+}
+
+// Whether `data` is a message of type Msg followed by an HMAC tag: a sender with --key-file
+// heard by a receiver without one. Never throws.
+template <class Msg>
+bool signed_message(const uint8_t* data, size_t size, Msg& out) {
+  return size > MessageAuth::kTagSize && decode_exact(data, size - MessageAuth::kTagSize, out);
 }
 
 // The LCM encoding of `msg` (fingerprint included), as it goes on the wire.

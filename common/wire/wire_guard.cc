@@ -28,7 +28,7 @@ const char* wire_layout(const std::string& type_name) {
        "int32_t units_queued; int64_t units_reissued; int64_t results_duplicate; "
        "int64_t units_quarantined; int64_t messages_rejected; int32_t n_reject_reasons; "
        "string reject_reasons[n_reject_reasons]; int64_t reject_counts[n_reject_reasons]; "
-       "boolean done;"},
+       "boolean done; int8_t state; int32_t n_warnings; string warnings[n_warnings];"},
       {"work_request_t",
        "int64_t utime; string worker_id; int64_t run_id; int32_t free_slots; "
        "int64_t last_seq_received;"},
@@ -36,7 +36,7 @@ const char* wire_layout(const std::string& type_name) {
        "int64_t utime; string worker_id; string host; int32_t pid; int32_t threads; "
        "int64_t run_id; int32_t free_slots; int64_t last_seq_received; int64_t units_received; "
        "int64_t units_done; int64_t evaluations_done; int64_t units_rejected; "
-       "double busy_seconds;"},
+       "double busy_seconds; int32_t n_warnings; string warnings[n_warnings];"},
   };
   const auto it = layouts.find(type_name);
   return it == layouts.end() ? nullptr : it->second;

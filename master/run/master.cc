@@ -80,11 +80,14 @@ void Master::start() {
                  [this](const std::string&, const uint8_t* d, size_t n) { on_heartbeat(d, n); });
   bus_.subscribe(channels_.result(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_result(d, n); });
+  bus_.subscribe(channels_.status(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
   next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
-  publish_status(false);  // lets idle workers know at once that a run has started
+  last_worker_seen_ = loop_start_;
+  publish_status();  // lets idle workers know at once that a run has started
   next_status_ = loop_start_ + exp_.config.output().status_period_s();
   tick();
   if (exp_.finished()) {
@@ -105,11 +108,41 @@ void Master::on_request(const uint8_t* data, size_t size) {
 
 void Master::on_heartbeat(const uint8_t* data, size_t size) {
   qdwire::worker_heartbeat_t hb;
-  if (!decode_exact(data, size, hb) || hb.worker_id.empty())
+  if (!decode_exact(data, size, hb) || hb.worker_id.empty()) {
+    if (!bus_.has_auth() && signed_message(data, size, hb))
+      reporter_.warnings().set("signed", "workers sign their messages (--key-file) but this master "
+                                         "has no key: give it the workers' --key-file");
     return reporter_.reject("malformed heartbeat");
-  scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads,
-                       now());
+  }
+  const double t = now();
+  last_worker_seen_ = t;
+  // One id, two processes: each would get the other's units and evaluate them twice.
+  const std::string identity = hb.host + " pid " + std::to_string(hb.pid);
+  WorkerIdentity& known = identities_[hb.worker_id];
+  if (!known.identity.empty() && known.identity != identity &&
+      t - known.seen < exp_.config.scheduler().worker_timeout_s()) {
+    reporter_.warnings().set("id:" + hb.worker_id,
+                             "worker id '" + hb.worker_id + "' is used by two processes (" +
+                                 known.identity + ", " + identity +
+                                 "): give each worker its own --id");
+    known.conflict_until = t + 2 * exp_.config.scheduler().worker_timeout_s();
+  }
+  known.identity = identity;
+  known.seen = t;
+  for (const std::string& w : hb.warnings) reporter_.warn("worker:" + hb.worker_id + w, "worker " + hb.worker_id + ": " + w);
+  scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads, t);
   dispatch();
+}
+
+void Master::on_status(const uint8_t* data, size_t size) {
+  qdwire::master_status_t s;
+  if (!decode_exact(data, size, s) || s.run_id == run_id_ || s.done) return;
+  // Two runs on one prefix take each other's workers and results.
+  other_master_until_ = now() + 3 * exp_.config.output().status_period_s() + 1;
+  reporter_.warnings().set("other-master", "another master (run " + std::to_string(s.run_id) +
+                                               ", experiment '" + s.experiment +
+                                               "') publishes on prefix " + channels_.prefix +
+                                               ": give one of the runs its own channel_prefix");
 }
 
 void Master::on_result(const uint8_t* data, size_t size) {
@@ -288,16 +321,30 @@ void Master::tick() {
       next_progress_ = t + exp_.config.output().progress_period_s();
     }
     if (t >= next_status_) {
-      publish_status(false);
+      update_warnings(t);
+      publish_status();
       next_status_ = t + exp_.config.output().status_period_s();
     }
     tick();
   });
 }
 
-void Master::publish_status(bool done) {
+void Master::update_warnings(double t) {
+  ActiveWarnings& w = reporter_.warnings();
+  if (scheduler_.workers_alive() == 0 && t - last_worker_seen_ > options_.no_worker_warning_s)
+    w.set("no-worker", "no worker heard on prefix " + channels_.prefix + " for " +
+                           std::to_string(static_cast<int>(t - last_worker_seen_)) +
+                           " s: are they started with this --lcm-url, --prefix and --key-file?");
+  else
+    w.clear("no-worker");
+  if (t > other_master_until_) w.clear("other-master");
+  for (auto& [id, known] : identities_)
+    if (t > known.conflict_until) w.clear("id:" + id);
+}
+
+void Master::publish_status() {
   reporter_.transport_rejects(bus_.auth_rejected());
-  bus_.publish_message(channels_.status(), reporter_.status(run_id_, done));
+  bus_.publish_message(channels_.status(), reporter_.status(run_id_, state_));
 }
 
 void Master::save_checkpoint() {
@@ -312,13 +359,28 @@ void Master::finish(int exit_code) {
   finish_time_ = now();
   finished_ = true;
   completed_ = exit_code == 0;
+  state_ = completed_ ? qdwire::master_status_t::STATE_COMPLETED
+                      : qdwire::master_status_t::STATE_INTERRUPTED;
   tick_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();
   save_checkpoint();
   reporter_.flush();
-  publish_status(true);
-  if (on_finished) on_finished(exit_code);
+  publish_status();
+  announce_end(options_.final_status_repeats, exit_code);
+}
+
+void Master::announce_end(int repeats, int exit_code) {
+  if (repeats <= 0) {
+    if (on_finished) on_finished(exit_code);
+    return;
+  }
+  tick_timer_.expires_after(
+      std::chrono::microseconds(static_cast<int64_t>(options_.final_status_period_s * 1e6)));
+  tick_timer_.async_wait([this, repeats, exit_code](const boost::system::error_code&) {
+    publish_status();
+    announce_end(repeats - 1, exit_code);
+  });
 }
 
 void Master::interrupt(int signal_number) {

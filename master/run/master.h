@@ -24,6 +24,7 @@
 #include "master/run/experiment.h"
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
+#include "qdwire/master_status_t.hpp"
 
 namespace qdfleet {
 
@@ -51,6 +52,8 @@ class Master {
   void on_request(const uint8_t* data, size_t size);
   void on_heartbeat(const uint8_t* data, size_t size);
   void on_result(const uint8_t* data, size_t size);
+  // Another master's STATUS on this prefix.
+  void on_status(const uint8_t* data, size_t size);
   // Asks for batches until the mode's number is in flight (1 when synchronous).
   void refill();
   void new_batch(uint64_t budget);
@@ -62,7 +65,11 @@ class Master {
   void dispatch();
   void tick();
   void finish(int exit_code);
-  void publish_status(bool done);
+  // Publishes the final STATUS `repeats` more times, then calls on_finished.
+  void announce_end(int repeats, int exit_code);
+  void publish_status();
+  // The conditions of the STATUS warnings (no worker, worker ids, another master).
+  void update_warnings(double now);
   void save_checkpoint();
   // Most candidates per unit for a batch of `candidates` (bytes aside).
   int unit_count_limit(int candidates) const;
@@ -103,6 +110,15 @@ class Master {
   int64_t next_unit_id_ = 1;
 
   double next_progress_ = 0, next_status_ = 0;
+  int8_t state_ = qdwire::master_status_t::STATE_RUNNING;
+  double last_worker_seen_ = 0;
+  double other_master_until_ = 0;
+  struct WorkerIdentity {
+    std::string identity;      // "host pid N" of its last heartbeat
+    double seen = 0;
+    double conflict_until = 0;  // the duplicate-id warning holds until then
+  };
+  std::map<std::string, WorkerIdentity> identities_;
   bool loop_started_ = false;
   bool finished_ = false;
   bool completed_ = false;

@@ -36,7 +36,9 @@ RunReporter::RunReporter(const Experiment& experiment, const Scheduler& schedule
     : exp_(experiment),
       scheduler_(scheduler),
       options_(std::move(options)),
-      metrics_(compute_metrics(*experiment.archive, experiment.spec.qd_offset)) {}
+      metrics_(compute_metrics(*experiment.archive, experiment.spec.qd_offset)) {
+  warnings_.set_quiet(options_.quiet);
+}
 
 void RunReporter::start(double now) {
   evaluations_at_start_ = exp_.evaluations;
@@ -128,7 +130,7 @@ void RunReporter::progress(double now) {
   progress_.update(line);
 }
 
-qdwire::master_status_t RunReporter::status(int64_t run_id, bool done) const {
+qdwire::master_status_t RunReporter::status(int64_t run_id, int8_t state) const {
   qdwire::master_status_t s;
   s.utime = utime_now();
   s.run_id = run_id;
@@ -156,7 +158,10 @@ qdwire::master_status_t RunReporter::status(int64_t run_id, bool done) const {
     s.messages_rejected += static_cast<int64_t>(n);
   }
   s.n_reject_reasons = static_cast<int32_t>(s.reject_reasons.size());
-  s.done = done;
+  s.done = state != qdwire::master_status_t::STATE_RUNNING;
+  s.state = state;
+  s.warnings = warnings_.texts();
+  s.n_warnings = static_cast<int32_t>(s.warnings.size());
   return s;
 }
 

@@ -21,7 +21,13 @@ namespace qdfleet {
 
 struct MasterOptions {
   std::string out_dir;  // metrics.csv and checkpoint.pb go here; must exist ("" for none)
-  bool quiet = false;   // no progress line on stderr
+  bool quiet = false;   // no progress line or warnings on stderr
+  // The final STATUS is sent again this many times, this far apart, before the master
+  // returns (workers that missed one must still learn that the run ended).
+  int final_status_repeats = 4;
+  double final_status_period_s = 0.25;
+  // No worker heard for this long: a warning on stderr and in STATUS.
+  double no_worker_warning_s = 10.0;
   std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
 };
 
@@ -73,8 +79,10 @@ class RunReporter {
   void generation_done(double loop_s, double now);
   // Updates the recent rate and prints the progress line (unless quiet).
   void progress(double now);
-  // The STATUS message of the run now.
-  qdwire::master_status_t status(int64_t run_id, bool done) const;
+  // The STATUS message of the run now; `state` is one of master_status_t's STATE_*.
+  qdwire::master_status_t status(int64_t run_id, int8_t state) const;
+  // Conditions the master sees wrong (in STATUS and on stderr while they last).
+  ActiveWarnings& warnings() { return warnings_; }
   // Ends the progress line and flushes metrics.csv.
   void finish();
 
@@ -95,6 +103,7 @@ class RunReporter {
   Metrics metrics_;
   std::map<std::string, uint64_t> rejected_;
   RateLimitedLog log_;
+  ActiveWarnings warnings_;
   ProgressLine progress_;
   std::ofstream metrics_csv_;
   double last_csv_flush_ = 0;

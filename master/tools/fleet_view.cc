@@ -111,7 +111,9 @@ std::string FleetView::render(int64_t now_us) const {
   } else {
     const qdwire::master_status_t& s = *status_;
     const double since = (now_us - status_seen_us_) * 1e-6;
-    std::string state = s.done ? "done" : "running";
+    std::string state = "running";
+    if (s.done)
+      state = s.state == qdwire::master_status_t::STATE_INTERRUPTED ? "interrupted, resumable" : "completed";
     if (!s.done && since > options_.status_stale_s) state = "stale, last status " + age(now_us, status_seen_us_);
     std::snprintf(buf, sizeof buf, "experiment %s  run %llx  epoch %d  [%s]\n", s.experiment.c_str(),
                   static_cast<unsigned long long>(s.run_id), s.epoch, state.c_str());
@@ -158,6 +160,8 @@ std::string FleetView::render(int64_t now_us) const {
       std::snprintf(buf, sizeof buf, "    %12s  %s\n", group_thousands(count).c_str(), reason.c_str());
       os << buf;
     }
+    for (int i = 0; i < std::min<int>(s.n_warnings, static_cast<int>(s.warnings.size())); ++i)
+      os << "  WARNING: " << s.warnings[i] << "\n";
   }
 
   // Workers, sorted by id; forgotten after worker_forget_s of silence.
@@ -191,6 +195,9 @@ std::string FleetView::render(int64_t now_us) const {
     os << buf;
   }
   if (rows.empty()) os << "  (no heartbeats yet)\n";
+  for (const auto* r : rows)
+    for (int i = 0; i < std::min<int>(r->second.last.n_warnings, static_cast<int>(r->second.last.warnings.size())); ++i)
+      os << "  WARNING from " << r->first << ": " << r->second.last.warnings[i] << "\n";
 
   // Bus counters.
   os << "\nbus: " << group_thousands(static_cast<long long>(messages_)) << " messages";

@@ -106,6 +106,7 @@ Outcome run(int hostile_messages) {
   MasterOptions mo;
   mo.out_dir = dir;
   mo.quiet = true;
+  mo.final_status_repeats = 0;  // nobody listens for the end here
   Master master(io, bus, e, mo);
   master.on_finished = [&](int) { io.stop(); };
 

@@ -37,6 +37,7 @@ inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files 
   MasterOptions mo;
   mo.out_dir = dir;
   mo.quiet = true;
+  mo.final_status_repeats = 0;  // nobody listens for the end here
   Master master(io, bus, e, mo);
   InProcessRun r;
   master.on_finished = [&](int code) {

@@ -56,11 +56,11 @@ grep -q "skipped: " "$WORK/stdout" || fail "--channel did not filter"
 [ -z "$(channel_count "$WORK/stdout" QD/STATUS)" ] || fail "--channel kept STATUS"
 
 # qd-top: live frames during the run, and a frame from the recording.
-grep -q "\[done\]" "$WORK/top_live.txt" || fail "live qd-top never showed the run done: $(tail -20 "$WORK/top_live.txt")"
+grep -q "\[completed\]" "$WORK/top_live.txt" || fail "live qd-top never showed the run done: $(tail -20 "$WORK/top_live.txt")"
 grep -Eq '^  w1 ' "$WORK/top_live.txt" && grep -Eq '^  w2 ' "$WORK/top_live.txt" || fail "live qd-top lacks workers"
 expect_exit 0 "$QD_TOP" --log "$WORK/run.lcmlog"
 cp "$WORK/stdout" "$WORK/top_log.txt"
-for want in "experiment it_record" "[done]" "evaluations 6,000 / 6,000" "workers: 2 heard from" " 0 undecoded"; do
+for want in "experiment it_record" "[completed]" "evaluations 6,000 / 6,000" "workers: 2 heard from" " 0 undecoded"; do
   grep -qF -- "$want" "$WORK/top_log.txt" || fail "qd-top --log frame lacks '$want': $(cat "$WORK/top_log.txt")"
 done
 

@@ -70,7 +70,7 @@ for h in 2 3; do
   [ "$rx" -gt 0 ] || fail "no traffic from host$h"
 done
 
-grep -q "\[done\]" "$WORK/top.txt" || fail "qd-top: $(tail -20 "$WORK/top.txt")"
+grep -q "\[completed\]" "$WORK/top.txt" || fail "qd-top: $(tail -20 "$WORK/top.txt")"
 grep -Eq '^  w2 +host2 ' "$WORK/top.txt" || fail "qd-top lacks w2 on host2: $(tail -12 "$WORK/top.txt")"
 grep -Eq '^  w3 +host3 ' "$WORK/top.txt" || fail "qd-top lacks w3 on host3: $(tail -12 "$WORK/top.txt")"
 grep -q " 0 undecoded" "$WORK/top.txt" || fail "qd-top had undecoded messages"

@@ -46,6 +46,7 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, const std::string& h
   hb.evaluations_done = evals;
   hb.units_rejected = 0;
   hb.busy_seconds = busy;
+  hb.n_warnings = 0;
   return hb;
 }
 
@@ -133,6 +134,8 @@ int main(int argc, char** argv) {
     st.n_reject_reasons = 2;
     st.messages_rejected = 9;
     st.done = false;
+    st.state = qdwire::master_status_t::STATE_RUNNING;
+    st.n_warnings = 0;
     write(log, st.utime, "QD/STATUS", qdfleet::encode_message(st));
 
     // A second round of heartbeats one second later (rates), and a signed STATUS.

@@ -235,6 +235,8 @@ qdwire::master_status_t status(int64_t evaluations) {
   s.n_reject_reasons = 2;
   s.messages_rejected = 9;
   s.done = false;
+  s.state = qdwire::master_status_t::STATE_RUNNING;
+  s.n_warnings = 0;
   return s;
 }
 
@@ -253,6 +255,7 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, int64_t utime, int64
   hb.evaluations_done = evals;
   hb.units_rejected = 0;
   hb.busy_seconds = busy;
+  hb.n_warnings = 0;
   return hb;
 }
 
@@ -340,6 +343,7 @@ TEST(FleetView, DoneRunAndTaggedAndBrokenMessages) {
   FleetView view("EXP");
   qdwire::master_status_t s = status(10000);
   s.done = true;
+  s.state = qdwire::master_status_t::STATE_COMPLETED;
   std::vector<uint8_t> m = encode_message(s);
   const MessageAuth auth("0123456789abcdef-key");
   const size_t n = m.size();
@@ -351,7 +355,7 @@ TEST(FleetView, DoneRunAndTaggedAndBrokenMessages) {
   EXPECT_FALSE(view.on_message("EXP/HEARTBEAT", junk, sizeof junk, 6));
   EXPECT_TRUE(view.on_message("OTHER/X", junk, sizeof junk, 7));  // not the fleet's: only counted
   const std::string frame = view.render(8);
-  EXPECT_NE(frame.find("[done]"), std::string::npos) << frame;
+  EXPECT_NE(frame.find("[completed]"), std::string::npos) << frame;
   EXPECT_NE(frame.find("ETA 0s"), std::string::npos) << frame;
   EXPECT_NE(frame.find("1 undecoded"), std::string::npos) << frame;
   EXPECT_NE(frame.find("1 with HMAC tag"), std::string::npos) << frame;
