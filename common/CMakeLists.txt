@@ -1,15 +1,18 @@
 # What every program shares: the counter-based RNG and ES noise, the command line, progress
-# output, allocator tuning and the error type. Includes name the path from the repository
-# root ("common/rng.h"), for every target below it.
+# output, allocator tuning, the error types, durable files and SHA-256. Includes name the
+# path from the repository root ("common/rng.h"), for every target below it.
 add_library(qdfleet_common STATIC
   rng.cc
   es_noise.cc
   cli.cc
   progress.cc
   memory_tuning.cc
+  durable_file.cc
+  sha256.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen)
+find_package(OpenSSL REQUIRED)
+target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen PRIVATE OpenSSL::Crypto)
 
 add_subdirectory(wire)
 add_subdirectory(tasks)

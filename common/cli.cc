@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/config_error.h"
+#include "common/durable_file.h"
 
 namespace qdfleet {
 
@@ -109,7 +110,7 @@ std::string CommandLine::help_text() const {
     os << o.help << (o.repeatable ? " (repeatable)" : "") << "\n";
   }
   os << "  --help                  show this help and exit\n";
-  os << "\nexit codes: 0 success, 1 internal failure, 2 bad input (config, flags, checkpoint)\n";
+  os << "\nexit codes: 0 success, 1 failure (an output file could not be written, or an internal error), 2 bad input (config, flags, checkpoint)\n";
   return os.str();
 }
 
@@ -119,6 +120,9 @@ int run_cli(const std::string& program, int (*body)(int, char**), int argc, char
   } catch (const ConfigError& e) {
     std::cerr << program << ": error: " << e.what() << "\n";
     return 2;
+  } catch (const OutputError& e) {
+    std::cerr << program << ": error: " << e.what() << "\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << program << ": internal error: " << e.what() << "\n";
     return 1;

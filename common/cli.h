@@ -29,6 +29,7 @@ class CommandLine {
   const std::vector<std::string>& all(const std::string& name) const;
   const std::vector<std::string>& positionals() const { return positionals_; }
   std::string help_text() const;
+  const std::string& program() const { return program_; }
 
   // Typed accessors; throw ConfigError naming the flag on a malformed or out-of-range value.
   long get_int(const std::string& name, long fallback, long min, long max) const;

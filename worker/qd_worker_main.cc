@@ -20,7 +20,7 @@ static int qd_worker(int argc, char** argv) {
                       {"id", "ID", "worker id, unique on the bus (default host-pid)"},
                       {"prefix", "PREFIX", "channel prefix of the experiment (default QD)"},
                       {"heartbeat", "SECONDS", "heartbeat period (default 1)"},
-                      {"exit-on-done", "", "exit when a master announces the end of its run"},
+                      {"exit-on-done", "", "exit when the master announces that its run completed (an interrupted master is waited for)"},
                       {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
                       {"quiet", "", "no log lines on stderr"},
                   });

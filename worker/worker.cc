@@ -247,8 +247,9 @@ void Worker::update_warnings() {
   const uint64_t rejected = bus_.auth_rejected();
   if (rejected > auth_rejected_)
     warnings_.set("hmac", "dropped " + std::to_string(rejected) +
-                              " messages without a valid HMAC tag: does the master use this "
-                              "worker's --key-file?");
+                              " messages without a valid HMAC tag (the last on " +
+                              bus_.last_auth_rejected_channel() +
+                              "): does the master use this worker's --key-file?");
   else
     warnings_.clear("hmac");
   auth_rejected_ = rejected;

@@ -18,6 +18,7 @@ struct LcmBus::Subscription {
       if (bus->auth_) {
         if (!bus->auth_->verify(channel, data, size)) {
           ++bus->auth_rejected_;
+          bus->last_auth_rejected_channel_ = channel;
           return;
         }
         size -= MessageAuth::kTagSize;

@@ -62,6 +62,8 @@ class LcmBus {
   const std::string& url() const { return url_; }
   // Incoming messages dropped for a missing or wrong HMAC tag (io thread).
   uint64_t auth_rejected() const { return auth_rejected_; }
+  // The channel of the last one (who sent it: a master publishes STATUS and WORK).
+  const std::string& last_auth_rejected_channel() const { return last_auth_rejected_channel_; }
 
  private:
   struct Subscription;
@@ -82,6 +84,7 @@ class LcmBus {
   std::shared_ptr<const MessageAuth> auth_;
   std::unique_ptr<FaultInjector> faults_;
   uint64_t auth_rejected_ = 0;
+  std::string last_auth_rejected_channel_;
 };
 
 // Decodes an LCM message and accepts it only if its declared lengths fit the bytes (see

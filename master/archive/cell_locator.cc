@@ -278,12 +278,15 @@ class KMeans {
 
   // k-means++: the first centre uniform over the points, each next one with probability
   // proportional to the squared distance to the nearest centre chosen so far.
-  void seed(Rng& rng) {
+  void seed(Rng& rng, const CvtLocator::Progress& progress) {
     std::vector<double> nearest(n_, kInf);
     std::vector<double> d2(n_);
     Coords p(dim_);
     int pick = static_cast<int>(rng.index(n_));
+    const int report_every = std::max(1, cells_ / 100);
     for (int c = 0; c < cells_; ++c) {
+      if (progress && c % report_every == 0)
+        progress("k-means++ seeding " + std::to_string(100LL * c / cells_) + "%");
       if (c > 0) pick = draw_proportional(nearest, rng);
       get_point(pick, p.data());
       for (int k = 0; k < dim_; ++k) centres_[static_cast<size_t>(k) * cells_ + c] = p[k];
@@ -296,13 +299,16 @@ class KMeans {
 
   // Runs until no assignment changes or `max_iterations` centroid updates; returns the
   // number of updates.
-  int run(int max_iterations) {
+  int run(int max_iterations, const CvtLocator::Progress& progress) {
     if (max_iterations <= 0) return 0;
     int changed = assign_all();
     int iterations = 0;
     while (changed > 0 && iterations < max_iterations) {
       move_centres();
       ++iterations;
+      if (progress)
+        progress("k-means iteration " + std::to_string(iterations) + " of at most " +
+                 std::to_string(max_iterations) + ": " + std::to_string(changed) + " points moved");
       if (iterations == max_iterations) break;
       changed = reassign();
     }
@@ -447,7 +453,7 @@ class KMeans {
 }  // namespace
 
 CvtLocator::CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
-                       const Eigen::VectorXd& upper, uint64_t key) {
+                       const Eigen::VectorXd& upper, uint64_t key, const Progress& progress) {
   if (cells < 1) throw ConfigError("cvt: cells must be >= 1, got " + std::to_string(cells));
   if (samples < cells) {
     throw ConfigError("cvt: samples (" + std::to_string(samples) +
@@ -470,8 +476,8 @@ CvtLocator::CvtLocator(int cells, int samples, int max_iterations, const Eigen::
   // Rounding in Hamerly's bounds is ~1e-15 of the box size; the margin dwarfs it.
   const double margin = 1e-9 * (upper - lower).norm();
   KMeans kmeans(std::move(points), dim, samples, cells, margin);
-  kmeans.seed(rng);
-  iterations_ = kmeans.run(max_iterations);
+  kmeans.seed(rng, progress);
+  iterations_ = kmeans.run(max_iterations, progress);
   centroids_ = kmeans.centroids();
   prepare();
 }

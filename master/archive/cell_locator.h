@@ -5,7 +5,9 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace qdfleet {
@@ -46,10 +48,13 @@ class GridLocator final : public CellLocator {
 // seeding) over `samples` points uniform in [lower, upper], all draws from `key`, stopping
 // when no assignment changes or after max_iterations. Same key -> same centroids, bit for
 // bit. Throws ConfigError when cells < 1, samples < cells, or lower >= upper.
+// `progress`, if set, hears how far the seeding and the iterations are ("k-means++ seeding
+// 40%", "k-means iteration 3 of 100: 1234 points moved"), for set-ups that take minutes.
 class CvtLocator final : public CellLocator {
  public:
+  using Progress = std::function<void(const std::string& phase)>;
   CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
-             const Eigen::VectorXd& upper, uint64_t key);
+             const Eigen::VectorXd& upper, uint64_t key, const Progress& progress = {});
   // From stored centroids (checkpoint resume). Throws ConfigError when empty.
   explicit CvtLocator(Eigen::MatrixXd centroids);
   int locate(const double* d) const override;

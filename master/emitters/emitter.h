@@ -35,6 +35,14 @@ struct EmitterTimes {
   double tell_s = 0;     // the rest of tell(): ES updates, archive insertion
 };
 
+// What an algorithm's settings will make it hold, known before it is built (the config's
+// memory estimate): the most candidates one generation asks for, and the bytes of its own
+// state besides them (ES means and moments, novelty archives).
+struct EmitterFootprint {
+  uint64_t candidates = 0;
+  uint64_t state_bytes = 0;
+};
+
 class Emitter {
  public:
   virtual ~Emitter() = default;

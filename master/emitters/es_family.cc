@@ -22,6 +22,12 @@ double initial_weight(const config::EsFamily& c) {
 
 }  // namespace
 
+EmitterFootprint EsFamilyEmitter::footprint(const Config& f, const TaskSpec& spec) {
+  const uint64_t members = static_cast<uint64_t>(meta_population(f));
+  const uint64_t population = static_cast<uint64_t>(es_parameters(f.es(), kDefaultPopulation).population);
+  return {members * (population + 1), members * es_member_bytes(spec) + novelty_bytes(f.novelty(), spec)};
+}
+
 void EsFamilyEmitter::validate(const Config& f, const std::string& where) {
   validate_es_parameters(f.es(), where + ".es");
   validate_novelty(f.novelty(), where + ".novelty");

@@ -32,6 +32,7 @@ class EsFamilyEmitter final : public Emitter {
   static constexpr int kDefaultPopulation = 512;  // samples per step (MEMES Table 2)
   // Throws ConfigError naming the field.
   static void validate(const Config& config, const std::string& where);
+  static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
 
   EsFamilyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   int counted_evaluations(const CandidateBatch& candidates) const override;

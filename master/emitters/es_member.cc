@@ -97,6 +97,15 @@ bool es_step(EsMember& member, uint64_t step, const Eigen::VectorXd& objective,
   return true;
 }
 
+uint64_t es_member_bytes(const TaskSpec& spec) {
+  return 4 * sizeof(float) * static_cast<uint64_t>(spec.genotype_dim);  // mean, m, v, gradient
+}
+
+uint64_t novelty_bytes(const config::NoveltyConfig& c, const TaskSpec& spec) {
+  const uint64_t points = c.source() == config::NoveltyConfig::FIFO ? c.fifo_size() : 1024;
+  return points * sizeof(double) * static_cast<uint64_t>(spec.descriptor_dim);
+}
+
 NoveltyScorer::NoveltyScorer(const config::NoveltyConfig& c, int descriptor_dim)
     : source_(c.source()),
       k_(static_cast<int>(c.k())),

@@ -46,6 +46,11 @@ EsParameters es_parameters(const config::EsParameters& config, int default_popul
 void validate_es_parameters(const config::EsParameters& config, const std::string& where);
 void validate_novelty(const config::NoveltyConfig& config, const std::string& where);
 
+// Bytes of one member's optimiser (mean and Adam moments) and of a novelty archive's
+// points at their configured size (a growable one: its initial size).
+uint64_t es_member_bytes(const TaskSpec& spec);
+uint64_t novelty_bytes(const config::NoveltyConfig& config, const TaskSpec& spec);
+
 // A random initial genotype (uniform in the task's initialisation box), keyed by `key`.
 Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key);
 

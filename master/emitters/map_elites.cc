@@ -1,5 +1,6 @@
 #include "master/emitters/map_elites.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "common/config_error.h"
@@ -8,6 +9,10 @@
 #include "master/emitters/mutation.h"
 
 namespace qdfleet {
+
+EmitterFootprint MapElitesEmitter::footprint(const Config& me, const TaskSpec& /*spec*/) {
+  return {std::max<uint64_t>(me.batch_size(), me.initial_population()), 0};
+}
 
 void MapElitesEmitter::validate(const Config& me, const std::string& where) {
   require(me.batch_size() >= 1 && me.batch_size() <= 10000000,

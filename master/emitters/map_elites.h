@@ -21,6 +21,7 @@ class MapElitesEmitter final : public Emitter {
   static constexpr bool kAsynchronous = true;  // each child stands alone
   // Throws ConfigError naming `where`.batch_size, ... on values out of range.
   static void validate(const Config& config, const std::string& where);
+  static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
 
   // Throws ConfigError when polynomial mutation or SBX have no finite range (see
   // config::GeneRange).

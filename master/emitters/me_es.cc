@@ -25,6 +25,13 @@ std::vector<int> top_k(const std::vector<double>& score, int k) {
 
 }  // namespace
 
+EmitterFootprint MeEsEmitter::footprint(const Config& config, const TaskSpec& spec) {
+  const uint64_t population =
+      static_cast<uint64_t>(es_parameters(config.es(), kDefaultPopulation, kDefaultL2).population);
+  return {population + 1, es_member_bytes(spec) + novelty_bytes(config.novelty(), spec) +
+                              config.recent() * sizeof(float) * static_cast<uint64_t>(spec.genotype_dim)};
+}
+
 void MeEsEmitter::validate(const Config& config, const std::string& where) {
   validate_es_parameters(config.es(), where + ".es");
   validate_novelty(config.novelty(), where + ".novelty");

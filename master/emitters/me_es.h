@@ -31,6 +31,7 @@ class MeEsEmitter final : public Emitter {
   static constexpr float kDefaultL2 = 0.01f;        // MEMES Table 2
   // Throws ConfigError naming the field.
   static void validate(const Config& config, const std::string& where);
+  static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
 
   MeEsEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
   int counted_evaluations(const CandidateBatch& candidates) const override;

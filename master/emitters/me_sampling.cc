@@ -6,6 +6,12 @@
 
 namespace qdfleet {
 
+EmitterFootprint MeSamplingEmitter::footprint(const Config& config, const TaskSpec& spec) {
+  EmitterFootprint f = MapElitesEmitter::footprint(config.map_elites(), spec);
+  f.candidates *= config.samples();
+  return f;
+}
+
 void MeSamplingEmitter::validate(const Config& config, const std::string& where) {
   MapElitesEmitter::validate(config.map_elites(), where + ".map_elites");
   const uint64_t s = config.samples();

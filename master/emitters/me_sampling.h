@@ -20,6 +20,7 @@ class MeSamplingEmitter final : public Emitter {
   static constexpr bool kAsynchronous = false;  // a child's repeats are averaged together
   // Throws ConfigError naming the field.
   static void validate(const Config& config, const std::string& where);
+  static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
 
   MeSamplingEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
 

@@ -8,6 +8,11 @@
 
 namespace qdfleet {
 
+EmitterFootprint MemesEmitter::footprint(const Config& m, const TaskSpec& spec) {
+  const uint64_t population = static_cast<uint64_t>(es_parameters(m.es(), kDefaultPopulation).population);
+  return {m.emitters() * (population + 1), m.emitters() * es_member_bytes(spec) + novelty_bytes(m.novelty(), spec)};
+}
+
 void MemesEmitter::validate(const Config& m, const std::string& where) {
   validate_es_parameters(m.es(), where + ".es");
   validate_novelty(m.novelty(), where + ".novelty");

@@ -82,4 +82,9 @@ std::unique_ptr<Emitter> make_emitter(const config::EmitterConfig& config, const
   return choice.row->make(*choice.settings, spec, seed);
 }
 
+EmitterFootprint emitter_footprint(const config::EmitterConfig& config, const TaskSpec& spec) {
+  const EmitterChoice choice = validate_emitter(config);
+  return choice.row->footprint(*choice.settings, spec);
+}
+
 }  // namespace qdfleet

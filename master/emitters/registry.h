@@ -12,6 +12,7 @@
 //        using Config = config::Foo;
 //        static constexpr bool kAsynchronous = ...;  // may take a generation in parts
 //        static void validate(const Config&, const std::string& where);  // ConfigError
+//        static EmitterFootprint footprint(const Config&, const TaskSpec&);  // memory check
 //        FooEmitter(const Config&, const TaskSpec&, uint64_t seed);
 //      and do_ask / do_tell (emitter.h), save_state / load_state if it has state;
 //   3. one row in registry.cc: emitter_row<FooEmitter>("foo");
@@ -39,6 +40,7 @@ struct EmitterRow {
   void (*validate)(const google::protobuf::Message& settings, const std::string& where) = nullptr;
   std::unique_ptr<Emitter> (*make)(const google::protobuf::Message& settings, const TaskSpec& spec,
                                    uint64_t seed) = nullptr;
+  EmitterFootprint (*footprint)(const google::protobuf::Message& settings, const TaskSpec& spec) = nullptr;
 };
 
 // The row of emitter class E for `field`, whose message type must be E::Config.
@@ -54,6 +56,9 @@ EmitterRow emitter_row(const google::protobuf::FieldDescriptor* field) {
   row.make = [](const google::protobuf::Message& m, const TaskSpec& spec,
                 uint64_t seed) -> std::unique_ptr<Emitter> {
     return std::make_unique<E>(dynamic_cast<const Config&>(m), spec, seed);
+  };
+  row.footprint = [](const google::protobuf::Message& m, const TaskSpec& spec) {
+    return E::footprint(dynamic_cast<const Config&>(m), spec);
   };
   return row;
 }
@@ -100,5 +105,7 @@ EmitterChoice validate_emitter(const config::EmitterConfig& config);
 // validate_emitter() then the row's make. Throws ConfigError.
 std::unique_ptr<Emitter> make_emitter(const config::EmitterConfig& config, const TaskSpec& spec,
                                       uint64_t seed);
+// validate_emitter() then the row's footprint. Throws ConfigError.
+EmitterFootprint emitter_footprint(const config::EmitterConfig& config, const TaskSpec& spec);
 
 }  // namespace qdfleet

@@ -135,15 +135,17 @@ MetricsTable read_metrics_csv(const std::string& path) {
   std::string line;
   if (!std::getline(in, line)) throw ConfigError(path + ": empty metrics file (no header)");
   const std::vector<std::string> header = split_csv(line);
-  const char* wanted[] = {"evaluations", "loop_s", "coverage", "qd_score", "max_fitness"};
-  size_t column[5];
-  for (int k = 0; k < 5; ++k) {
+  const char* wanted[] = {"evaluations", "loop_s", "coverage", "qd_score", "max_fitness", "generation"};
+  size_t column[6];
+  for (int k = 0; k < 6; ++k) {
     const auto it = std::find(header.begin(), header.end(), wanted[k]);
     if (it == header.end()) throw ConfigError(path + ": no column '" + wanted[k] + "' in the header");
     column[k] = static_cast<size_t>(it - header.begin());
   }
   MetricsTable t;
-  std::vector<double>* out[] = {&t.evaluations, &t.loop_s, &t.coverage, &t.qd_score, &t.max_fitness};
+  std::vector<double> generations;
+  std::vector<double>* out[] = {&t.evaluations, &t.loop_s, &t.coverage, &t.qd_score, &t.max_fitness,
+                                &generations};
   int line_no = 1;
   while (std::getline(in, line)) {
     ++line_no;
@@ -152,7 +154,7 @@ MetricsTable read_metrics_csv(const std::string& path) {
     if (f.size() < header.size())
       throw ConfigError(path + ":" + std::to_string(line_no) + ": expected " + std::to_string(header.size()) +
                         " fields, found " + std::to_string(f.size()));
-    for (int k = 0; k < 5; ++k) {
+    for (int k = 0; k < 6; ++k) {
       const std::string& s = f[column[k]];
       char* end = nullptr;
       errno = 0;
@@ -162,6 +164,16 @@ MetricsTable read_metrics_csv(const std::string& path) {
                           wanted[k] + ")");
       out[k]->push_back(v);
     }
+    // One row per generation, in order: a gap or a step back means lost or mixed-up rows
+    // (a write that failed, two runs in one file), which a curve would hide.
+    const size_t n = generations.size();
+    if (n > 1 && generations[n - 1] != generations[n - 2] + 1)
+      throw ConfigError(path + ":" + std::to_string(line_no) + ": generation " +
+                        f[column[5]] + " follows generation " +
+                        std::to_string(static_cast<long long>(generations[n - 2])) +
+                        " (rows missing or out of order)");
+    if (n > 1 && t.evaluations[n - 1] < t.evaluations[n - 2])
+      throw ConfigError(path + ":" + std::to_string(line_no) + ": evaluations go down");
   }
   return t;
 }

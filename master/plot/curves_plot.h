@@ -14,8 +14,9 @@ struct MetricsTable {
 };
 
 // Reads a metrics.csv written by the master (columns found by their header names:
-// evaluations, loop_s, coverage, qd_score, max_fitness; others are ignored). Throws
-// ConfigError when the file cannot be read, a column is missing or a row is malformed.
+// generation, evaluations, loop_s, coverage, qd_score, max_fitness; others are ignored).
+// Throws ConfigError when the file cannot be read, a column is missing, a row is malformed,
+// or the generations are not consecutive (rows missing or out of order).
 MetricsTable read_metrics_csv(const std::string& path);
 
 // A 2 x 3 panel figure: rows coverage (%), QD score, max fitness; columns against

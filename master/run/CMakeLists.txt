@@ -8,6 +8,7 @@ add_library(qdfleet_run STATIC
   json.cc
   reevaluation.cc
   output_directory.cc
+  memory_estimate.cc
 )
 target_link_libraries(qdfleet_run PUBLIC qdfleet_emitters qdfleet_wire)
 

@@ -1,62 +1,64 @@
 #include "master/run/checkpoint.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
-#include <cstring>
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "common/config_error.h"
+#include "common/durable_file.h"
+#include "common/sha256.h"
 
 namespace qdfleet {
 
 namespace {
-std::string errno_text() { return std::strerror(errno); }
 
-void write_all(int fd, const std::string& data, const std::string& path) {
-  size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error("write " + path + ": " + errno_text());
-    }
-    done += static_cast<size_t>(n);
-  }
+// The checksum field as it ends a file whose other bytes hash to `digest` (a protobuf
+// message may be continued by more fields: the file stays one Checkpoint).
+std::string checksum_trailer(const Sha256& digest) {
+  checkpoint::Checkpoint trailer;
+  trailer.set_sha256(digest.data(), digest.size());
+  return trailer.SerializeAsString();
 }
+
 }  // namespace
 
-void write_checkpoint(const checkpoint::Checkpoint& checkpoint, const std::string& path) {
+std::string checkpoint_bytes(const checkpoint::Checkpoint& checkpoint) {
+  checkpoint::Checkpoint body = checkpoint;
+  body.clear_sha256();
   std::string bytes;
-  if (!checkpoint.SerializeToString(&bytes)) throw std::runtime_error("cannot serialize checkpoint");
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("open " + tmp + ": " + errno_text());
-  try {
-    write_all(fd, bytes, tmp);
-    if (::fsync(fd) != 0) throw std::runtime_error("fsync " + tmp + ": " + errno_text());
-  } catch (...) {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  ::close(fd);
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = errno_text();
-    ::unlink(tmp.c_str());
-    throw std::runtime_error("rename " + tmp + " -> " + path + ": " + why);
-  }
-  // Make the rename itself durable.
-  const std::string::size_type slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
-  const int dfd = ::open(dir.empty() ? "/" : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  if (!body.SerializeToString(&bytes)) throw std::runtime_error("cannot serialize checkpoint");
+  return bytes + checksum_trailer(sha256(bytes));
+}
+
+void write_checkpoint(const checkpoint::Checkpoint& checkpoint, const std::string& path) {
+  write_file_atomically(path, checkpoint_bytes(checkpoint));
+}
+
+checkpoint::Checkpoint parse_checkpoint(const std::string& bytes, const std::string& path) {
+  const size_t trailer_size = checksum_trailer(Sha256{}).size();
+  const bool whole =
+      bytes.size() > trailer_size &&
+      bytes.compare(bytes.size() - trailer_size, trailer_size,
+                    checksum_trailer(sha256(bytes.data(), bytes.size() - trailer_size))) == 0;
+  checkpoint::Checkpoint cp;
+  const bool decoded = cp.ParseFromString(bytes);
+  if (decoded && cp.format_version() == 1)
+    throw ConfigError(path + ": checkpoint format 1 was written by an earlier qdfleet whose policy "
+                             "genotypes were scaled and clipped and whose hexapod had 36 genes; "
+                             "this version cannot resume or read it (rerun the experiment)");
+  if (!whole)
+    throw ConfigError(path + ": damaged checkpoint (" +
+                      (decoded && cp.has_sha256() ? "its SHA-256 checksum does not match its contents"
+                                                  : "no SHA-256 checksum at its end") +
+                      ": truncated, altered or not a qdfleet checkpoint); use an intact copy");
+  if (!decoded) throw ConfigError(path + ": not a qdfleet checkpoint (protobuf decode failed)");
+  if (cp.format_version() != kCheckpointFormat)
+    throw ConfigError(path + ": checkpoint format " + std::to_string(cp.format_version()) +
+                      " is not supported (expected " + std::to_string(kCheckpointFormat) + ")");
+  validate_checkpoint(cp, path);
+  return cp;
 }
 
 checkpoint::Checkpoint read_checkpoint(const std::string& path) {
@@ -64,19 +66,38 @@ checkpoint::Checkpoint read_checkpoint(const std::string& path) {
   if (!in) throw ConfigError(path + ": cannot open checkpoint");
   std::stringstream ss;
   ss << in.rdbuf();
-  checkpoint::Checkpoint cp;
-  if (!cp.ParseFromString(ss.str()))
-    throw ConfigError(path + ": not a qdfleet checkpoint (protobuf decode failed)");
-  if (cp.format_version() == 1)
-    throw ConfigError(path + ": checkpoint format 1 was written by an earlier qdfleet whose policy "
-                             "genotypes were scaled and clipped and whose hexapod had 36 genes; "
-                             "this version cannot resume or read it (rerun the experiment)");
-  if (cp.format_version() != kCheckpointFormat)
-    throw ConfigError(path + ": checkpoint format " + std::to_string(cp.format_version()) +
-                      " is not supported (expected " + std::to_string(kCheckpointFormat) + ")");
-  if (!cp.has_config() || !cp.has_archive())
-    throw ConfigError(path + ": checkpoint lacks its config or archive");
-  return cp;
+  if (in.bad()) throw ConfigError(path + ": cannot read checkpoint");
+  return parse_checkpoint(ss.str(), path);
 }
 
+void validate_checkpoint(const checkpoint::Checkpoint& cp, const std::string& path) {
+  const auto bad = [&](const std::string& what) { return ConfigError(path + ": invalid checkpoint: " + what); };
+  if (!cp.has_config() || !cp.has_archive()) throw bad("no config or archive");
+  const checkpoint::Archive& a = cp.archive();
+  const uint64_t cells = a.cells(), d = a.descriptor_dim(), g = a.genotype_dim();
+  if (cells == 0 || d == 0 || g == 0) throw bad("an archive with no cells, descriptor or genotype");
+  if (static_cast<uint64_t>(a.centroids_size()) != cells * d) throw bad("centroids of the wrong size");
+  const uint64_t filled = static_cast<uint64_t>(a.filled_cells_size());
+  if (filled > cells) throw bad("more elites than cells");
+  if (static_cast<uint64_t>(a.fitness_size()) != filled ||
+      static_cast<uint64_t>(a.descriptors_size()) != filled * d ||
+      static_cast<uint64_t>(a.genotypes_size()) != filled * g)
+    throw bad("elite arrays of inconsistent sizes");
+  std::vector<bool> seen(cells, false);
+  for (uint64_t i = 0; i < filled; ++i) {
+    const uint32_t cell = a.filled_cells(static_cast<int>(i));
+    if (cell >= cells) throw bad("elite cell " + std::to_string(cell) + " out of range");
+    if (seen[cell]) throw bad("cell " + std::to_string(cell) + " listed twice");
+    seen[cell] = true;
+  }
+  const auto finite = [](const auto& field) {
+    return std::all_of(field.begin(), field.end(), [](double x) { return std::isfinite(x); });
+  };
+  if (!finite(a.centroids())) throw bad("non-finite centroids");
+  if (!finite(a.fitness())) throw bad("non-finite elite fitness");
+  if (!finite(a.descriptors())) throw bad("non-finite elite descriptors");
+  if (!finite(a.genotypes())) throw bad("non-finite elite genotypes");
+  if (!std::isfinite(cp.loop_seconds()) || cp.loop_seconds() < 0) throw bad("invalid loop time");
+  if (filled > cp.evaluations()) throw bad("more elites than evaluations");
+}
 }  // namespace qdfleet

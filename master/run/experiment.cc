@@ -10,11 +10,13 @@
 #include "master/emitters/registry.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
+#include "master/run/memory_estimate.h"
 
 namespace qdfleet {
 
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
-                                                const TaskSpec& spec) {
+                                                const TaskSpec& spec,
+                                                const CvtLocator::Progress& progress) {
   const config::ArchiveConfig& a = config.archive();
   if (a.has_grid()) {
     const std::vector<uint32_t> shape(a.grid().shape().begin(), a.grid().shape().end());
@@ -29,26 +31,28 @@ std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& 
     return std::make_shared<CvtLocator>(static_cast<int>(a.cvt().cells()),
                                         static_cast<int>(a.cvt().samples()),
                                         static_cast<int>(a.cvt().max_iterations()),
-                                        spec.descriptor_lower, spec.descriptor_upper, key);
+                                        spec.descriptor_lower, spec.descriptor_upper, key, progress);
   }
   throw ConfigError("config: archive needs 'grid' or 'cvt'");
 }
 
-Experiment Experiment::create(const config::ExperimentConfig& config) {
+Experiment Experiment::create(const config::ExperimentConfig& config, const SetupOptions& setup) {
   const auto t0 = std::chrono::steady_clock::now();
   validate_config(config);
   Experiment e;
   e.config = config;
   e.spec = make_task_spec(config.task());
-  e.archive = std::make_unique<Archive>(make_locator(config, e.spec), e.spec.genotype_dim);
+  check_memory(estimate_memory(config, e.spec), setup.memory_limit);
+  e.archive = std::make_unique<Archive>(make_locator(config, e.spec, setup.progress), e.spec.genotype_dim);
   e.emitter = make_emitter(config.emitter(), e.spec, config.seed());
   e.setup_seconds = seconds_since(t0);
   return e;
 }
 
 Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
-                              const config::ExperimentConfig& overlay) {
+                              const config::ExperimentConfig& overlay, const SetupOptions& setup) {
   const auto t0 = std::chrono::steady_clock::now();
+  validate_checkpoint(cp, "checkpoint");
   config::ExperimentConfig merged = cp.config();
   overlay_config(overlay, merged);
   // Only what does not change the search may differ from the checkpointed run.
@@ -67,12 +71,11 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   Experiment e;
   e.config = merged;
   e.spec = make_task_spec(merged.task());
+  check_memory(estimate_memory(merged, e.spec), setup.memory_limit);
   const checkpoint::Archive& ca = cp.archive();
   const int d = e.spec.descriptor_dim, g = e.spec.genotype_dim;
   if (static_cast<int>(ca.descriptor_dim()) != d || static_cast<int>(ca.genotype_dim()) != g)
     throw ConfigError("checkpoint: archive dimensions do not match the task");
-  if (ca.centroids_size() != static_cast<int>(ca.cells()) * d || ca.cells() == 0)
-    throw ConfigError("checkpoint: centroid array has the wrong size");
   std::shared_ptr<const CellLocator> locator;
   if (merged.archive().has_grid()) {
     locator = make_locator(merged, e.spec);
@@ -84,16 +87,15 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   if (locator->cells() != static_cast<int>(ca.cells()))
     throw ConfigError("checkpoint: cell count does not match the archive config");
   e.archive = std::make_unique<Archive>(locator, g);
-  const int filled = ca.filled_cells_size();
-  if (ca.fitness_size() != filled || ca.descriptors_size() != filled * d ||
-      ca.genotypes_size() != filled * g)
-    throw ConfigError("checkpoint: elite arrays have inconsistent sizes");
-  for (int i = 0; i < filled; ++i) {
-    const uint32_t cell = ca.filled_cells(i);
-    if (cell >= ca.cells()) throw ConfigError("checkpoint: cell index out of range");
-    const double f = ca.fitness(i);
-    if (!std::isfinite(f)) throw ConfigError("checkpoint: non-finite elite fitness");
-    e.archive->restore_cell(static_cast<int>(cell), f, ca.descriptors().data() + i * d,
+  for (int i = 0; i < ca.filled_cells_size(); ++i) {
+    const int cell = static_cast<int>(ca.filled_cells(i));
+    const double* descriptor = ca.descriptors().data() + static_cast<size_t>(i) * d;
+    // An elite sits in the cell its descriptor falls in (a corrected archive's too: its
+    // cells are those of its median descriptors).
+    if (locator->locate(descriptor) != cell)
+      throw ConfigError("checkpoint: the elite listed in cell " + std::to_string(cell) +
+                        " has a descriptor of cell " + std::to_string(locator->locate(descriptor)));
+    e.archive->restore_cell(cell, ca.fitness(i), descriptor,
                             ca.genotypes().data() + static_cast<size_t>(i) * g);
   }
   e.emitter = make_emitter(merged.emitter(), e.spec, merged.seed());

@@ -2,16 +2,27 @@
 // Built fresh from a config, or restored from a checkpoint.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "common/tasks/task_spec.h"
 #include "master/archive/archive.h"
+#include "master/archive/cell_locator.h"
 #include "master/emitters/emitter.h"
 #include "proto/checkpoint.pb.h"
 #include "proto/config.pb.h"
 
 namespace qdfleet {
+
+// How an experiment is built on this machine.
+struct SetupOptions {
+  // Refuse a config whose memory estimate (memory_estimate.h) exceeds this; 0: the
+  // machine's memory.
+  uint64_t memory_limit = 0;
+  // Hears the long set-up steps (CVT k-means), if set.
+  std::function<void(const std::string& phase)> progress;
+};
 
 struct Experiment {
   config::ExperimentConfig config;
@@ -27,12 +38,14 @@ struct Experiment {
   double loop_seconds = 0;     // optimisation-loop time of all epochs so far
   double setup_seconds = 0;    // this process's start-up (CVT centroids, checkpoint load)
 
-  // Validates `config` and builds everything (computes CVT centroids). Throws ConfigError.
-  static Experiment create(const config::ExperimentConfig& config);
+  // Validates `config`, checks its memory estimate and builds everything (computes CVT
+  // centroids). Throws ConfigError.
+  static Experiment create(const config::ExperimentConfig& config, const SetupOptions& setup = {});
   // Restores a checkpoint; `overlay` (may be empty) may change the budget, scheduler and
-  // output sections only. Throws ConfigError on an unreadable or inconsistent checkpoint.
+  // output sections only. Throws ConfigError on an unreadable or inconsistent checkpoint,
+  // or one this machine cannot hold.
   static Experiment resume(const checkpoint::Checkpoint& checkpoint,
-                           const config::ExperimentConfig& overlay);
+                           const config::ExperimentConfig& overlay, const SetupOptions& setup = {});
 
   // Evaluations the next generation may still spend (0 when the budget is exhausted).
   uint64_t remaining_evaluations() const;
@@ -43,6 +56,7 @@ struct Experiment {
 // Archive shape implied by the config and task (grid shape vs descriptor dimension, ...).
 // Throws ConfigError.
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
-                                                const TaskSpec& spec);
+                                                const TaskSpec& spec,
+                                                const CvtLocator::Progress& progress = {});
 
 }  // namespace qdfleet

@@ -119,7 +119,8 @@ void validate_config(const config::ExperimentConfig& c) {
   }
   if (c.archive().has_cvt()) {
     const auto& cvt = c.archive().cvt();
-    require(cvt.cells() >= 1, "config: archive.cvt.cells must be >= 1");
+    require(cvt.cells() >= 1 && cvt.cells() <= 2147483647u, "config: archive.cvt.cells must be in [1, 2^31 - 1]");
+    require(cvt.samples() <= 2147483647u, "config: archive.cvt.samples must be <= 2^31 - 1");
     require(cvt.samples() >= cvt.cells(),
             "config: archive.cvt.samples (" + std::to_string(cvt.samples()) +
                 ") must be >= archive.cvt.cells (" + std::to_string(cvt.cells()) + ")");

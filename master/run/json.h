@@ -10,6 +10,9 @@ namespace qdfleet {
 // A JSON number with 10 significant digits; null for NaN and infinities.
 std::string json_number(double x);
 
+// A JSON string: quoted, with quotes, backslashes and control characters escaped.
+std::string json_string(const std::string& text);
+
 // {"name":count,...} of a map of counters (names are plain text without quotes).
 std::string json_counts(const std::map<std::string, uint64_t>& counts);
 

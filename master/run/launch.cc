@@ -8,14 +8,17 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <iostream>
 
 #include "common/config_error.h"
 #include "master/plot/archive_plot.h"
+#include "common/clock.h"
+#include "common/durable_file.h"
+#include "common/progress.h"
 #include "master/plot/curves_plot.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
+#include "master/run/memory_estimate.h"
 #include "master/run/output_directory.h"
 
 namespace qdfleet {
@@ -33,6 +36,10 @@ std::vector<CliOption> experiment_cli_options() {
       {"continue", "", "resume the run --out holds, if it holds one (as --resume DIR/checkpoint.pb, "
                        "CONFIG checked against it), else start CONFIG: the command to repeat after "
                        "a stop"},
+      {"resume-corrected", "", "allow --resume of a corrected archive (the output of --reevaluate): "
+                               "the run goes on from the re-evaluated elites"},
+      {"max-memory", "BYTES", "refuse a config whose estimated memory exceeds BYTES, e.g. 8G "
+                              "(default: this machine's memory)"},
       {"print-config", "", "print the effective config with all defaults and exit"},
       {"quiet", "", "no progress line on stderr"},
       {"no-plot", "", "do not draw archive.png at the end"},
@@ -96,11 +103,7 @@ void finish_reevaluation(const Reevaluation& r, const ReevaluationReport& report
                          const std::string& json, const CommandLine& cli, const std::string& dir) {
   write_checkpoint(corrected_checkpoint(r), dir + "/checkpoint.pb");
   write_corrected_elites_csv(r, dir + "/elites.csv");
-  {
-    std::ofstream out(dir + "/corrected.json", std::ios::trunc);
-    out << json << "\n";
-    if (!out.flush()) throw std::runtime_error("cannot write " + dir + "/corrected.json");
-  }
+  write_file_atomically(dir + "/corrected.json", json + "\n");
   const bool plot = !cli.has("no-plot");
   if (plot) {
     try {
@@ -126,6 +129,22 @@ void finish_reevaluation(const Reevaluation& r, const ReevaluationReport& report
 }
 
 }  // namespace
+
+SetupOptions setup_options(const CommandLine& cli) {
+  SetupOptions s;
+  if (cli.has("max-memory")) s.memory_limit = parse_bytes(cli.get("max-memory"), "--max-memory");
+  if (!cli.has("quiet")) {
+    // Quick set-ups say nothing; long ones a line every few seconds.
+    const auto start = std::chrono::steady_clock::now();
+    s.progress = [start, last = 0.0](const std::string& phase) mutable {
+      const double t = seconds_since(start);
+      if (t < 1.0 || t - last < 3.0) return;
+      last = t;
+      std::cerr << "set-up " << format_duration(t) << ": " << phase << std::endl;
+    };
+  }
+  return s;
+}
 
 std::string Launch::description() const {
   if (!reevaluation) return experiment.config.name();
@@ -154,11 +173,27 @@ Launch load_launch(const CommandLine& cli) {
   const std::string path = cli.get("resume");
   launch.resumed_from = path;
   checkpoint::Checkpoint source = read_checkpoint(path);
-  Experiment original = Experiment::resume(source, overlay);
+  Experiment original = Experiment::resume(source, overlay, setup_options(cli));
   launch.reevaluation = std::make_unique<Reevaluation>(
       make_reevaluation(path, std::move(source), std::move(original), repeats));
   return launch;
 }
+
+namespace {
+
+// A corrected archive holds medians of re-evaluations, not elites the emitter found: going
+// on from it is a different experiment, done only when asked for.
+checkpoint::Checkpoint resume_source(const CommandLine& cli, const std::string& path) {
+  checkpoint::Checkpoint cp = read_checkpoint(path);
+  if (cp.corrected_repeats() > 0 && !cli.has("resume-corrected"))
+    throw ConfigError(path + " is a corrected archive (medians of " +
+                      std::to_string(cp.corrected_repeats()) +
+                      " re-evaluations per elite), not a run's checkpoint: resume the original "
+                      "run's checkpoint, or give --resume-corrected to go on from the corrected elites");
+  return cp;
+}
+
+}  // namespace
 
 Experiment load_experiment(const CommandLine& cli, std::string* resumed_from) {
   const auto& pos = cli.positionals();
@@ -172,7 +207,7 @@ Experiment load_experiment(const CommandLine& cli, std::string* resumed_from) {
     if (!path.empty()) throw ConfigError("--resume takes its config from the checkpoint; drop CONFIG");
     if (cli.has("continue")) throw ConfigError("give --resume CHECKPOINT or --continue, not both");
     *resumed_from = cli.get("resume");
-    return Experiment::resume(read_checkpoint(*resumed_from), overlay);
+    return Experiment::resume(resume_source(cli, *resumed_from), overlay, setup_options(cli));
   }
   if (path.empty()) throw ConfigError("no config given (CONFIG, --config FILE or --resume FILE)");
   config::ExperimentConfig cfg = load_config(path);
@@ -183,10 +218,10 @@ Experiment load_experiment(const CommandLine& cli, std::string* resumed_from) {
     const std::string checkpoint = cli.get("out", "out/" + cfg.name()) + "/checkpoint.pb";
     if (::access(checkpoint.c_str(), F_OK) == 0) {
       *resumed_from = checkpoint;
-      return Experiment::resume(read_checkpoint(checkpoint), cfg);
+      return Experiment::resume(resume_source(cli, checkpoint), cfg, setup_options(cli));
     }
   }
-  return Experiment::create(cfg);
+  return Experiment::create(cfg, setup_options(cli));
 }
 
 bool print_config_requested(const CommandLine& cli, const Experiment& experiment) {
@@ -242,6 +277,14 @@ int run_master(boost::asio::io_context& io, Master& master, Launch& launch, cons
     return exit_code;
   }
   const Experiment& experiment = launch.experiment;
+  const RunSummary summary = master.summary();
+  if (!summary.error.empty()) {
+    std::cerr << cli.program() << ": error: " << summary.error << "\n" << cli.program()
+              << ": once " << out_dir << " can be written again, resume with --resume " << out_dir
+              << "/checkpoint.pb (or repeat the command with --continue)\n";
+    std::cout << summary_json(summary) << std::endl;
+    return exit_code;
+  }
   if (!cli.has("no-plot")) {
     // Pictures are a convenience: a failure to draw is reported, never fatal.
     try {
@@ -255,7 +298,7 @@ int run_master(boost::asio::io_context& io, Master& master, Launch& launch, cons
       std::cerr << "warning: " << e.what() << "\n";
     }
   }
-  std::cout << summary_json(master.summary()) << std::endl;
+  std::cout << summary_json(summary) << std::endl;
   return exit_code;
 }
 

@@ -27,6 +27,9 @@ std::vector<CliOption> experiment_cli_options();
 // checkpoint resumed (empty for a fresh run).
 Experiment load_experiment(const CommandLine& cli, std::string* resumed_from);
 
+// --max-memory and, unless --quiet, progress lines for long set-ups. Throws ConfigError.
+SetupOptions setup_options(const CommandLine& cli);
+
 // What a master-side program runs: an experiment (fresh or resumed), or with
 // --reevaluate R --resume CHECKPOINT the re-evaluation of the checkpoint's elites.
 struct Launch {

@@ -85,6 +85,7 @@ void Master::start() {
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
+  if (exp_.epoch > 0) checkpoint_generation_ = exp_.generation;
   next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
   last_worker_seen_ = loop_start_;
   publish_status();  // lets idle workers know at once that a run has started
@@ -211,9 +212,12 @@ int Master::unit_count_limit(int candidates) const {
 void Master::refill() {
   const size_t in_flight =
       async_ ? std::max<uint32_t>(1, exp_.config.scheduler().async_batches_in_flight()) : 1;
+  const uint64_t max_generations = exp_.config.budget().max_generations();
   while (!finished_ && batches_.size() < in_flight) {
     const uint64_t remaining = exp_.remaining_evaluations();
     if (remaining <= outstanding_) break;
+    // Every batch asked for becomes a generation: none past the limit.
+    if (max_generations > 0 && next_batch_ >= max_generations) break;
     new_batch(remaining - outstanding_);
   }
   dispatch();
@@ -297,13 +301,18 @@ void Master::complete_batch(uint64_t index) {
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
   }
   exp_.generation += 1;
-  reporter_.generation_done(loop_seconds(), now());
+  reporter_.generation_done(loop_seconds());
   if (exp_.finished() && outstanding_ == 0) {
     finish(0);
     return;
   }
   const uint32_t every = exp_.config.output().checkpoint_every();
-  if (every > 0 && exp_.generation % every == 0) save_checkpoint();
+  checkpoint_due_ = checkpoint_due_ || (every > 0 && exp_.generation % every == 0);
+  write_outputs();
+  if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) {
+    finish(kExitOutputFailed);
+    return;
+  }
   refill();
 }
 
@@ -343,29 +352,70 @@ void Master::update_warnings(double t) {
 }
 
 void Master::publish_status() {
-  reporter_.transport_rejects(bus_.auth_rejected());
+  reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
   bus_.publish_message(channels_.status(), reporter_.status(run_id_, state_));
 }
 
-void Master::save_checkpoint() {
-  if (options_.out_dir.empty()) return;
-  exp_.loop_seconds = loop_seconds();
-  reporter_.flush();
-  write_checkpoint(exp_.to_checkpoint(), options_.out_dir + "/checkpoint.pb");
+bool Master::write_outputs() {
+  std::string error;
+  if (!reporter_.write_metrics()) {
+    error = reporter_.metrics_error();
+  } else if (checkpoint_due_ && !options_.out_dir.empty()) {
+    // Only after metrics.csv holds every row up to this generation: a resumed run keeps the
+    // rows up to its checkpoint and must find them all.
+    exp_.loop_seconds = loop_seconds();
+    try {
+      write_checkpoint(exp_.to_checkpoint(), options_.out_dir + "/checkpoint.pb");
+      checkpoint_due_ = false;
+      checkpoint_generation_ = exp_.generation;
+    } catch (const OutputError& e) {
+      error = e.what();
+    }
+  }
+  ActiveWarnings& w = reporter_.warnings();
+  if (error.empty()) {
+    output_error_.clear();
+    w.clear("output");
+    return true;
+  }
+  if (output_error_.empty()) output_failing_since_ = now();
+  output_error_ = error;
+  w.set("output", error + " (retrying; the run stops if this lasts " +
+                      std::to_string(static_cast<int>(options_.output_retry_s)) + " s)");
+  return false;
 }
 
 void Master::finish(int exit_code) {
   if (finished_) return;
   finish_time_ = now();
   finished_ = true;
-  completed_ = exit_code == 0;
-  state_ = completed_ ? qdwire::master_status_t::STATE_COMPLETED
-                      : qdwire::master_status_t::STATE_INTERRUPTED;
   tick_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();
-  save_checkpoint();
-  reporter_.flush();
+  checkpoint_due_ = true;
+  close_outputs(exit_code);
+}
+
+void Master::close_outputs(int exit_code) {
+  const bool written = write_outputs();
+  // A completed run retries its last writes for as long as a running one would; a stopped
+  // one has one try (its operator, or the failure itself, asked it to stop now).
+  if (!written && exit_code == 0 && !give_up_ &&
+      now() - output_failing_since_ < options_.output_retry_s) {
+    tick_timer_.expires_after(std::chrono::milliseconds(500));
+    tick_timer_.async_wait([this, exit_code](const boost::system::error_code&) { close_outputs(exit_code); });
+    return;
+  }
+  if (!written) {
+    exit_code = kExitOutputFailed;
+    failure_ = output_error_ + "; the run stopped at generation " + std::to_string(exp_.generation) +
+               (checkpoint_generation_ > 0
+                    ? " and its checkpoint holds generation " + std::to_string(checkpoint_generation_)
+                    : " before its first checkpoint");
+  }
+  completed_ = exit_code == 0;
+  state_ = completed_ ? qdwire::master_status_t::STATE_COMPLETED
+                      : qdwire::master_status_t::STATE_INTERRUPTED;
   publish_status();
   announce_end(options_.final_status_repeats, exit_code);
 }
@@ -384,7 +434,10 @@ void Master::announce_end(int repeats, int exit_code) {
 }
 
 void Master::interrupt(int signal_number) {
-  if (finished_) return;
+  if (finished_) {
+    give_up_ = true;  // a second signal while the last writes are retried: stop retrying
+    return;
+  }
   if (!options_.quiet)
     std::cerr << "\n" << (signal_number == SIGINT ? "SIGINT" : "SIGTERM")
               << (options_.out_dir.empty() ? ": stopping at generation "
@@ -394,8 +447,8 @@ void Master::interrupt(int signal_number) {
 }
 
 RunSummary Master::summary() {
-  reporter_.transport_rejects(bus_.auth_rejected());
-  return reporter_.summary(loop_seconds() - loop_base_, completed_);
+  reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
+  return reporter_.summary(loop_seconds() - loop_base_, completed_, failure_);
 }
 
 }  // namespace qdfleet

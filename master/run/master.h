@@ -31,6 +31,9 @@ namespace qdfleet {
 // The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
 int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
 
+// The exit code of a run stopped because metrics.csv or checkpoint.pb could not be written.
+constexpr int kExitOutputFailed = 1;
+
 class Master {
  public:
   Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment, MasterOptions options);
@@ -41,7 +44,8 @@ class Master {
   // Writes a checkpoint of the last completed generation and finishes with
   // exit code 128 + signal (SIGINT/SIGTERM).
   void interrupt(int signal_number);
-  // Called once, on the io thread, when the run ends (0 = budget reached).
+  // Called once, on the io thread, when the run ends: 0 = budget reached, 128 + signal,
+  // kExitOutputFailed (summary().error says why).
   std::function<void(int exit_code)> on_finished;
 
   RunSummary summary();
@@ -65,12 +69,17 @@ class Master {
   void dispatch();
   void tick();
   void finish(int exit_code);
+  // The last writes of metrics.csv and checkpoint.pb (retried for a completed run), then
+  // the final STATUS and on_finished.
+  void close_outputs(int exit_code);
   // Publishes the final STATUS `repeats` more times, then calls on_finished.
   void announce_end(int repeats, int exit_code);
   void publish_status();
   // The conditions of the STATUS warnings (no worker, worker ids, another master).
   void update_warnings(double now);
-  void save_checkpoint();
+  // Writes the queued metrics.csv rows, then the checkpoint if one is due; false (and a
+  // warning while it lasts) when the disk refused either, which stays due.
+  bool write_outputs();
   // Most candidates per unit for a batch of `candidates` (bytes aside).
   int unit_count_limit(int candidates) const;
   double now() const;
@@ -119,6 +128,12 @@ class Master {
     double conflict_until = 0;  // the duplicate-id warning holds until then
   };
   std::map<std::string, WorkerIdentity> identities_;
+  bool checkpoint_due_ = false;
+  uint64_t checkpoint_generation_ = 0;  // of the last checkpoint written by this process
+  std::string output_error_;            // the last refused write, while writes fail
+  double output_failing_since_ = 0;
+  bool give_up_ = false;  // a signal during the last writes: no more retries
+  std::string failure_;   // why the run failed, for the summary
   bool loop_started_ = false;
   bool finished_ = false;
   bool completed_ = false;

@@ -76,7 +76,8 @@ OutputDirectory::OutputDirectory(std::string path, Use use, bool overwrite, int6
     case Use::kNewRun:
       if (has_run && !overwrite)
         throw ConfigError("--out: " + path_ + " holds a run" +
-                          (has_checkpoint ? "; continue it with --resume " + checkpoint : "") +
+                          (has_checkpoint ? "; continue it with --continue (this command) or --resume " + checkpoint
+                                          : "") +
                           ", or start a new one there with --overwrite (its files are replaced), "
                           "or give another --out");
       break;

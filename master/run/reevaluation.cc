@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
 
 #include "common/config_error.h"
+#include "common/durable_file.h"
 #include "common/rng.h"
 #include "master/run/json.h"
 
@@ -220,8 +220,7 @@ checkpoint::Checkpoint corrected_checkpoint(const Reevaluation& r) {
 }
 
 void write_corrected_elites_csv(const Reevaluation& r, const std::string& path) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write " + path);
+  std::ostringstream out;
   const Archive& corrected = *r.experiment.archive;
   const Eigen::MatrixXf& genotypes = r.original.archive->genotypes();
   const int d = corrected.descriptor_dim();
@@ -246,7 +245,7 @@ void write_corrected_elites_csv(const Reevaluation& r, const std::string& path) 
     }
     out << "," << e.cell << "," << (kept_in(corrected, genotypes, e) ? 1 : 0) << "\n";
   }
-  if (!out.flush()) throw std::runtime_error("cannot write " + path);
+  write_file_atomically(path, out.str());
 }
 
 }  // namespace qdfleet

@@ -1,7 +1,9 @@
 #include "master/run/run_reporter.h"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 
 #include "common/clock.h"
@@ -20,6 +22,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"qd_score\":" << json_number(s.metrics.qd_score)
      << ",\"max_fitness\":" << json_number(s.metrics.max_fitness)
      << ",\"completed\":" << (s.completed ? "true" : "false")
+     << ",\"error\":" << (s.error.empty() ? "null" : json_string(s.error))
      << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
      << ",\"quarantined\":" << s.quarantined
      << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
@@ -46,22 +49,24 @@ void RunReporter::start(double now) {
   last_progress_evals_ = exp_.evaluations;
   if (options_.out_dir.empty()) return;
   const std::string path = options_.out_dir + "/metrics.csv";
-  std::vector<std::string> kept;
+  const std::string header =
+      "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
+      "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations\n";
+  std::string content = header;
   if (exp_.epoch > 0) {
+    // Whole rows up to the checkpoint (a row cut by a crash has fewer fields).
+    const auto fields = [](const std::string& row) { return std::count(row.begin(), row.end(), ',') + 1; };
+    const auto wanted = fields(header.substr(0, header.size() - 1));
     std::ifstream in(path);
     std::string row;
     std::getline(in, row);  // header
     while (std::getline(in, row)) {
       const unsigned long long gen = std::strtoull(row.c_str(), nullptr, 10);
-      if (gen <= exp_.generation && !row.empty()) kept.push_back(row);
+      if (gen <= exp_.generation && fields(row) == wanted) content += row + "\n";
     }
   }
-  metrics_csv_.open(path, std::ios::trunc);
-  if (!metrics_csv_) throw std::runtime_error("cannot write " + path);
-  metrics_csv_ << "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
-                  "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations\n";
-  for (const auto& row : kept) metrics_csv_ << row << "\n";
-  metrics_csv_.flush();
+  write_file_atomically(path, content);
+  metrics_csv_.open(path);
 }
 
 void RunReporter::reject(const std::string& reason) {
@@ -71,10 +76,16 @@ void RunReporter::reject(const std::string& reason) {
 
 void RunReporter::warn(const std::string& key, const std::string& message) { log_.warn(key, message); }
 
-void RunReporter::transport_rejects(uint64_t auth_rejected) {
+void RunReporter::transport_rejects(uint64_t auth_rejected, const std::string& last_channel) {
   if (auth_rejected == 0) return;
   uint64_t& known = rejected_["missing or wrong HMAC"];
-  if (auth_rejected > known) log_.warn("reject:hmac", "dropped messages without a valid HMAC tag");
+  // A warning while they keep coming (a worker with another key, or a forger).
+  if (auth_rejected > known)
+    warnings_.set("hmac", "dropped " + std::to_string(auth_rejected) +
+                              " messages without a valid HMAC tag (the last on " + last_channel +
+                              "): do the workers use this master's --key-file?");
+  else
+    warnings_.clear("hmac");
   known = auth_rejected;
 }
 
@@ -85,7 +96,7 @@ double RunReporter::per_evaluation(uint64_t bytes) const {
 
 double RunReporter::wall_seconds() const { return seconds_since(options_.process_start); }
 
-void RunReporter::generation_done(double loop_s, double now) {
+void RunReporter::generation_done(double loop_s) {
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
   if (!metrics_csv_.is_open()) return;
   char buf[320];
@@ -96,14 +107,10 @@ void RunReporter::generation_done(double loop_s, double now) {
                 metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
                 per_evaluation(result_bytes_),
                 static_cast<unsigned long long>(exp_.paper_evaluations));
-  metrics_csv_ << buf;
-  // Slow generations (physics tasks) should be visible in the file as they finish; fast
-  // ones are flushed at most twice a second.
-  if (now - last_csv_flush_ >= 0.5) {
-    metrics_csv_.flush();
-    last_csv_flush_ = now;
-  }
+  metrics_csv_.append(buf);
 }
+
+bool RunReporter::write_metrics() { return !metrics_csv_.is_open() || metrics_csv_.write(); }
 
 void RunReporter::progress(double now) {
   const double dt = now - last_progress_time_;
@@ -165,12 +172,10 @@ qdwire::master_status_t RunReporter::status(int64_t run_id, int8_t state) const 
   return s;
 }
 
-void RunReporter::finish() {
-  progress_.finish();
-  metrics_csv_.flush();
-}
+void RunReporter::finish() { progress_.finish(); }
 
-RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed) const {
+RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
+                                const std::string& error) const {
   RunSummary s;
   s.evaluations = exp_.evaluations;
   s.paper_evaluations = exp_.paper_evaluations;
@@ -182,6 +187,7 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed) const 
                      : 0;
   s.metrics = metrics_;
   s.completed = completed;
+  s.error = error;
   s.units_reissued = scheduler_.reissued();
   s.results_duplicate = scheduler_.duplicates();
   s.quarantined = exp_.quarantined;

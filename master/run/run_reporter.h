@@ -6,10 +6,10 @@
 
 #include <chrono>
 #include <cstdint>
-#include <fstream>
 #include <map>
 #include <string>
 
+#include "common/durable_file.h"
 #include "common/progress.h"
 #include "master/archive/metrics.h"
 #include "master/emitters/emitter.h"
@@ -28,6 +28,9 @@ struct MasterOptions {
   double final_status_period_s = 0.25;
   // No worker heard for this long: a warning on stderr and in STATUS.
   double no_worker_warning_s = 10.0;
+  // metrics.csv or checkpoint.pb refused for this long (disk full, I/O errors): the run
+  // stops with its last checkpoint (exit code 1). Shorter refusals are retried.
+  double output_retry_s = 30.0;
   std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
 };
 
@@ -40,6 +43,7 @@ struct RunSummary {
   double eval_per_s = 0;
   Metrics metrics;
   bool completed = false;
+  std::string error;                         // why the run failed ("" unless it did)
   uint64_t units_reissued = 0;
   uint64_t results_duplicate = 0;
   uint64_t quarantined = 0;                  // candidates never evaluated
@@ -58,9 +62,9 @@ class RunReporter {
   RunReporter(const Experiment& experiment, const Scheduler& scheduler, MasterOptions options);
 
   // Creates out_dir/metrics.csv (nothing without out_dir); a resumed run keeps the rows up to
-  // its checkpoint, since later ones are recomputed identically. Starts the counters of this
-  // epoch at `now` (seconds of the master's clock). Throws std::runtime_error when the file
-  // cannot be written.
+  // its checkpoint, since later ones are recomputed identically (the file is rewritten
+  // atomically). Starts the counters of this epoch at `now` (seconds of the master's clock).
+  // Throws OutputError when the file cannot be written.
   void start(double now);
   // The first unit went out at `now`: the rates count from there.
   void loop_started(double now) { last_progress_time_ = now; }
@@ -69,28 +73,31 @@ class RunReporter {
   // A warning on stderr, at most one per key every few seconds.
   void warn(const std::string& key, const std::string& message);
   // Messages the transport dropped for a missing or wrong HMAC tag, as it counts them.
-  void transport_rejects(uint64_t auth_rejected);
+  void transport_rejects(uint64_t auth_rejected, const std::string& last_channel);
   // Encoded bytes of a work unit published (re-issues included) and of a result accepted.
   void sent_work(size_t bytes) { work_bytes_ += bytes; }
   void accepted_result(size_t bytes) { result_bytes_ += bytes; }
 
-  // A generation is complete: new metrics and a row of metrics.csv. `loop_s` is the
+  // A generation is complete: new metrics and a row queued for metrics.csv. `loop_s` is the
   // optimisation-loop time of all epochs so far.
-  void generation_done(double loop_s, double now);
+  void generation_done(double loop_s);
+  // Writes the queued rows of metrics.csv; false when the disk refused some (kept queued
+  // for the next call; metrics_error() says why). True without out_dir.
+  bool write_metrics();
+  const std::string& metrics_error() const { return metrics_csv_.error(); }
   // Updates the recent rate and prints the progress line (unless quiet).
   void progress(double now);
   // The STATUS message of the run now; `state` is one of master_status_t's STATE_*.
   qdwire::master_status_t status(int64_t run_id, int8_t state) const;
   // Conditions the master sees wrong (in STATUS and on stderr while they last).
   ActiveWarnings& warnings() { return warnings_; }
-  // Ends the progress line and flushes metrics.csv.
+  // Ends the progress line.
   void finish();
 
   // `loop_s_this_epoch`: optimisation-loop seconds of this process.
-  RunSummary summary(double loop_s_this_epoch, bool completed) const;
+  RunSummary summary(double loop_s_this_epoch, bool completed, const std::string& error) const;
   const Metrics& metrics() const { return metrics_; }
   const std::map<std::string, uint64_t>& rejected() const { return rejected_; }
-  void flush() { metrics_csv_.flush(); }
 
  private:
   // bytes / evaluations of this epoch (0 before the first).
@@ -105,8 +112,7 @@ class RunReporter {
   RateLimitedLog log_;
   ActiveWarnings warnings_;
   ProgressLine progress_;
-  std::ofstream metrics_csv_;
-  double last_csv_flush_ = 0;
+  AppendFile metrics_csv_;
   uint64_t evaluations_at_start_ = 0;
   uint64_t work_bytes_ = 0;    // this epoch
   uint64_t result_bytes_ = 0;  // this epoch

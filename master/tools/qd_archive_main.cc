@@ -3,8 +3,10 @@
 //   qd-archive export CHECKPOINT --format csv|npy [--genotypes] [--out FILE]
 //   qd-archive plot CHECKPOINT --out archive.png    heatmap / Voronoi / nested grids
 //   qd-archive curves metrics.csv --out curves.png  coverage, QD score, max fitness
-// The digest covers cells, fitness, descriptors and genotypes bit for bit, so two runs
-// produced the same archive exactly when their digests are equal.
+// The digest (SHA-256, first 64 bits) covers the whole archive bit for bit: its cells
+// (count, dimensions, centroids) and its elites (cells in selection order, fitness,
+// descriptors, genotypes), so two runs produced the same archive exactly when their
+// digests are equal.
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -13,7 +15,7 @@
 
 #include "common/cli.h"
 #include "common/config_error.h"
-#include "common/rng.h"
+#include "common/sha256.h"
 #include "master/archive/metrics.h"
 #include "master/plot/archive_plot.h"
 #include "master/plot/curves_plot.h"
@@ -24,27 +26,12 @@ using namespace qdfleet;
 
 namespace {
 
-uint64_t digest_bytes(uint64_t h, const void* data, size_t n) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < n; ++i) h = mix64(h ^ p[i]) + i;
-  return h;
-}
-
-template <class Field>
-uint64_t digest_field(uint64_t h, const Field& f) {
-  return f.empty() ? h : digest_bytes(h, f.data(), sizeof(f.Get(0)) * static_cast<size_t>(f.size()));
-}
-
 int info(const std::string& path) {
   const checkpoint::Checkpoint cp = read_checkpoint(path);
   const Experiment e = Experiment::resume(cp, config::ExperimentConfig());
   const Metrics m = compute_metrics(*e.archive, e.spec.qd_offset);
-  const checkpoint::Archive& a = cp.archive();
-  uint64_t h = 0x51D5EEDULL;
-  h = digest_field(h, a.filled_cells());
-  h = digest_field(h, a.fitness());
-  h = digest_field(h, a.descriptors());
-  h = digest_field(h, a.genotypes());
+  // The stored archive message holds all of it (packed arrays serialize one way only).
+  const std::string digest = hex(sha256(cp.archive().SerializeAsString()), 8);
   std::printf("experiment: %s\n", cp.config().name().c_str());
   std::printf("task: %s (genotype %d, descriptor %d)\n", e.spec.name.c_str(), e.spec.genotype_dim,
               e.spec.descriptor_dim);
@@ -57,7 +44,7 @@ int info(const std::string& path) {
               m.coverage, m.qd_score, m.max_fitness);
   if (cp.corrected_repeats() > 0)
     std::printf("corrected: medians of %u re-evaluations per elite\n", cp.corrected_repeats());
-  std::printf("digest: %016llx\n", static_cast<unsigned long long>(h));
+  std::printf("digest: %s\n", digest.c_str());
   return 0;
 }
 

@@ -135,6 +135,23 @@ TEST(CvtLocatorTest, SameKeyGivesBitIdenticalCentroids) {
   EXPECT_EQ(a.iterations_run(), b.iterations_run());
 }
 
+TEST(CvtLocatorTest, ReportsSeedingAndIterationsWithoutChangingTheCentroids) {
+  std::vector<std::string> phases;
+  CvtLocator watched(200, 4000, 20, kLower2, kUpper2, kSeed,
+                     [&](const std::string& phase) { phases.push_back(phase); });
+  CvtLocator quiet(200, 4000, 20, kLower2, kUpper2, kSeed);
+  EXPECT_EQ(watched.centroids(), quiet.centroids());
+  ASSERT_FALSE(phases.empty());
+  EXPECT_EQ(phases.front(), "k-means++ seeding 0%");
+  EXPECT_EQ(std::count_if(phases.begin(), phases.end(),
+                          [](const std::string& p) { return p.rfind("k-means++ seeding", 0) == 0; }),
+            100);
+  EXPECT_EQ(std::count_if(phases.begin(), phases.end(),
+                          [](const std::string& p) { return p.rfind("k-means iteration", 0) == 0; }),
+            watched.iterations_run());
+  EXPECT_NE(phases.back().find("of at most 20"), std::string::npos) << phases.back();
+}
+
 TEST(CvtLocatorTest, DifferentKeyGivesDifferentCentroids) {
   CvtLocator a(64, 4000, 50, kLower2, kUpper2, kSeed);
   CvtLocator b(64, 4000, 50, kLower2, kUpper2, kSeed + 1);

@@ -26,6 +26,9 @@ class ToyEmitter final : public Emitter {
   static void validate(const Config& config, const std::string& where) {
     require(config.batch_size() >= 1, "config: " + where + ".batch_size must be >= 1");
   }
+  static EmitterFootprint footprint(const Config& config, const TaskSpec& /*spec*/) {
+    return {config.batch_size(), 0};
+  }
   ToyEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
       : batch_size_(static_cast<int>(config.batch_size())), spec_(spec), seed_(seed) {}
 
@@ -138,9 +141,10 @@ TEST(EmitterCheckpoints, EveryEmitterResumesExactly) {
     expect_same_archive(straight.to_checkpoint().archive(), resumed.to_checkpoint().archive());
     EXPECT_EQ(straight.emitter->save_state(), resumed.emitter->save_state()) << emitter;
   }
-  for (const EmitterRow& row : EmitterRegistry::instance().rows())
-    if (!row.field->is_extension())
-      EXPECT_EQ(covered.count(row.field), 1u) << row.field->name() << " has no resume check here";
+  for (const EmitterRow& row : EmitterRegistry::instance().rows()) {
+    if (row.field->is_extension()) continue;
+    EXPECT_EQ(covered.count(row.field), 1u) << row.field->name() << " has no resume check here";
+  }
 }
 
 }  // namespace

@@ -129,5 +129,18 @@ TEST(EmbeddedRun, AsynchronousModeSpendsExactlyTheBudget) {
   EXPECT_GT(r.summary.metrics.coverage, 20.0);
 }
 
+TEST(EmbeddedRun, AsynchronousModeStopsAtMaxGenerations) {
+  auto cfg = parse_config_text(kConfig, "test");
+  cfg.mutable_scheduler()->set_mode(config::SchedulerConfig::ASYNCHRONOUS);
+  cfg.mutable_scheduler()->set_async_batches_in_flight(3);
+  cfg.mutable_budget()->set_max_evaluations(0);
+  cfg.mutable_budget()->set_max_generations(10);
+  Experiment e = Experiment::create(cfg);
+  const RunResult r = run_embedded(e, 3, 16);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.summary.generations, 10u);
+  EXPECT_EQ(r.summary.evaluations, 640u);  // 10 whole batches of 64
+}
+
 }  // namespace
 }  // namespace qdfleet

@@ -1,0 +1,110 @@
+// The memory estimate: configs a machine cannot hold are refused before anything is
+// allocated, with the estimate in the message; the estimate tracks what is allocated.
+#include "master/run/memory_estimate.h"
+
+#include <gtest/gtest.h>
+#include <malloc.h>
+
+#include <filesystem>
+
+#include "common/config_error.h"
+#include "master/run/experiment.h"
+#include "master/run/experiment_config.h"
+
+namespace qdfleet {
+namespace {
+
+const char* kArm = R"(
+task { name: "arm" arm { dof: 20 } }
+archive { grid { shape: [100, 100] } }
+emitter { map_elites { batch_size: 64 } }
+budget { max_evaluations: 64 }
+)";
+
+config::ExperimentConfig arm_with(const std::string& fragment) {
+  config::ExperimentConfig cfg = parse_config_text(kArm, "base");
+  overlay_config(parse_config_text(fragment, "set"), cfg);
+  return cfg;
+}
+
+std::string refusal(const config::ExperimentConfig& cfg, uint64_t limit) {
+  SetupOptions setup;
+  setup.memory_limit = limit;
+  try {
+    Experiment::create(cfg, setup);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+uint64_t heap_bytes() {
+  const struct mallinfo2 m = mallinfo2();
+  return m.uordblks + m.hblkhd;
+}
+
+TEST(MemoryEstimate, ConfigsTooBigForTheMachineAreRefusedBeforeAllocating) {
+  const uint64_t limit = 4ull << 30;  // a 4 GiB machine
+  // Each would allocate tens of gigabytes (or run k-means for hours) before failing.
+  for (const char* fragment : {"archive { grid { shape: [46340, 46340] } }",
+                               "archive { cvt { cells: 100000000 samples: 100000000 } }",
+                               "archive { cvt { cells: 1000 samples: 200000000 } }",
+                               "task { arm { dof: 100000 } } emitter { map_elites { batch_size: 16384 } }"}) {
+    const std::string err = refusal(arm_with(fragment), limit);
+    EXPECT_NE(err.find("needs about"), std::string::npos) << fragment << ": " << err;
+    EXPECT_NE(err.find("--max-memory 4.0 GiB"), std::string::npos) << err;
+  }
+  EXPECT_EQ(refusal(arm_with(""), limit), "");
+}
+
+TEST(MemoryEstimate, NamesThePartThatIsLarge) {
+  const TaskSpec spec = make_task_spec(arm_with("").task());
+  const MemoryEstimate cvt = estimate_memory(arm_with("archive { cvt { cells: 1000 samples: 200000000 } }"), spec);
+  EXPECT_GT(cvt.cvt_setup_bytes, 2 * (cvt.archive_bytes + cvt.batch_bytes));
+  const MemoryEstimate batch =
+      estimate_memory(arm_with("emitter { map_elites { batch_size: 1000000 } }"), spec);
+  EXPECT_GT(batch.batch_bytes, 100 * batch.archive_bytes);
+  EXPECT_NE(batch.describe().find("a generation's candidates"), std::string::npos);
+  // A grid whose cell count overflows 64 bits saturates instead of wrapping to a small number.
+  const MemoryEstimate huge = estimate_memory(
+      arm_with("task { arm { dof: 20 } } archive { grid { shape: [4000000000, 4000000000, 4000000000] } }"),
+      make_task_spec(arm_with("").task()));
+  EXPECT_EQ(huge.peak_bytes(), UINT64_MAX);
+}
+
+TEST(MemoryEstimate, CoversWhatTheArchiveAllocates) {
+  const config::ExperimentConfig cfg = arm_with("archive { grid { shape: [1000, 1000] } }");
+  const MemoryEstimate estimate = estimate_memory(cfg, make_task_spec(cfg.task()));
+  const uint64_t before = heap_bytes();
+  Experiment e = Experiment::create(cfg);
+  const uint64_t allocated = heap_bytes() - before;
+  EXPECT_GE(estimate.archive_bytes, allocated);
+  EXPECT_LE(estimate.archive_bytes, 2 * allocated);
+}
+
+TEST(MemoryEstimate, ShippedConfigsFitASmallMachine) {
+  int checked = 0;
+  for (const auto& entry :
+       std::filesystem::recursive_directory_iterator(std::string(QD_SOURCE_DIR) + "/deploy/configs")) {
+    if (entry.path().extension() != ".pbtxt") continue;
+    const config::ExperimentConfig cfg = load_config(entry.path().string());
+    const MemoryEstimate e = estimate_memory(cfg, make_task_spec(cfg.task()));
+    EXPECT_LT(e.peak_bytes(), 4ull << 30) << entry.path() << ": " << e.describe();
+    ++checked;
+  }
+  EXPECT_GE(checked, 20);
+}
+
+TEST(MemoryEstimate, ParsesSizes) {
+  EXPECT_EQ(parse_bytes("8G", "--max-memory"), 8ull << 30);
+  EXPECT_EQ(parse_bytes("512M", "--max-memory"), 512ull << 20);
+  EXPECT_EQ(parse_bytes("1.5K", "--max-memory"), 1536u);
+  EXPECT_EQ(parse_bytes("4096", "--max-memory"), 4096u);
+  for (const char* bad : {"", "G", "-1G", "8Q", "0", "1e30"})
+    EXPECT_THROW(parse_bytes(bad, "--max-memory"), ConfigError) << bad;
+  EXPECT_EQ(format_bytes(1536), "1.5 KiB");
+  EXPECT_GT(machine_memory_bytes(), 0u);
+}
+
+}  // namespace
+}  // namespace qdfleet
