@@ -24,3 +24,19 @@ foreach(case embedded udpm)
   set_tests_properties(reevaluate_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS integration SKIP_RETURN_CODE 77)
 endforeach()
+
+# Operator mistakes: re-runs, stops, locks, damaged checkpoints, misconfigured fleets.
+foreach(case rerun stop_continue lock checkpoints interrupted_master fleet_wrong_key
+             fleet_keyless_master fleet_other_prefix fleet_duplicate_id fleet_two_masters)
+  add_test(NAME operator_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/operator.sh ${case})
+  set_tests_properties(operator_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS integration SKIP_RETURN_CODE 77)
+endforeach()
+
+# A disk that fills up (briefly, for good, under SIGTERM) or is read-only, on a small tmpfs
+# in a private mount namespace.
+foreach(case brief persistent sigterm read_only)
+  add_test(NAME disk_full_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/disk_full.sh ${case})
+  set_tests_properties(disk_full_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS integration SKIP_RETURN_CODE 77)
+endforeach()

@@ -32,6 +32,8 @@ stop_pids() {
 
 cleanup() {
   stop_pids "${PIDS[@]:-}"
+  local m  # file systems a test mounted under $WORK (in its private mount namespace)
+  for m in $(awk -v w="$WORK/" 'index($2, w) == 1 { print $2 }' /proc/mounts); do umount "$m" || true; done
   rm -rf "$WORK"
 }
 trap cleanup EXIT
@@ -78,9 +80,26 @@ enter_private_netns() {
       echo "SKIP: cannot create a network namespace (need root or user namespaces)"
       exit 77
     fi
+    rm -rf "$WORK"  # the re-executed script makes its own
     exec unshare $flags -- bash "$0" "$@"
   fi
   ip link set lo up
   ip link set lo multicast on
   ip route add 224.0.0.0/4 dev lo 2>/dev/null || true
+}
+
+# Re-executes the calling script inside a private mount namespace, so the tmpfs it mounts
+# (a small disk to fill, a read-only one) is seen by nothing else and vanishes with it.
+# Exits 77 (skipped) unless running as root with mount namespaces.
+enter_private_mountns() {
+  if [ "${QD_IN_MOUNTNS:-}" != 1 ]; then
+    export QD_IN_MOUNTNS=1
+    if [ "$(id -u)" -ne 0 ] || ! unshare -m true 2>/dev/null; then
+      echo "SKIP: cannot create a mount namespace (need root)"
+      exit 77
+    fi
+    rm -rf "$WORK"  # the re-executed script makes its own
+    exec unshare -m -- bash "$0" "$@"
+  fi
+  mount --make-rprivate /
 }
