@@ -58,7 +58,8 @@ static int qd_worker(int argc, char** argv) {
   worker.stop();
   if (!wo.quiet)
     std::cerr << "qd-worker " << wo.id << ": " << worker.units_done() << " units, "
-              << worker.evaluations_done() << " evaluations\n";
+              << worker.evaluations_done() << " evaluations, " << worker.units_rejected()
+              << " malformed units rejected\n";
   return 0;
 }
 

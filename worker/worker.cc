@@ -201,6 +201,17 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
                           result.descriptors.data() + static_cast<size_t>(first) * dd,
                           reinterpret_cast<uint8_t*>(result.valid.data()) + first);
     }
+    // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
+    // said: the master refuses a result claiming a valid non-finite value (a forgery).
+    for (int i = 0; i < n; ++i) {
+      bool finite = std::isfinite(result.fitness[i]);
+      for (int k = 0; k < dd; ++k) finite = finite && std::isfinite(result.descriptors[i * dd + k]);
+      if (result.valid[i] && !finite) {
+        result.valid[i] = 0;
+        result.fitness[i] = 0;
+        for (int k = 0; k < dd; ++k) result.descriptors[i * dd + k] = 0;
+      }
+    }
     evaluations_done_ += n;
   } catch (const std::exception& e) {
     answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());

@@ -49,6 +49,8 @@ class Worker {
   const std::string& id() const { return options_.id; }
   uint64_t units_done() const { return units_done_; }
   uint64_t evaluations_done() const { return evaluations_done_; }
+  // Work units refused as malformed (never evaluated).
+  int64_t units_rejected() const { return units_rejected_; }
 
  private:
   void on_work(const uint8_t* data, size_t size);

@@ -112,4 +112,15 @@ bool result_fits(const qdwire::eval_result_t& r, int count, int descriptor_dim) 
          r.descriptors.size() == static_cast<size_t>(count) * descriptor_dim;
 }
 
+bool valid_values_finite(const qdwire::eval_result_t& r) {
+  const size_t d = r.fitness.empty() ? 0 : r.descriptors.size() / r.fitness.size();
+  for (size_t i = 0; i < r.fitness.size(); ++i) {
+    if (!r.valid[i]) continue;
+    if (!std::isfinite(r.fitness[i])) return false;
+    for (size_t k = 0; k < d; ++k)
+      if (!std::isfinite(r.descriptors[i * d + k])) return false;
+  }
+  return true;
+}
+
 }  // namespace qdfleet

@@ -171,6 +171,9 @@ void Master::on_result(const uint8_t* data, size_t size) {
   const uint64_t index = unit->second.batch;
   const int d = exp_.spec.descriptor_dim;
   if (!result_fits(r, span.count, d)) return reporter_.reject("result with wrong sizes");
+  // Workers send invalid candidates as invalid: a valid NaN or infinity is not theirs, and
+  // the genuine result must still win the unit.
+  if (!valid_values_finite(r)) return reporter_.reject("result with non-finite values");
   if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
       Scheduler::Outcome::kAccepted)
     return;  // a duplicate of a unit already answered (counted by the scheduler)

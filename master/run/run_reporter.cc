@@ -24,7 +24,9 @@ std::string summary_json(const RunSummary& s) {
      << ",\"completed\":" << (s.completed ? "true" : "false")
      << ",\"error\":" << (s.error.empty() ? "null" : json_string(s.error))
      << ",\"units_reissued\":" << s.units_reissued << ",\"results_duplicate\":" << s.results_duplicate
-     << ",\"quarantined\":" << s.quarantined
+     << ",\"quarantined\":" << s.quarantined << ",\"workers_lost\":" << s.workers_lost
+     << ",\"units_reissued_worker_lost\":" << s.units_reissued_worker_lost
+     << ",\"units_reissued_lease_expired\":" << s.units_reissued_lease_expired
      << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
      << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
      << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
@@ -189,6 +191,9 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
   s.completed = completed;
   s.error = error;
   s.units_reissued = scheduler_.reissued();
+  s.units_reissued_worker_lost = scheduler_.reissued_worker_lost();
+  s.units_reissued_lease_expired = scheduler_.reissued_lease_expired();
+  s.workers_lost = scheduler_.workers_lost();
   s.results_duplicate = scheduler_.duplicates();
   s.quarantined = exp_.quarantined;
   s.work_bytes_per_eval = per_evaluation(work_bytes_);

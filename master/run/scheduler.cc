@@ -99,9 +99,9 @@ void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
   requeue_front(unit_id, true);
 }
 
-void Scheduler::requeue_front(int64_t unit_id, bool failed) {
+bool Scheduler::requeue_front(int64_t unit_id, bool failed) {
   const auto open = open_units_.find(unit_id);
-  if (open == open_units_.end()) return;
+  if (open == open_units_.end()) return false;
   if (failed && ++open->second.attempts >= options_.max_attempts) {
     quarantined_.push_back(open->second.span);
     ++quarantined_count_;
@@ -109,10 +109,11 @@ void Scheduler::requeue_front(int64_t unit_id, bool failed) {
     leases_.erase(unit_id);
     const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
     if (q != queue_.end()) queue_.erase(q);
-    return;
+    return false;
   }
   if (std::find(queue_.begin(), queue_.end(), unit_id) == queue_.end()) queue_.push_front(unit_id);
   ++reissued_;
+  return true;
 }
 
 void Scheduler::settle_transit(const Lease& lease) {
@@ -143,6 +144,7 @@ int Scheduler::expire(double now) {
         }
       }
       it = workers_.erase(it);
+      ++workers_lost_;
     } else {
       ++it;
     }
@@ -154,13 +156,13 @@ int Scheduler::expire(double now) {
   std::sort(lost.rbegin(), lost.rend());
   std::sort(expired.rbegin(), expired.rend());
   for (const auto& [id, acknowledged] : lost) {
-    requeue_front(id, acknowledged);
+    reissued_worker_lost_ += requeue_front(id, acknowledged);
     ++requeued;
   }
   for (int64_t id : expired) {
     settle_transit(leases_.at(id));
     leases_.erase(id);
-    requeue_front(id, false);
+    reissued_lease_expired_ += requeue_front(id, false);
     ++requeued;
   }
   return requeued;

@@ -74,6 +74,11 @@ class Scheduler {
   int workers_alive() const { return static_cast<int>(workers_.size()); }
   int total_threads() const;
   uint64_t reissued() const { return reissued_; }
+  // Of those: units taken back from workers forgotten for silence, units whose lease ran out.
+  uint64_t reissued_worker_lost() const { return reissued_worker_lost_; }
+  uint64_t reissued_lease_expired() const { return reissued_lease_expired_; }
+  // Workers forgotten after worker_timeout_s of silence.
+  uint64_t workers_lost() const { return workers_lost_; }
   uint64_t duplicates() const { return duplicates_; }
   uint64_t unknown() const { return unknown_; }
   uint64_t quarantined() const { return quarantined_count_; }
@@ -101,8 +106,9 @@ class Scheduler {
     UnitSpan span;
     int attempts = 0;
   };
-  // Puts the unit back at the head of the queue; `failed` spends one of its attempts.
-  void requeue_front(int64_t unit_id, bool failed);
+  // Puts an open unit back at the head of the queue; `failed` spends one of its attempts.
+  // False if the unit is no longer open or ran out of attempts (quarantined).
+  bool requeue_front(int64_t unit_id, bool failed);
 
   SchedulerOptions options_;
   int64_t run_id_;
@@ -116,6 +122,7 @@ class Scheduler {
   uint64_t results_seen_ = 0;
   std::vector<UnitSpan> quarantined_;
   uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0, quarantined_count_ = 0;
+  uint64_t reissued_worker_lost_ = 0, reissued_lease_expired_ = 0, workers_lost_ = 0;
 };
 
 }  // namespace qdfleet

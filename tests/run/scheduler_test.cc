@@ -81,6 +81,45 @@ TEST(Scheduler, SilentWorkerIsForgottenAndItsUnitsReissuedAtOnce) {
   EXPECT_EQ(s.assign(3.5).size(), 2u);
 }
 
+TEST(Scheduler, ReissuesAreCountedByCause) {
+  // Leases of 1 s run out while both workers are heard: lease expiries.
+  Scheduler s({1.0, 10.0, 3.0}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 3u);
+  s.on_credit("a", 0, 0, 0, 1, 1.5);
+  s.on_credit("b", 0, 0, 0, 1, 1.5);
+  EXPECT_EQ(s.expire(1.5), 3);
+  EXPECT_EQ(s.reissued_lease_expired(), 3u);
+  EXPECT_EQ(s.reissued_worker_lost(), 0u);
+  EXPECT_EQ(s.workers_lost(), 0u);
+  // A worker silent past worker_timeout_s, long before its leases end: a lost worker.
+  Scheduler t({100.0, 10.0, 3.0}, kRun);
+  t.enqueue(units(1, 2));
+  t.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(t.assign(0.0).size(), 2u);
+  t.on_credit("b", 0, 2, 0, 1, 3.5);
+  EXPECT_EQ(t.expire(3.5), 2);
+  EXPECT_EQ(t.workers_lost(), 1u);
+  EXPECT_EQ(t.reissued_worker_lost(), 2u);
+  EXPECT_EQ(t.reissued_lease_expired(), 0u);
+  EXPECT_EQ(t.reissued(), 2u);
+}
+
+TEST(Scheduler, LeaseGrowsWithTheMeanUnitTime) {
+  // Lease = max(floor 1 s, factor 3 x mean unit time): units taking 2 s get 6 s.
+  Scheduler s({1.0, 3.0, 100.0}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  EXPECT_EQ(s.on_result(1, "a", 2.0, 2.0), Scheduler::Outcome::kAccepted);
+  s.on_credit("a", kRun, 1, 1, 1, 2.0);
+  ASSERT_EQ(s.assign(2.0).size(), 1u);
+  EXPECT_EQ(s.expire(2.0 + 5.9), 0);  // within 3 x 2 s
+  EXPECT_EQ(s.expire(2.0 + 6.1), 1);
+}
+
 TEST(Scheduler, LostUnitIsWrittenOffWhenALaterOneArrives) {
   Scheduler s({100.0, 10.0, 100.0}, kRun);
   s.enqueue(units(1, 3));
