@@ -11,6 +11,28 @@ namespace {
 
 constexpr uint64_t kSeed = 20240611;
 
+// SplitMix64's published outputs for seed 1234567 (Steele, Lea & Flood's generator; the
+// values of Rosetta Code's "Pseudo-random numbers/Splitmix64"): stream 1234567 is exactly
+// SplitMix64 started from that state.
+TEST(RngTest, StreamIsSplitMix64) {
+  const uint64_t published[] = {6457827717110365317ULL, 3203168211198807973ULL,
+                                9817491932198370423ULL, 4593380528125082431ULL,
+                                16408922859458223821ULL};
+  Rng rng(1234567);
+  for (uint64_t want : published) EXPECT_EQ(rng.next_u64(), want);
+}
+
+// Box-Muller as documented (u1 = (v >> 40) + 1, u2 = low 24 bits, both / 2^24; angle
+// 2 pi u2 - pi), computed by hand in double precision for the first three values of stream
+// 1234567: float log/sin/cos may differ in the last bits only.
+TEST(RngTest, NormalsAreBoxMullerOfTheStream) {
+  const double by_hand[] = {-1.413759673, -0.316974848, 0.884565084,
+                            -1.648950961, -1.061925899, 0.365729072};
+  float z[6];
+  fill_normal(1234567, 0, z, 6);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(z[i], by_hand[i], 2e-6) << i;
+}
+
 TEST(RngTest, SameKeyGivesSameStream) {
   Rng a(derive_key(kSeed, 1)), b(derive_key(kSeed, 1));
   for (int i = 0; i < 1000; ++i) ASSERT_EQ(a.next_u64(), b.next_u64());

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "common/config_error.h"
 #include "common/rng.h"
 #include "master/emitters/es_optimizer.h"
@@ -41,6 +43,53 @@ TEST(EsOptimizer, SamplesAreMirroredPairsAroundTheMean) {
     EXPECT_EQ(x.col(2 * pair), es.mean() + p.sigma * eps);
   }
   EXPECT_NE(es.samples(4), x);  // another step, other noise
+}
+
+// Two steps worked by hand in double precision from the samples alone: centred ranks,
+// g = 1 / (N sigma) sum_i r_i (x_i - mean) / sigma, the L2 term, and Adam with its bias
+// corrections. A wrong 1 / (N sigma), a mis-scaled mirror term, a missing bias correction
+// or a wrongly weighted L2 term each move the mean elsewhere.
+TEST(EsOptimizer, TwoStepsMatchTheFormulaByHand) {
+  EsParameters p;
+  p.population = 4;
+  p.sigma = 0.05f;
+  p.learning_rate = 0.01f;
+  p.l2_coefficient = 10.0f;
+  Eigen::VectorXf start(3);
+  start << 0.1f, -0.2f, 0.3f;
+  EsOptimizer es(start, p, 77);
+  const double b1 = 0.9, b2 = 0.999, eps = 1e-8;
+  Eigen::VectorXd mean = start.cast<double>(), m = Eigen::VectorXd::Zero(3), v = Eigen::VectorXd::Zero(3);
+  const double target[3] = {1.0, 1.0, -1.0};
+  for (uint64_t t = 0; t < 2; ++t) {
+    const Eigen::MatrixXf x = es.samples(t);
+    Eigen::VectorXf f(4);
+    for (int i = 0; i < 4; ++i) {
+      double d = 0;
+      for (int k = 0; k < 3; ++k) d += (x(k, i) - target[k]) * (x(k, i) - target[k]);
+      f[i] = static_cast<float>(-d);
+    }
+    // Ranks by hand: the best sample gets +0.5, the worst -0.5, evenly spaced between.
+    double r[4];
+    for (int i = 0; i < 4; ++i) {
+      int below = 0;
+      for (int j = 0; j < 4; ++j) below += f[j] < f[i];
+      r[i] = below / 3.0 - 0.5;
+    }
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(3);
+    for (int i = 0; i < 4; ++i) g += r[i] * (x.col(i).cast<double>() - mean) / p.sigma;
+    g /= 4 * p.sigma;
+    const Eigen::VectorXd loss = -g + p.l2_coefficient * mean;
+    m = b1 * m + (1 - b1) * loss;
+    v = b2 * v + (1 - b2) * loss.cwiseProduct(loss);
+    const double n = static_cast<double>(t + 1);
+    const Eigen::VectorXd m_hat = m / (1 - std::pow(b1, n)), v_hat = v / (1 - std::pow(b2, n));
+    mean -= (p.learning_rate * m_hat.array() / (v_hat.array().sqrt() + eps)).matrix();
+    es.update(t, f);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(es.mean()[k], mean[k], 2e-6) << "step " << t << " gene " << k;
+  }
+  // The hand-worked steps are not trivial: each gene moved by about the learning rate.
+  EXPECT_GT((mean - start.cast<double>()).cwiseAbs().minCoeff(), 0.005);
 }
 
 TEST(EsOptimizer, ClimbsAQuadraticAtTheExpectedRate) {

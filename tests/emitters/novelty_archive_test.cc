@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <numeric>
+#include <vector>
+
 #include "common/rng.h"
 #include "master/emitters/novelty_archive.h"
 #include "proto/emitters/es_state.pb.h"
@@ -15,15 +19,29 @@ Eigen::MatrixXd random_points(int dim, int n, uint64_t key) {
   return x;
 }
 
-TEST(NoveltyArchive, KdTreeAgreesWithBruteForce) {
+// The mean distance to the k nearest points, written here from the definition (all
+// distances, fully sorted), apart from the archive's own code.
+Eigen::VectorXd reference_novelty(const Eigen::MatrixXd& points, const Eigen::MatrixXd& queries, int k) {
+  Eigen::VectorXd out(queries.cols());
+  for (int j = 0; j < queries.cols(); ++j) {
+    std::vector<double> d;
+    for (int i = 0; i < points.cols(); ++i) d.push_back((points.col(i) - queries.col(j)).norm());
+    std::sort(d.begin(), d.end());
+    out[j] = std::accumulate(d.begin(), d.begin() + k, 0.0) / k;
+  }
+  return out;
+}
+
+TEST(NoveltyArchive, KdTreeAndScanAgreeWithTheDefinition) {
+  // 2 and 4 go through the k-d tree, 12 through the scan.
   for (int dim : {2, 4, 12}) {
     NoveltyArchive a(3000, dim);
     const Eigen::MatrixXd pts = random_points(dim, 2500, 7 + dim);
     for (int j = 0; j < pts.cols(); ++j) a.add(pts.col(j).data());
     const Eigen::MatrixXd q = random_points(dim, 200, 99);
-    const Eigen::VectorXd fast = a.novelty(q, 10);
-    const Eigen::VectorXd slow = a.novelty_brute_force(q, 10);
-    EXPECT_LT((fast - slow).cwiseAbs().maxCoeff(), 1e-12) << "dim " << dim;
+    const Eigen::VectorXd want = reference_novelty(pts, q, 10);
+    EXPECT_LT((a.novelty(q, 10) - want).cwiseAbs().maxCoeff(), 1e-12) << "dim " << dim;
+    EXPECT_LT((a.novelty_brute_force(q, 10) - want).cwiseAbs().maxCoeff(), 1e-12) << "dim " << dim;
   }
 }
 

@@ -10,6 +10,9 @@ foreach(script cli_errors embedded_run udpm_fleet physics_fleet)
   add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}.sh)
   set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
 endforeach()
+# The ThreadSanitizer pass of deploy/test.sh runs the unit tests and this fleet (worker
+# processes with thread pools, the master's io thread).
+set_tests_properties(udpm_fleet PROPERTIES LABELS "integration;tsan")
 
 foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicate_reorder
              kill_master rogue rogue_hmac join_midrun)

@@ -49,6 +49,7 @@ wait_exit() {  # wait_exit PID: its exit code in $code (bounded)
   set +e
   wait "$1"
   code=$?
+  forget_pids "$1"
   set -e
 }
 

@@ -25,11 +25,10 @@ rows=$(($(wc -l <"$WORK/full/metrics.csv") - 1))
 head -1 "$WORK/full/metrics.csv" | grep -q "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness" \
   || fail "metrics.csv header"
 "$QD_ARCHIVE" info "$WORK/full/checkpoint.pb" | grep -q "^evaluations: 20000$" || fail "checkpoint evaluations"
-full_digest=$(digest_of "$WORK/full/checkpoint.pb")
 
 # Interrupt a slower copy of the run (one thread, bigger budget) with SIGINT, then resume it.
 "$QD_RUN" "$cfg" --workers 1 --out "$WORK/part" --quiet \
-  --set 'budget { max_evaluations: 200000 }' >"$WORK/part.json" 2>"$WORK/part.err" &
+  --set 'budget { max_evaluations: 100000000 }' >"$WORK/part.json" 2>"$WORK/part.err" &
 pid=$!
 PIDS+=("$pid")
 for _ in $(seq 1 100); do
@@ -46,13 +45,16 @@ grep -q '"completed":false' "$WORK/part.json" || fail "interrupted run not marke
 gen=$("$QD_ARCHIVE" info "$WORK/part/checkpoint.pb" | sed -n 's/^generation: //p')
 [ "$gen" -gt 0 ] || fail "no generation checkpointed"
 
-# The interrupted run used a bigger budget; resume it with the original one.
-if [ "$gen" -lt 200 ]; then
-  expect_exit 0 "$QD_RUN" --resume "$WORK/part/checkpoint.pb" --out "$WORK/part" --workers 2 --quiet \
-    --set 'budget { max_evaluations: 20000 }'
-  [ "$(digest_of "$WORK/part/checkpoint.pb")" = "$full_digest" ] || fail "resumed archive differs"
-  rows=$(($(wc -l <"$WORK/part/metrics.csv") - 1))
-  [ "$rows" = 200 ] || fail "resumed metrics.csv has $rows rows, want 200"
-  "$QD_ARCHIVE" info "$WORK/part/checkpoint.pb" | grep -q "^epoch: 1$" || fail "epoch not incremented"
-fi
+# Resume to 100 generations past the interruption, wherever the signal landed, and compare
+# with an uninterrupted run of that budget: the check never depends on timing.
+target=$(((gen + 100) * 100))
+expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/reference" --quiet --no-plot \
+  --set "budget { max_evaluations: $target }"
+expect_exit 0 "$QD_RUN" --resume "$WORK/part/checkpoint.pb" --out "$WORK/part" --workers 2 --quiet \
+  --set "budget { max_evaluations: $target }"
+[ "$(digest_of "$WORK/part/checkpoint.pb")" = "$(digest_of "$WORK/reference/checkpoint.pb")" ] \
+  || fail "resumed archive differs from an uninterrupted run of $target evaluations"
+rows=$(($(wc -l <"$WORK/part/metrics.csv") - 1))
+[ "$rows" = $((gen + 100)) ] || fail "resumed metrics.csv has $rows rows, want $((gen + 100))"
+"$QD_ARCHIVE" info "$WORK/part/checkpoint.pb" | grep -q "^epoch: 1$" || fail "epoch not incremented"
 echo "embedded_run: ok (interrupted at generation $gen)"

@@ -80,7 +80,10 @@ case "$case_name" in
     start_master "$cfg"
     wait_generation 60
     kill -9 "$pid_w2"
-    wait_master ;;
+    wait_master
+    # The kill happened: one worker was forgotten for silence and its units went to others.
+    [ "$(json_field "$WORK/fleet.json" workers_lost)" = 1 ] || fail "want exactly one worker lost: $(cat "$WORK/fleet.json")"
+    [ "$(json_field "$WORK/fleet.json" units_reissued_worker_lost)" -ge 1 ] || fail "the dead worker's units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   kill_all_workers)  # all workers die, new ones take over
     start_worker w1; start_worker w2
     start_master "$cfg"
@@ -97,7 +100,10 @@ case "$case_name" in
     sleep 2
     kill -CONT "$pid_w1"
     wait_master
-    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "nothing was re-issued" ;;
+    # The stopped worker was forgotten (2 s > worker_timeout_s 1.2) and its units went to
+    # the other; back, it answered units already answered: duplicates, not double counts.
+    [ "$(json_field "$WORK/fleet.json" workers_lost)" -ge 1 ] || fail "the stopped worker was not dropped: $(cat "$WORK/fleet.json")"
+    [ "$(json_field "$WORK/fleet.json" units_reissued_worker_lost)" -ge 1 ] || fail "its units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   loss10 | loss30)  # kernel drops 10% / 30% of UDP datagrams inside the namespace
     pct=${case_name#loss}
     budget=12000
@@ -135,11 +141,23 @@ case "$case_name" in
     wait_generation 10
     timeout 30 "$QD_INJECT" --lcm-url "$url" --seconds 2 --rate 3000 >"$WORK/inject.out"
     wait_master
-    grep -q '"rejected":{"' "$WORK/fleet.json" || fail "no rejects counted: $(cat "$WORK/fleet.json")"
-    # The workers survived the hostile work units: they left on the master's end and said so.
+    # Each kind of hostile message was seen and refused for its own reason (the NaN and
+    # oversized results name live units: the genuine results still won them).
+    for reason in "malformed heartbeat" "malformed request" "malformed result" \
+                  "result for an unknown unit" "result from another run or epoch" \
+                  "result with wrong sizes" "result with non-finite values"; do
+      grep -q "\"$reason\":[1-9]" "$WORK/fleet.json" || fail "no '$reason' reject counted: $(cat "$WORK/fleet.json")"
+    done
+    # The fake workers took units and never answered: their leases ran out (0.15 s, long
+    # before worker_timeout_s) and the units went to others; later they were forgotten.
+    [ "$(json_field "$WORK/fleet.json" units_reissued_lease_expired)" -ge 1 ] || fail "the fake workers' units were not re-issued: $(cat "$WORK/fleet.json")"
+    [ "$(json_field "$WORK/fleet.json" workers_lost)" -ge 1 ] || fail "the fake workers were not dropped: $(cat "$WORK/fleet.json")"
+    # The workers survived the hostile work units, refused them, left on the master's end
+    # and said so.
     for w in w1 w2; do
       for _ in $(seq 1 50); do grep -q "evaluations" "$WORK/$w.err" && break; sleep 0.1; done
       grep -q "evaluations" "$WORK/$w.err" || fail "worker $w did not finish cleanly: $(cat "$WORK/$w.err")"
+      grep -q " [1-9][0-9]* malformed units rejected" "$WORK/$w.err" || fail "worker $w refused no hostile unit: $(tail -3 "$WORK/$w.err")"
     done ;;
   rogue_hmac)  # with a key, even well-formed forged results are dropped
     head -c 32 /dev/urandom >"$WORK/fleet.key"

@@ -30,11 +30,44 @@ stop_pids() {
   done
 }
 
+# Exit codes of a background process that mean it ended as a test ends it: 0, a signal the
+# test sent (INT, KILL, TERM), or not a child (127). Anything else (an abort, a sanitizer's
+# exit code, a crash) fails the test even when the run survived it. A process the test
+# waited for and judged itself is left out with forget_pids.
+collect_pids() {
+  local p code bad=0
+  for p in "$@"; do
+    [ -n "$p" ] || continue
+    set +e
+    wait "$p" 2>/dev/null
+    code=$?
+    set -e
+    case $code in
+      0 | 127 | 130 | 137 | 143) ;;
+      *) echo "FAIL: background process $p exited with code $code" >&2; bad=1 ;;
+    esac
+  done
+  return $bad
+}
+
+# forget_pids PID...: the test collected these itself (and judged their exit codes).
+forget_pids() {
+  local q p keep=()
+  for q in "${PIDS[@]:-}"; do
+    for p in "$@"; do [ "$q" = "$p" ] && continue 2; done
+    keep+=("$q")
+  done
+  PIDS=("${keep[@]:-}")
+}
+
 cleanup() {
+  local status=$?
   stop_pids "${PIDS[@]:-}"
+  collect_pids "${PIDS[@]:-}" || status=1
   local m  # file systems a test mounted under $WORK (in its private mount namespace)
   for m in $(awk -v w="$WORK/" 'index($2, w) == 1 { print $2 }' /proc/mounts); do umount "$m" || true; done
   rm -rf "$WORK"
+  exit "$status"
 }
 trap cleanup EXIT
 

@@ -48,6 +48,7 @@ wait_exit() {
   set +e
   wait "$1"
   code=$?
+  forget_pids "$1"
   set -e
 }
 

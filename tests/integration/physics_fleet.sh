@@ -39,9 +39,16 @@ for cfg in "$QD_SOURCE_DIR"/deploy/configs/*.pbtxt; do
 done
 [ "$tasks" -ge 14 ] || fail "only $tasks physics configs found"
 
-run_both memes_ant_uni "$QD_SOURCE_DIR/deploy/configs/memes_ant_uni.pbtxt" \
-  'budget { max_generations: 1 } task { robot { episode_length: 5 } } emitter { memes { emitters: 4 es { population: 16 } } } output { checkpoint_every: 0 }'
-[ "$(json_field "$WORK/memes_ant_uni.json" evaluations)" = 68 ] || fail "memes: $(cat "$WORK/memes_ant_uni.json")"
+# Five generations: ES steps taken from samples the workers rebuilt, means offered and
+# (MEMES-all) samples offered, all through the wire, equal to qd-run's.
+memes='budget { max_generations: 5 } task { robot { episode_length: 10 } } output { checkpoint_every: 0 } emitter { memes { emitters: 4 es { population: 16 }'
+run_both memes_ant_uni "$QD_SOURCE_DIR/deploy/configs/memes_ant_uni.pbtxt" "$memes } }"
+[ "$(json_field "$WORK/memes_ant_uni.json" evaluations)" = 340 ] || fail "memes: $(cat "$WORK/memes_ant_uni.json")"
+[ "$(json_field "$WORK/memes_ant_uni.json" paper_evaluations)" = 320 ] || fail "memes: $(cat "$WORK/memes_ant_uni.json")"
+run_both memes_all_ant_uni "$QD_SOURCE_DIR/deploy/configs/memes_ant_uni.pbtxt" "$memes offer_samples: true } }"
+filled=$("$QD_ARCHIVE" info "$WORK/memes_all_ant_uni-fleet/checkpoint.pb" | sed -n 's/^filled: //p')
+# 5 generations of 4 means fill at most 20 cells: more means samples entered the archive.
+[ "$filled" -gt 20 ] || fail "MEMES-all: only $filled cells, the samples did not reach the archive"
 bytes=$(json_field "$WORK/memes_ant_uni.json" work_bytes_per_eval)
 awk -v b="$bytes" 'BEGIN { exit !(b < 26000 / 4) }' || fail "MEMES sent $bytes bytes per evaluation"
-echo "physics_fleet: ok ($tasks physics configs; MEMES on ant_uni at $bytes bytes per evaluation)"
+echo "physics_fleet: ok ($tasks physics configs; MEMES on ant_uni at $bytes bytes per evaluation; MEMES-all $filled cells)"

@@ -10,6 +10,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <iostream>
 #include <set>
 
@@ -51,12 +52,14 @@ int qd_inject(int argc, char** argv) {
                    {"seconds", "S", "how long to keep injecting (default 3)"},
                    {"rate", "N", "messages per second (default 2000)"},
                    {"forge", "", "send well-formed NaN results for unit ids 1..20000"},
+                   {"descriptor-dim", "D", "descriptor size of the fleet's task (default 2)"},
                    {"seed", "N", "random seed (default 1)"}});
   if (!cli.parse(argc, argv)) return 0;
   const Channels ch(cli.get("prefix", "QD"));
   const double seconds = cli.get_double("seconds", 3, 0.1, 600);
   const double rate = cli.get_double("rate", 2000, 1, 1e6);
   const bool forge = cli.has("forge");
+  const int descriptor_dim = static_cast<int>(cli.get_int("descriptor-dim", 2, 1, 64));
   Rng rng(derive_key(static_cast<uint64_t>(cli.get_int("seed", 1, 0, 1L << 40)), 0x1713));
 
   boost::asio::io_context io;
@@ -77,6 +80,15 @@ int qd_inject(int argc, char** argv) {
     if ((decode_exact(d, n, h) || (n > 32 && decode_exact(d, n - 32, h))) && h.worker_id != "rogue")
       workers.insert(h.worker_id);
   });
+  // Units the master hands out (their ids and sizes), so that forged results can name a
+  // live unit: the genuine result must still win it.
+  std::deque<std::pair<int64_t, int32_t>> live_units;
+  bus.subscribe(ch.prefix + "/WORK/.*", [&](const std::string&, const uint8_t* d, size_t n) {
+    qdwire::eval_batch_t u;
+    if (!decode_exact(d, n, u) || u.run_id != run_id) return;
+    live_units.emplace_back(u.unit_id, u.count);
+    if (live_units.size() > 64) live_units.pop_front();
+  });
   bus.start();
 
   uint64_t sent = 0;
@@ -87,7 +99,8 @@ int qd_inject(int argc, char** argv) {
     return b;
   };
   auto hostile = [&]() {
-    const uint64_t kind = rng.index(forge ? 1 : 12);
+    uint64_t kind = rng.index(forge ? 1 : 14);
+    if (kind >= 12 && live_units.empty()) kind = 0;
     std::vector<uint8_t> bytes;
     std::string channel = ch.result();
     if (forge) {
@@ -159,6 +172,16 @@ int qd_inject(int argc, char** argv) {
           r.last_seq_received = static_cast<int64_t>(rng.next_u64());
           channel = ch.request();
           bytes = encode_message(r);
+          break;
+        }
+        case 12: {  // a well-formed result for a live unit whose values are NaN
+          const auto& [unit, count] = live_units[rng.index(live_units.size())];
+          bytes = encode_message(result(run_id, epoch, unit, count, descriptor_dim, NAN));
+          break;
+        }
+        case 13: {  // a result for a live unit with one evaluation too many
+          const auto& [unit, count] = live_units[rng.index(live_units.size())];
+          bytes = encode_message(result(run_id, epoch, unit, count + 1, descriptor_dim, 0.0));
           break;
         }
         default: {  // a result whose declared counts disagree with its arrays

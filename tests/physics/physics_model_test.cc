@@ -169,6 +169,39 @@ TEST(MlpPolicy, NonFiniteGenotypeIsRejected) {
   EXPECT_FALSE(p.load(g.data()));
 }
 
+// The reward terms and QD-score offsets written out from their sources, not from the
+// code's tables: gym's and Brax's reward weights (forward velocity weight, healthy reward,
+// control cost) and QDax's reward_offset table (ant_omni 3.0, ant_uni 3.24, anttrap 3.38,
+// walker2d_uni 1.413, halfcheetah_uni 9.231, humanoid 0) times each paper's episode
+// length; the hexapod's heading error is at most pi.
+TEST(RobotTasks, RewardWeightsAndOffsetsAreTheReferences) {
+  struct Want {
+    const char* name;
+    double forward, survive, ctrl, offset;
+    int length;
+  };
+  const Want want[] = {{"ant_omni", 0.0, 1.0, 0.5, 3.0 * 100, 100},
+                       {"ant_uni", 1.0, 1.0, 0.5, 3.24 * 100, 100},
+                       {"anttrap", 1.0, 1.0, 0.5, 3.38 * 250, 250},
+                       {"walker2d_uni", 1.0, 1.0, 1e-3, 1.413 * 250, 250},
+                       {"halfcheetah_uni", 1.0, 0.0, 0.1, 9.231 * 1000, 1000},
+                       {"humanoidtrap", 1.25, 5.0, 0.01, 0.0, 1000}};
+  for (const Want& w : want) {
+    const RobotTaskInfo& t = *find_robot_task(w.name);
+    EXPECT_DOUBLE_EQ(t.forward_weight, w.forward) << w.name;
+    EXPECT_DOUBLE_EQ(t.survive_bonus, w.survive) << w.name;
+    EXPECT_DOUBLE_EQ(t.ctrl_cost, w.ctrl) << w.name;
+    EXPECT_EQ(t.default_episode_length, w.length) << w.name;
+    config::TaskConfig c;
+    c.set_name(w.name);
+    EXPECT_NEAR(make_task_spec(c).qd_offset, w.offset, 1e-9) << w.name;
+  }
+  config::TaskConfig c;
+  c.set_name("hexapod_omni");
+  EXPECT_NEAR(make_task_spec(c).qd_offset, 3.14159265358979, 1e-12);
+  EXPECT_EQ(find_robot_task("hexapod_omni")->default_episode_length, 250);
+}
+
 TEST(RobotTasks, SpecsMatchEvaluatorsAndOffsets) {
   for (const RobotTaskInfo& t : robot_tasks()) {
     config::TaskConfig c;

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/post.hpp>
 #include <filesystem>
 
 #include "common/rng.h"
@@ -107,14 +107,25 @@ Outcome run(int hostile_messages) {
   mo.out_dir = dir;
   mo.quiet = true;
   mo.final_status_repeats = 0;  // nobody listens for the end here
+  Outcome out;
+  bool out_injected_all = false;
   Master master(io, bus, e, mo);
-  master.on_finished = [&](int) { io.stop(); };
+  // The run ends when the master is done and every hostile message has gone out: the test
+  // does not depend on how long the run takes against the injection.
+  bool finished = false;
+  auto stop_when_done = [&] {
+    if (finished && out_injected_all) io.stop();
+  };
+  master.on_finished = [&](int) {
+    finished = true;
+    stop_when_done();
+  };
 
   const Channels ch("QD");
   const auto base = templates(ch);
   Rng rng(derive_key(77, 1));
-  Outcome out;
-  boost::asio::steady_timer timer(io);
+  // 20 hostile messages, then whatever the bus and the fleet have queued, then 20 more: the
+  // hostile traffic is interleaved with the run's by the order of handlers, not by a clock.
   std::function<void()> inject = [&] {
     for (int k = 0; k < 20 && out.injected < static_cast<uint64_t>(hostile_messages); ++k) {
       const auto& [channel, valid] = base[rng.index(base.size())];
@@ -135,15 +146,18 @@ Outcome run(int hostile_messages) {
       bus.publish(channel, m.data(), m.size());
       ++out.injected;
     }
-    timer.expires_after(std::chrono::microseconds(200));
-    timer.async_wait([&](const boost::system::error_code& ec) {
-      if (!ec) inject();
-    });
+    if (out.injected < static_cast<uint64_t>(hostile_messages)) {
+      boost::asio::post(io, inject);
+    } else {
+      out_injected_all = true;
+      stop_when_done();
+    }
   };
   bus.start();
   worker.start();
   master.start();
   if (hostile_messages > 0) inject();
+  else out_injected_all = true;
   io.run();
   worker.stop();
   out.summary = master.summary();
@@ -155,12 +169,14 @@ Outcome run(int hostile_messages) {
 TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
   const Outcome clean = run(0);
   const Outcome hostile = run(20000);
-  EXPECT_GT(hostile.injected, 1000u);
+  EXPECT_EQ(hostile.injected, 20000u);
   EXPECT_EQ(hostile.summary.evaluations, clean.summary.evaluations);
   EXPECT_TRUE(hostile.summary.completed);
-  uint64_t rejected = 0;
-  for (const auto& [reason, n] : hostile.summary.rejected) rejected += n;
-  EXPECT_GT(rejected, 100u);
+  // Every damaged kind of message was refused for its own reason.
+  for (const char* reason : {"malformed result", "malformed request", "malformed heartbeat",
+                             "result from another run or epoch"})
+    EXPECT_GT(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, 10u)
+        << reason;
   std::string a, b;
   clean.checkpoint.archive().SerializeToString(&a);
   hostile.checkpoint.archive().SerializeToString(&b);

@@ -52,7 +52,7 @@ for kind in grid cvt; do
   expect_png "$WORK/${kind}_curves.png" 860 706 3
   # What qd-run draws at the end of a run.
   expect_png "$WORK/$kind/archive.png" 770 686
-  if [ -e "$WORK/$kind/curves.png" ]; then expect_png "$WORK/$kind/curves.png" 860 706 3; fi
+  expect_png "$WORK/$kind/curves.png" 860 706 3
 done
 
 # The documented numpy / pandas loading, where they are installed.
@@ -72,7 +72,7 @@ assert g.shape[0] == a.shape[0] and g.shape[1] == 4 + 12 and np.array_equal(g[:,
 assert np.all(np.diff(a[:, 0]) > 0)
 print("numpy: ok", a.shape)
 PY
-else
-  echo "numpy not installed: the numpy loading check is skipped"
 fi
 echo "archive: ok (grid and cvt: info, csv, npy, plot, curves)"
+# Reported as skipped (which deploy/test.sh refuses unless told), never as passed.
+[ -n "$py" ] || skip "numpy not installed (python3-numpy): the numpy loading check did not run"

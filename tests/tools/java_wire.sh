@@ -59,7 +59,10 @@ if command -v Xvfb >/dev/null && [ -f "$(dirname "${QD_LCM_JAR%%:*}")/jchart2d.j
   for _ in $(seq 1 150); do grep -q "^Found 5 LCM types" "$WORK/spy.txt" && break; sleep 0.1; done
   kill "$spy" "$xvfb" 2>/dev/null || true
   wait "$spy" "$xvfb" 2>/dev/null || true
+  forget_pids "$spy" "$xvfb"  # ended by this test: lcm-spy and Xvfb exit 1 on SIGTERM
   grep -q "^Found 5 LCM types" "$WORK/spy.txt" || fail "lcm-spy under Xvfb: $(grep -v '^ClassDiscoverer\|^  ' "$WORK/spy.txt" | tail -5)"
   spy_note=", lcm-spy under Xvfb found the 5 types"
 fi
 echo "java_wire: ok (5 types, 9 messages, one with an HMAC tag, decoded as lcm-spy decodes them$spy_note)"
+# Reported as skipped (which deploy/test.sh refuses unless told), never as passed.
+[ -n "$spy_note" ] || skip "no Xvfb or jchart2d.jar (xvfb, libjchart2d-java): lcm-spy itself was not started"

@@ -29,7 +29,7 @@ PIDS+=("$logger")
 timeout 60 "$QD_TOP" --lcm-url "$url" --interval 0.25 --exit-on-done --plain >"$WORK/top_live.txt" &
 top=$!
 PIDS+=("$top")
-sleep 0.5  # both subscribed before the first message
+wait_subscribed 239.255.76.67 2  # logger and qd-top listen before the first message
 for i in 1 2; do
   timeout 60 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
   PIDS+=("$!")
@@ -37,7 +37,8 @@ done
 expect_exit 0 timeout 60 "$QD_MASTER" "$WORK/run.pbtxt" --lcm-url "$url" --out "$WORK/out" --quiet --no-plot
 [ "$(json_field "$WORK/stdout" evaluations)" = 6000 ] || fail "run: $(cat "$WORK/stdout")"
 wait_gone "$top" 50 || fail "qd-top --exit-on-done did not exit after the run"
-sleep 0.3
+for p in "${PIDS[@]}"; do [ "$p" = "$logger" ] || wait_gone "$p" 50 || fail "a worker did not leave"; done
+wait_settled "$WORK/run.lcmlog"  # master and workers are gone: nothing more will come
 stop_pid "$logger"
 
 # qd-log: every message decodes, every channel is there.
@@ -74,10 +75,10 @@ replay() {  # replay OUT.lcmlog [lcm-logplayer options]
   "$QD_LCM_LOGGER" --lcm-url "$replay_url" -c 'QD/.*' -q -f "$out" &
   local lg=$!
   PIDS+=("$lg")
-  sleep 0.5
+  wait_subscribed 239.255.76.68 1
   timeout 60 "$QD_LCM_LOGPLAYER" --lcm-url "$replay_url" "$@" "$WORK/run.lcmlog" >/dev/null 2>&1 \
     || fail "lcm-logplayer failed"
-  sleep 0.5
+  wait_settled "$out"  # the player has exited: what the logger has not got is lost
   stop_pid "$lg"
 }
 replay "$WORK/replay.lcmlog"

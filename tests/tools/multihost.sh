@@ -49,8 +49,9 @@ on_host 3 timeout 90 "$QD_TOP" --lcm-url "udpm://239.255.76.67:7667?ttl=1" --key
   --interval 0.25 --exit-on-done --plain >"$WORK/top.txt" 2>&1 &
 top=$!
 PIDS+=("$top")
+# Heartbeats every 0.25 s: the run lasts about a second, and qd-top must see each worker.
 for h in 2 3; do
-  on_host "$h" timeout 90 bash "$run_worker" --threads 1 --id "w$h" --key-file "$WORK/fleet.key" --exit-on-done \
+  on_host "$h" timeout 90 bash "$run_worker" --threads 1 --id "w$h" --heartbeat 0.25 --key-file "$WORK/fleet.key" --exit-on-done \
     2>"$WORK/worker$h.err" &
   PIDS+=("$!")
 done

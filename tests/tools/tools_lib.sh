@@ -37,3 +37,45 @@ wait_gone() {
 channel_count() {
   awk -v c="$2" '$1 == c { print $3 }' "$1"
 }
+
+# group_members GROUP: memberships of multicast GROUP (dotted quad) in this network
+# namespace, from /proc/net/igmp. An LCM udpm process holds two (Debian's LCM joins the group
+# with its receive and its send socket).
+group_members() {
+  local hex
+  hex=$(echo "$1" | awk -F. '{ printf "%02X%02X%02X%02X", $4, $3, $2, $1 }')
+  awk -v g="$hex" '$1 == g { n += $2 } END { print n + 0 }' /proc/net/igmp
+}
+
+# wait_subscribed GROUP N: until N LCM processes listen on GROUP (bounded, 10 s), so no
+# message sent afterwards can be missed for want of a subscriber.
+wait_subscribed() {
+  for _ in $(seq 1 100); do
+    [ "$(group_members "$1")" -ge $((2 * $2)) ] && return 0
+    sleep 0.1
+  done
+  fail "$2 LCM process(es) did not join $1 in 10 s (members: $(group_members "$1"))"
+}
+
+# log_events LOG: the number of events qd-log reads in an lcm-logger file.
+log_events() {
+  "$QD_LOG" "$1" 2>/dev/null | sed -n 's/^events: \([0-9]*\).*/\1/p'
+}
+
+# wait_settled LOG: until LOG stops growing (the same event count over 0.3 s, bounded 10 s),
+# once everything that published to the logger has exited.
+wait_settled() {
+  local last=-1 same=0 n
+  for _ in $(seq 1 100); do
+    n=$(log_events "$1")
+    if [ -n "$n" ] && [ "$n" = "$last" ]; then
+      same=$((same + 1))
+      [ "$same" -ge 3 ] && return 0
+    else
+      same=0
+    fi
+    last=${n:--1}
+    sleep 0.1
+  done
+  fail "$1 kept growing for 10 s"
+}
