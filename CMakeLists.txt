@@ -13,6 +13,7 @@ option(QDFLEET_BUILD_BENCHMARKS "Build qd-bench (Google Benchmark)" ON)
 # Off by default: master and workers of one fleet must share the same floating-point code,
 # and -march=native can differ between machines of a cluster.
 option(QDFLEET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(QDFLEET_TSAN "Build with ThreadSanitizer (not with QDFLEET_SANITIZE)" OFF)
 option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 
 # All programs land in the build root: build/qd-run, build/qd-master, ...
@@ -24,12 +25,20 @@ add_compile_options(-Wall -Wextra -ffp-contract=off)
 if(QDFLEET_NATIVE)
   add_compile_options(-march=native)
 endif()
+if(QDFLEET_SANITIZE AND QDFLEET_TSAN)
+  message(FATAL_ERROR "QDFLEET_SANITIZE and QDFLEET_TSAN exclude each other: use two build directories")
+endif()
 if(QDFLEET_SANITIZE)
-  # -fno-sanitize=vptr: the vptr check fires inside LCM's own header (lcm-cpp-impl.hpp,
-  # LCMMHUntypedSubscription::cb_func) on every delivered message, before any of our code.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # float-divide-by-zero and float-cast-overflow are not in "undefined": a division by zero
+  # or an out-of-range float-to-int conversion is a bug here (NaN and inf are checked, not
+  # produced). The vptr check is off only where LCM's header needs it (common/wire).
+  add_compile_options(-fsanitize=address,undefined,float-divide-by-zero,float-cast-overflow
+                      -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-divide-by-zero,float-cast-overflow)
+endif()
+if(QDFLEET_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_package(PkgConfig REQUIRED)

@@ -11,3 +11,10 @@ add_library(qdfleet_wire STATIC
 target_link_libraries(qdfleet_wire
   PUBLIC qdfleet_common qdfleet_lcm_types Boost::boost Threads::Threads
   PRIVATE OpenSSL::Crypto)
+
+if(QDFLEET_SANITIZE)
+  # UBSan's vptr check fires inside LCM's own header (lcm-cpp-impl.hpp,
+  # LCMMHUntypedSubscription::cb_func casts its untyped handler) on every delivered message,
+  # before any of our code: off for the one file that instantiates LCM's subscriptions.
+  set_source_files_properties(transport.cc PROPERTIES COMPILE_OPTIONS -fno-sanitize=vptr)
+endif()

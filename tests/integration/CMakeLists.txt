@@ -43,3 +43,8 @@ foreach(case brief persistent sigterm read_only)
   set_tests_properties(disk_full_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS integration SKIP_RETURN_CODE 77)
 endforeach()
+
+# qd-run against MAP-Elites written from its definitions (tests/golden/map_elites_arm.py).
+add_test(NAME golden_map_elites COMMAND bash ${PROJECT_SOURCE_DIR}/tests/golden/golden.sh)
+set_tests_properties(golden_map_elites PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                     LABELS integration)

@@ -23,35 +23,7 @@ output { checkpoint_every: 50 progress_period_s: 0.2 }
 CFG
 run="$disk/run"
 
-rows() { echo $(($(wc -l <"$1") - 1)); }
-
-wait_rows() {  # wait_rows N: until $run/metrics.csv has N rows (bounded)
-  for _ in $(seq 1 600); do
-    [ -f "$run/metrics.csv" ] && [ "$(rows "$run/metrics.csv")" -ge "$1" ] && return 0
-    sleep 0.05
-  done
-  fail "metrics.csv did not reach $1 rows in 30 s"
-}
-
-wait_text() {  # wait_text FILE TEXT SECONDS
-  for _ in $(seq 1 $(($3 * 10))); do
-    grep -qF -- "$2" "$1" 2>/dev/null && return 0
-    sleep 0.1
-  done
-  fail "$1 lacks '$2' after $3 s: $(tail -c 2000 "$1" 2>/dev/null)"
-}
-
 fill_disk() { dd if=/dev/zero of="$disk/filler" bs=64k status=none 2>/dev/null || true; }
-
-wait_exit() {  # wait_exit PID: its exit code in $code (bounded)
-  wait_pids 120 "$1"
-  kill -0 "$1" 2>/dev/null && fail "process $1 did not end"
-  set +e
-  wait "$1"
-  code=$?
-  forget_pids "$1"
-  set -e
-}
 
 start_run() {  # start_run [qd-run args...]: in the background, pid in $pid
   "$QD_RUN" "$cfg" --workers 1 --out "$run" --no-plot "$@" >"$WORK/run.json" 2>"$WORK/run.err" &
@@ -82,7 +54,7 @@ continue_run() {
 case "$case_name" in
   brief)  # full for a second and a half: retried, nothing lost, success
     start_run
-    wait_rows 50
+    wait_rows "$run/metrics.csv" 50
     fill_disk
     wait_text "$WORK/run.err" "No space left on device (retrying" 10
     sleep 1.5
@@ -94,7 +66,7 @@ case "$case_name" in
 
   persistent)  # stays full: the run stops with its checkpoint, exit 1, the error in the JSON
     start_run --quiet
-    wait_rows 50
+    wait_rows "$run/metrics.csv" 50
     fill_disk
     wait_exit "$pid"
     [ "$code" = 1 ] || fail "exit $code, want 1: $(tail -c 2000 "$WORK/run.err")"
@@ -107,7 +79,7 @@ case "$case_name" in
 
   sigterm)  # SIGTERM while the disk is full: one try, then the JSON line with the error
     start_run
-    wait_rows 50
+    wait_rows "$run/metrics.csv" 50
     fill_disk
     wait_text "$WORK/run.err" "No space left on device (retrying" 10
     kill -TERM "$pid"

@@ -101,6 +101,38 @@ digest_of() {
   "$QD_ARCHIVE" info "$1" | sed -n 's/^digest: //p'
 }
 
+# rows CSV: data rows of a CSV file with a header.
+rows() { echo $(($(wc -l <"$1") - 1)); }
+
+# wait_rows FILE N: until metrics.csv FILE has N rows (bounded).
+wait_rows() {
+  for _ in $(seq 1 600); do
+    [ -f "$1" ] && [ "$(rows "$1")" -ge "$2" ] && return 0
+    sleep 0.05
+  done
+  fail "$1 did not reach $2 rows in 30 s"
+}
+
+# wait_text FILE TEXT SECONDS: until FILE contains TEXT (bounded).
+wait_text() {
+  for _ in $(seq 1 $(($3 * 10))); do
+    grep -qF -- "$2" "$1" 2>/dev/null && return 0
+    sleep 0.1
+  done
+  fail "$1 lacks '$2' after $3 s: $(cat "$1" 2>/dev/null)"
+}
+
+# wait_exit PID: waits (bounded) for a child of this shell to end; its exit code in $code.
+wait_exit() {
+  wait_pids 120 "$1"
+  kill -0 "$1" 2>/dev/null && fail "process $1 did not end"
+  set +e
+  wait "$1"
+  code=$?
+  forget_pids "$1"
+  set -e
+}
+
 # Re-executes the calling script inside a private network namespace whose loopback carries
 # multicast, so LCM udpm traffic never leaves this test. Exits 77 (skipped) when namespaces
 # are not available.

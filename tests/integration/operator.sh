@@ -21,37 +21,6 @@ budget { max_evaluations: 30000 }
 output { checkpoint_every: 5 progress_period_s: 0.2 }
 CFG
 
-rows() { echo $(($(wc -l <"$1") - 1)); }
-
-# wait_rows FILE N: until metrics.csv FILE has N rows (bounded).
-wait_rows() {
-  for _ in $(seq 1 600); do
-    [ -f "$1" ] && [ "$(rows "$1")" -ge "$2" ] && return 0
-    sleep 0.05
-  done
-  fail "$1 did not reach $2 rows in 30 s"
-}
-
-# wait_text FILE TEXT SECONDS: until FILE contains TEXT (bounded).
-wait_text() {
-  for _ in $(seq 1 $(($3 * 10))); do
-    grep -qF -- "$2" "$1" 2>/dev/null && return 0
-    sleep 0.1
-  done
-  fail "$1 lacks '$2' after $3 s: $(cat "$1" 2>/dev/null)"
-}
-
-# wait_exit PID: waits (bounded) for a child of this shell to end; its exit code in $code.
-wait_exit() {
-  wait_pids 60 "$1"
-  kill -0 "$1" 2>/dev/null && fail "process $1 did not end"
-  set +e
-  wait "$1"
-  code=$?
-  forget_pids "$1"
-  set -e
-}
-
 # The digest of an uninterrupted run of $cfg, for comparison.
 reference_digest() {
   "$QD_RUN" "$cfg" --workers 2 --out "$WORK/reference" --quiet --no-plot >/dev/null

@@ -67,6 +67,52 @@ TEST(Config, ValidationNamesTheField) {
   EXPECT_NE(error_of([&] { validate_config(cfg); }).find("emitter"), std::string::npos);
 }
 
+// Every rule of validate_config, one bad fragment each, and the field its message names.
+TEST(Config, EveryValidationRuleRefusesItsBadValueByName) {
+  struct Case {
+    const char* fragment;
+    const char* names;
+  };
+  const Case cases[] = {
+      {"archive { grid { shape: [] } }", "archive.grid.shape is empty"},
+      {"archive { grid { shape: [4, 0] } }", "archive.grid.shape entries"},
+      {"archive { cvt { cells: 0 samples: 10 } }", "archive.cvt.cells"},
+      {"archive { cvt { cells: 10 samples: 3000000000 } }", "archive.cvt.samples must be <="},
+      {"archive { cvt { cells: 100 samples: 10 } }", "archive.cvt.samples (10) must be >="},
+      {"archive { cvt { cells: 10 samples: 100 max_iterations: 0 } }", "archive.cvt.max_iterations"},
+      {"budget { max_evaluations: 0 max_generations: 0 }", "budget.max_evaluations or budget.max_generations"},
+      {"scheduler { max_unit_bytes: 1000 }", "scheduler.max_unit_bytes"},
+      {"scheduler { lease_floor_s: 0 }", "scheduler.lease_floor_s"},
+      {"scheduler { lease_floor_s: inf }", "scheduler.lease_floor_s"},
+      {"scheduler { lease_factor: 0.5 }", "scheduler.lease_factor"},
+      {"scheduler { worker_timeout_s: -1 }", "scheduler.worker_timeout_s"},
+      {"scheduler { max_attempts: 0 }", "scheduler.max_attempts"},
+      {"output { progress_period_s: 0 }", "output.progress_period_s"},
+      {"output { status_period_s: 0 }", "output.status_period_s"},
+      {"channel_prefix: \"\"", "channel_prefix"},
+      {"channel_prefix: \"QD.*\"", "channel_prefix"},
+      {"channel_prefix: \"my run\"", "channel_prefix"},
+      {"scheduler { mode: ASYNCHRONOUS } emitter { memes { } }", "ASYNCHRONOUS"},
+  };
+  for (const Case& c : cases) {
+    auto cfg = parse_config_text(kMinimal, "base");
+    config::ExperimentConfig overlay = parse_config_text(c.fragment, "set");
+    // Repeated fields and oneofs as --set replaces them: an emptied shape stays empty.
+    if (overlay.archive().has_grid() && overlay.archive().grid().shape_size() == 0)
+      cfg.mutable_archive()->mutable_grid()->clear_shape();
+    overlay_config(overlay, cfg);
+    if (std::string(c.fragment).rfind("budget", 0) == 0) cfg.mutable_budget()->Clear();
+    const std::string err = error_of([&] { validate_config(cfg); });
+    EXPECT_NE(err.find(c.names), std::string::npos) << c.fragment << " -> '" << err << "'";
+  }
+  auto cfg = parse_config_text(kMinimal, "base");
+  cfg.clear_task();
+  EXPECT_NE(error_of([&] { validate_config(cfg); }).find("'task' is missing"), std::string::npos);
+  cfg = parse_config_text(kMinimal, "base");
+  cfg.clear_archive();
+  EXPECT_NE(error_of([&] { validate_config(cfg); }).find("'archive' needs"), std::string::npos);
+}
+
 TEST(Config, ImpossibleArchiveShapeIsRejected) {
   auto cfg = parse_config_text(kMinimal, "base");
   overlay_config(parse_config_text("archive { grid { shape: [4, 4, 4] } }", "set"), cfg);

@@ -38,9 +38,21 @@ std::string refusal(const config::ExperimentConfig& cfg, uint64_t limit) {
   return "";
 }
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// The sanitizer runtimes' allocator statistics (sanitizer/allocator_interface.h, a header
+// GCC does not ship).
+extern "C" size_t __sanitizer_get_current_allocated_bytes();
+#endif
+
+// Bytes allocated now: glibc's count, or the sanitizer's own allocator's, which glibc does
+// not see.
 uint64_t heap_bytes() {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  return __sanitizer_get_current_allocated_bytes();
+#else
   const struct mallinfo2 m = mallinfo2();
   return m.uordblks + m.hblkhd;
+#endif
 }
 
 TEST(MemoryEstimate, ConfigsTooBigForTheMachineAreRefusedBeforeAllocating) {

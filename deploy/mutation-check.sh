@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Does the suite catch the bugs its test names promise to catch? Applies deliberate bugs
+# ("mutations") one at a time to a scratch copy of this tree, rebuilds it and runs the tests
+# that should go red, and reports each mutation as caught (a test failed) or missed.
+# Not part of the test suite: about 20 minutes on 2 cores (one full build, then one small
+# rebuild per mutation).
+#   bash deploy/mutation-check.sh [SCRATCH_DIR]
+# Exit code 1 when a mutation was missed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+src=$PWD
+scratch=${1:-$(mktemp -d /tmp/qdfleet-mutants-XXXXXX)}
+mkdir -p "$scratch/tree"
+# The working tree as it is (tracked files and untracked ones git does not ignore).
+git ls-files -z --cached --others --exclude-standard | xargs -0 cp --parents -t "$scratch/tree"
+cd "$scratch/tree"
+echo "== building a scratch copy in $scratch"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DQDFLEET_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build -j "$(nproc)" >"$scratch/build.log" 2>&1 || { tail -20 "$scratch/build.log"; exit 2; }
+
+# name @ file @ sed expression (must change the file) @ ctest regex of the tests that must fail
+mutations=(
+  "archive keeps an equal or worse candidate@master/archive/archive.cc@s/!(batch.fitness\[i\] > fitness_\[cell\])/!(batch.fitness[i] >= fitness_[cell] - 1.0)/@ArchiveTest"
+  "no Adam bias correction@master/emitters/es_optimizer.cc@s/std::sqrt(1 - std::pow(p_.adam_beta2, t)) \//1.0f \//@EsOptimizer"
+  "ES gradient without 1/sigma@master/emitters/es_optimizer.cc@s/g \/= static_cast<float>(p_.population) \* p_.sigma;/g \/= static_cast<float>(p_.population);/@EsOptimizer.TwoSteps"
+  "ES mirror term doubled@master/emitters/es_optimizer.cc@s/(r\[2 \* pair\] - r\[2 \* pair + 1\])/(r[2 * pair] - 2 * r[2 * pair + 1])/@EsOptimizer.TwoSteps"
+  "a dead worker's units are not re-issued@master/run/scheduler.cc@s/reissued_worker_lost_ += requeue_front(id, acknowledged);/(void)id; (void)acknowledged;/@Scheduler"
+  "NaN results for live units accepted@master/run/master.cc@s/if (!valid_values_finite(r)) return/if (false) return/@faults_rogue"
+  "workers ignore the ES noise@common/es_noise.cc@s/out\[j\] = base\[j\] + scale \* eps\[j\];/out[j] = base[j];/@EsOverTheWire"
+  "isoline without its line term@master/emitters/isoline.cc@s/(line_sigma \* line\[j\])/(0.0f * line[j])/@EsOverTheWire|IsolineTest|MapElites"
+  "SplitMix64 constant changed@common/rng.h@s/0xBF58476D1CE4E5B9ULL/0xBF58476D1CE4E5BBULL/@RngTest.StreamIsSplitMix64"
+  "HMAC without the channel@common/wire/message_auth.cc@s/      EVP_MAC_update(ctx, reinterpret_cast<const unsigned char\*>(channel.data()), channel.size()) != 1 ||//@MessageAuth"
+  "Gaussian mutation with twice its sigma@master/emitters/mutation.cc@s/Eigen::MatrixXf children = parents + sigma \* noise;/Eigen::MatrixXf children = parents + 2 * sigma * noise;/@golden_map_elites"
+  "checkpoint checksum not checked@master/run/checkpoint.cc@s/  if (!whole)/  if (false)/@CheckpointFile"
+)
+
+missed=0
+printf "\n%-45s %s\n" "mutation" "result"
+for m in "${mutations[@]}"; do
+  IFS='@' read -r name file expr tests <<<"$m"
+  cp "$file" "$scratch/original"
+  sed -i "$expr" "$file"
+  if cmp -s "$file" "$scratch/original"; then
+    printf "%-45s %s\n" "$name" "NOT APPLIED (the code changed: update this script)"
+    missed=$((missed + 1))
+    continue
+  fi
+  if ! cmake --build build -j "$(nproc)" >"$scratch/mutant.log" 2>&1; then
+    result="caught (does not compile)"
+  elif ctest --test-dir build -R "$tests" -j "$(nproc)" >"$scratch/mutant.log" 2>&1; then
+    result="MISSED: $tests passed"
+    missed=$((missed + 1))
+  else
+    result="caught: $(grep -c '\*\*\*Failed\|Failed  *[0-9.]* sec\|(Failed)' "$scratch/mutant.log" || true) failing (tests $tests)"
+  fi
+  printf "%-45s %s\n" "$name" "$result"
+  cp "$scratch/original" "$file"
+done
+cmake --build build -j "$(nproc)" >/dev/null 2>&1 || true
+echo
+[ "$missed" = 0 ] && echo "every mutation was caught" || echo "$missed mutation(s) missed"
+[ "$missed" = 0 ]
