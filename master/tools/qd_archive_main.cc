@@ -1,12 +1,14 @@
 // qd-archive: inspect a checkpoint's archive and a run's metrics.
-//   qd-archive info CHECKPOINT                      task, cells, filled, metrics, digest
+//   qd-archive info CHECKPOINT                      task, cells, filled, metrics, digests
 //   qd-archive export CHECKPOINT --format csv|npy [--genotypes] [--out FILE]
 //   qd-archive plot CHECKPOINT --out archive.png    heatmap / Voronoi / nested grids
 //   qd-archive curves metrics.csv --out curves.png  coverage, QD score, max fitness
 // The digest (SHA-256, first 64 bits) covers the whole archive bit for bit: its cells
 // (count, dimensions, centroids) and its elites (cells in selection order, fitness,
 // descriptors, genotypes), so two runs produced the same archive exactly when their
-// digests are equal.
+// digests are equal. The state digest adds what the search goes on from: the emitter's
+// state (ES means and moments, novelty archives, ...) and the generation and evaluation
+// counters, so two runs are in the same state exactly when their state digests are equal.
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -32,6 +34,13 @@ int info(const std::string& path) {
   const Metrics m = compute_metrics(*e.archive, e.spec.qd_offset);
   // The stored archive message holds all of it (packed arrays serialize one way only).
   const std::string digest = hex(sha256(cp.archive().SerializeAsString()), 8);
+  checkpoint::Checkpoint state;
+  *state.mutable_archive() = cp.archive();
+  state.set_emitter_state(cp.emitter_state());
+  state.set_generation(cp.generation());
+  state.set_evaluations(cp.evaluations());
+  state.set_paper_evaluations(cp.paper_evaluations());
+  const std::string state_digest = hex(sha256(state.SerializeAsString()), 8);
   std::printf("experiment: %s\n", cp.config().name().c_str());
   std::printf("task: %s (genotype %d, descriptor %d)\n", e.spec.name.c_str(), e.spec.genotype_dim,
               e.spec.descriptor_dim);
@@ -44,7 +53,7 @@ int info(const std::string& path) {
               m.coverage, m.qd_score, m.max_fitness);
   if (cp.corrected_repeats() > 0)
     std::printf("corrected: medians of %u re-evaluations per elite\n", cp.corrected_repeats());
-  std::printf("digest: %s\n", digest.c_str());
+  std::printf("digest: %s\nstate digest: %s\n", digest.c_str(), state_digest.c_str());
   return 0;
 }
 

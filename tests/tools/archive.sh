@@ -28,7 +28,7 @@ for kind in grid cvt; do
   expect_exit 0 "$QD_ARCHIVE" info "$cp"
   filled=$(sed -n 's/^filled: //p' "$WORK/stdout")
   [ -n "$filled" ] && [ "$filled" -gt 10 ] || fail "$kind: filled '$filled'"
-  for f in digest generation epoch evaluations; do grep -q "^$f: " "$WORK/stdout" || fail "info lacks $f"; done
+  for f in digest "state digest" generation epoch evaluations; do grep -q "^$f: " "$WORK/stdout" || fail "info lacks $f"; done
 
   # Exports: one row per filled cell, equal to the checkpoint bit for bit.
   expect_exit 0 "$QD_ARCHIVE" export "$cp" --format csv --out "$WORK/$kind.csv"
