@@ -1,6 +1,10 @@
 // ES, NS-ES, NSR-ES and NSRA-ES: climbing, the meta-population, NSRA weights.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <numeric>
+#include <vector>
+
 #include "master/emitters/es_family.h"
 #include "tests/emitters/emitter_fixture.h"
 
@@ -27,6 +31,38 @@ TEST(EsFamily, NoveltyVariantsKeepFiveMembersAndEvaluateOnlyMovedMeans) {
   EXPECT_EQ(e.emitter->counted_evaluations(e.emitter->ask(0, *e.archive)), 20);  // as the paper
   run_local(e, 1);
   EXPECT_EQ(e.emitter->ask(1, *e.archive).size(), 1 + 20);  // only the member that moved
+}
+
+// NS-ES (Conti et al.) picks the member to step with probability proportional to its
+// novelty: here the novelty of each member's descriptor against the archive's elites,
+// computed in the test from its definition, against the choices of 20,000 generations.
+TEST(EsFamily, NsEsPicksMembersInProportionToTheirNovelty) {
+  Experiment e = make("es { objective: NOVELTY es { population: 20 } novelty { k: 3 source: ELITES } }");
+  auto& es = dynamic_cast<EsFamilyEmitter&>(*e.emitter);
+  run_local(e, 8);
+  const int m = static_cast<int>(es.members().size());
+  ASSERT_EQ(m, 5);
+  std::vector<double> novelty(m);
+  const std::vector<int> filled = e.archive->filled_cells();
+  for (int i = 0; i < m; ++i) {
+    ASSERT_TRUE(es.members()[i].valid);
+    std::vector<double> d;
+    for (int c : filled) d.push_back((e.archive->descriptors().col(c) - es.members()[i].descriptor).norm());
+    std::sort(d.begin(), d.end());
+    novelty[i] = (d[0] + d[1] + d[2]) / 3;
+  }
+  const double total = std::accumulate(novelty.begin(), novelty.end(), 0.0);
+  std::vector<int> chosen(m, 0);
+  const int draws = 20000;
+  for (int g = 0; g < draws; ++g) {
+    e.emitter->ask(e.generation + static_cast<uint64_t>(g), *e.archive);
+    ++chosen[es.chosen()];
+  }
+  for (int i = 0; i < m; ++i) {
+    const double p = novelty[i] / total;
+    // Binomial standard deviation over 20,000 draws: at most 0.0036; 4.5 of them.
+    EXPECT_NEAR(static_cast<double>(chosen[i]) / draws, p, 0.016) << "member " << i;
+  }
 }
 
 // The MEMES reference's schedule, step by step (stagnation period 3 here).
