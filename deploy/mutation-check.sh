@@ -2,9 +2,10 @@
 # Does the suite catch the bugs its test names promise to catch? Applies deliberate bugs
 # ("mutations") one at a time to a scratch copy of this tree, rebuilds it and runs the tests
 # that should go red, and reports each mutation as caught (a test failed) or missed.
-# Not part of the test suite: about 20 minutes on 2 cores (one full build, then one small
+# Not part of the test suite: about 25 minutes on 2 cores (one full build, then one small
 # rebuild per mutation).
 #   bash deploy/mutation-check.sh [SCRATCH_DIR]
+#   QD_MUTATIONS=REGEX bash deploy/mutation-check.sh   # only the mutations whose name matches
 # Exit code 1 when a mutation was missed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,7 +27,9 @@ mutations=(
   "ES mirror term doubled@master/emitters/es_optimizer.cc@s/(r\[2 \* pair\] - r\[2 \* pair + 1\])/(r[2 * pair] - 2 * r[2 * pair + 1])/@EsOptimizer.TwoSteps"
   "a dead worker's units are not re-issued@master/run/scheduler.cc@s/reissued_worker_lost_ += requeue_front(id, acknowledged);/(void)id; (void)acknowledged;/@Scheduler"
   "NaN results for live units accepted@master/run/master.cc@s/if (!valid_values_finite(r)) return/if (false) return/@faults_rogue"
-  "workers ignore the ES noise@common/es_noise.cc@s/out\[j\] = base\[j\] + scale \* eps\[j\];/out[j] = base[j];/@EsOverTheWire"
+  "ES samples without their noise@common/es_noise.cc@s/out\[j\] = base\[j\] + scale \* eps\[j\];/out[j] = base[j];/@EsOptimizer|EsFamily"
+  "workers rebuild samples with the wrong sign@common/wire/work_unit.cc@s/static_cast<uint64_t>(unit.noise_key\[i\]), unit.noise_scale\[i\],/static_cast<uint64_t>(unit.noise_key[i]), -unit.noise_scale[i],/@EsOverTheWire"
+  "NS-ES picks its members uniformly@master/emitters/es_family.cc@s/  double u = rng.uniform() \* total;/  return static_cast<int>(rng.index(static_cast<uint64_t>(m)));\n  double u = 0;/@EsFamily"
   "isoline without its line term@master/emitters/isoline.cc@s/(line_sigma \* line\[j\])/(0.0f * line[j])/@EsOverTheWire|IsolineTest|MapElites"
   "SplitMix64 constant changed@common/rng.h@s/0xBF58476D1CE4E5B9ULL/0xBF58476D1CE4E5BBULL/@RngTest.StreamIsSplitMix64"
   "HMAC without the channel@common/wire/message_auth.cc@s/      EVP_MAC_update(ctx, reinterpret_cast<const unsigned char\*>(channel.data()), channel.size()) != 1 ||//@MessageAuth"
@@ -38,6 +41,7 @@ missed=0
 printf "\n%-45s %s\n" "mutation" "result"
 for m in "${mutations[@]}"; do
   IFS='@' read -r name file expr tests <<<"$m"
+  [[ "$name" =~ ${QD_MUTATIONS:-.} ]] || continue
   cp "$file" "$scratch/original"
   sed -i "$expr" "$file"
   if cmp -s "$file" "$scratch/original"; then
@@ -51,7 +55,7 @@ for m in "${mutations[@]}"; do
     result="MISSED: $tests passed"
     missed=$((missed + 1))
   else
-    result="caught: $(grep -c '\*\*\*Failed\|Failed  *[0-9.]* sec\|(Failed)' "$scratch/mutant.log" || true) failing (tests $tests)"
+    result="caught: $(grep -cE '\*\*\*(Failed|Timeout|Exception)' "$scratch/mutant.log" || true) failing (of tests $tests)"
   fi
   printf "%-45s %s\n" "$name" "$result"
   cp "$scratch/original" "$file"
