@@ -22,7 +22,10 @@ static int qd_run(int argc, char** argv) {
   const int workers = static_cast<int>(cli.get_int("workers", cores, 1, 4096));
   Launch launch = load_launch(cli);
   if (print_config_requested(cli, launch.source())) return 0;
-  const MasterOptions mo = master_options(cli, launch, process_start);
+  MasterOptions mo = master_options(cli, launch, process_start);
+  // The only worker shares this process's bus and hears the end at once: no repeats (a
+  // fleet's master repeats its final STATUS for a second, for workers that miss one).
+  mo.final_status_repeats = 0;
   Experiment& experiment = launch.master_experiment();
 
   boost::asio::io_context io;
