@@ -4,7 +4,6 @@
 
 #include <boost/asio/post.hpp>
 #include <chrono>
-#include <cmath>
 #include <iostream>
 #include <stdexcept>
 
@@ -46,14 +45,15 @@ Worker::~Worker() { stop(); }
 void Worker::start() {
   bus_.subscribe(channels_.work(options_.id),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
-  // Every prefix's STATUS: its own prefix's drives the worker; the others say where the
-  // masters are when none is heard on its own.
-  bus_.subscribe(".*/STATUS", [this](const std::string& channel, const uint8_t* d, size_t n) {
-    if (channel == channels_.status()) on_status(d, n);
-    else other_prefixes_[channel.substr(0, channel.size() - 7)] = std::chrono::steady_clock::now();
+  bus_.subscribe(channels_.status(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  // Where the masters of other prefixes are, to say so when none is heard on its own (their
+  // messages are not this fleet's: never read, never counted as HMAC rejects).
+  bus_.subscribe_channel_names(".*/STATUS", [this](const std::string& channel) {
+    if (channel != channels_.status())
+      other_prefixes_[Channels::prefix_of(channel)] = std::chrono::steady_clock::now();
   });
-  started_ = std::chrono::steady_clock::now();
-  last_status_ = started_;
+  last_status_ = std::chrono::steady_clock::now();
   warnings_.set_quiet(options_.quiet);
   for (int i = 0; i < options_.threads; ++i) pool_.emplace_back([this] { thread_main(); });
   // Announce once the io loop runs: on memq a message published before the master has
@@ -204,9 +204,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).
     for (int i = 0; i < n; ++i) {
-      bool finite = std::isfinite(result.fitness[i]);
-      for (int k = 0; k < dd; ++k) finite = finite && std::isfinite(result.descriptors[i * dd + k]);
-      if (result.valid[i] && !finite) {
+      if (result.valid[i] && !evaluation_finite(result, i)) {
         result.valid[i] = 0;
         result.fitness[i] = 0;
         for (int k = 0; k < dd; ++k) result.descriptors[i * dd + k] = 0;

@@ -94,7 +94,7 @@ class Worker {
   int64_t done_run_id_ = 0;
   // What the io thread knows of the masters, for the warnings.
   ActiveWarnings warnings_;
-  std::chrono::steady_clock::time_point started_, last_status_, last_run_seen_;
+  std::chrono::steady_clock::time_point last_status_, last_run_seen_;
   int64_t last_run_id_ = 0;
   std::map<std::string, std::chrono::steady_clock::time_point> other_prefixes_;
   uint64_t auth_rejected_ = 0;

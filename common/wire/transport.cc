@@ -10,11 +10,16 @@ namespace qdfleet {
 struct LcmBus::Subscription {
   LcmBus* bus;
   Handler handler;
+  bool names_only = false;  // the channel name is all the handler gets: no authentication
   void on_message(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
     // Exceptions must not unwind through LCM's C code.
     try {
       const auto* data = static_cast<const uint8_t*>(rbuf->data);
       size_t size = rbuf->data_size;
+      if (names_only) {
+        handler(channel, nullptr, 0);
+        return;
+      }
       if (bus->auth_) {
         if (!bus->auth_->verify(channel, data, size)) {
           ++bus->auth_rejected_;
@@ -47,6 +52,14 @@ LcmBus::~LcmBus() {
   stop();
   // The descriptor belongs to LCM: release it instead of letting Asio close it.
   fd_.release();
+}
+
+void LcmBus::subscribe_channel_names(const std::string& channel,
+                                     std::function<void(const std::string& channel)> handler) {
+  subscribe(channel, [handler = std::move(handler)](const std::string& c, const uint8_t*, size_t) {
+    handler(c);
+  });
+  subscriptions_.back()->names_only = true;
 }
 
 void LcmBus::subscribe(const std::string& channel, Handler handler) {

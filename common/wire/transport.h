@@ -39,6 +39,11 @@ class LcmBus {
   // A handler may throw: the exception is held while LCM's C callback returns and is
   // rethrown from the io_context's run() on the io thread.
   void subscribe(const std::string& channel, Handler handler);
+  // Hears which channels matching `channel` carry messages, never their contents: nothing
+  // is authenticated or counted as rejected (e.g. other experiments' STATUS, signed with
+  // other keys). Call on the io thread.
+  void subscribe_channel_names(const std::string& channel,
+                               std::function<void(const std::string& channel)> handler);
 
   // Signs every outgoing message and drops every incoming one without a valid tag.
   // Call before start().
@@ -136,6 +141,8 @@ struct Channels {
   std::string result() const { return prefix + "/RESULT"; }
   std::string status() const { return prefix + "/STATUS"; }
   std::string work(const std::string& worker_id) const { return prefix + "/WORK/" + worker_id; }
+  // The prefix of a STATUS, REQUEST, HEARTBEAT or RESULT channel.
+  static std::string prefix_of(const std::string& channel) { return channel.substr(0, channel.rfind('/')); }
 };
 
 // Microseconds since the UNIX epoch (the LCM convention for utime fields).

@@ -112,14 +112,17 @@ bool result_fits(const qdwire::eval_result_t& r, int count, int descriptor_dim) 
          r.descriptors.size() == static_cast<size_t>(count) * descriptor_dim;
 }
 
+bool evaluation_finite(const qdwire::eval_result_t& r, int i) {
+  const size_t d = static_cast<size_t>(r.descriptor_dim);
+  if (!std::isfinite(r.fitness[i])) return false;
+  for (size_t k = 0; k < d; ++k)
+    if (!std::isfinite(r.descriptors[static_cast<size_t>(i) * d + k])) return false;
+  return true;
+}
+
 bool valid_values_finite(const qdwire::eval_result_t& r) {
-  const size_t d = r.fitness.empty() ? 0 : r.descriptors.size() / r.fitness.size();
-  for (size_t i = 0; i < r.fitness.size(); ++i) {
-    if (!r.valid[i]) continue;
-    if (!std::isfinite(r.fitness[i])) return false;
-    for (size_t k = 0; k < d; ++k)
-      if (!std::isfinite(r.descriptors[i * d + k])) return false;
-  }
+  for (int i = 0; i < static_cast<int>(r.fitness.size()); ++i)
+    if (r.valid[i] && !evaluation_finite(r, i)) return false;
   return true;
 }
 

@@ -78,8 +78,10 @@ class WorkResult {
 
 // Whether an OK result holds exactly `count` evaluations of `descriptor_dim` values.
 bool result_fits(const qdwire::eval_result_t& result, int count, int descriptor_dim);
-// Whether every candidate marked valid has a finite fitness and descriptor (a fitting result:
-// see result_fits). Workers mark a non-finite evaluation invalid before sending it.
+// Whether evaluation i of a fitting result (see result_fits) has a finite fitness and
+// descriptor; workers mark one that has not invalid before sending it.
+bool evaluation_finite(const qdwire::eval_result_t& result, int i);
+// Whether every evaluation marked valid is finite (a valid NaN is a forgery).
 bool valid_values_finite(const qdwire::eval_result_t& result);
 
 }  // namespace qdfleet
