@@ -53,7 +53,6 @@ class ActiveWarnings {
   // The condition `key` holds now, described by `text`.
   void set(const std::string& key, const std::string& text);
   void clear(const std::string& key);
-  bool has(const std::string& key) const { return active_.count(key) > 0; }
   // The texts of the conditions that hold, by key.
   std::vector<std::string> texts() const;
   // No stderr output (the conditions are still listed).

@@ -23,9 +23,8 @@ double initial_weight(const config::EsFamily& c) {
 }  // namespace
 
 EmitterFootprint EsFamilyEmitter::footprint(const Config& f, const TaskSpec& spec) {
-  const uint64_t members = static_cast<uint64_t>(meta_population(f));
-  const uint64_t population = static_cast<uint64_t>(es_parameters(f.es(), kDefaultPopulation).population);
-  return {members * (population + 1), members * es_member_bytes(spec) + novelty_bytes(f.novelty(), spec)};
+  return es_footprint(static_cast<uint64_t>(meta_population(f)),
+                      es_parameters(f.es(), kDefaultPopulation).population, f.novelty(), spec);
 }
 
 void EsFamilyEmitter::validate(const Config& f, const std::string& where) {

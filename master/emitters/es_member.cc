@@ -106,6 +106,12 @@ uint64_t novelty_bytes(const config::NoveltyConfig& c, const TaskSpec& spec) {
   return points * sizeof(double) * static_cast<uint64_t>(spec.descriptor_dim);
 }
 
+EmitterFootprint es_footprint(uint64_t members, int population, const config::NoveltyConfig& novelty,
+                              const TaskSpec& spec) {
+  return {members * (static_cast<uint64_t>(population) + 1),
+          members * es_member_bytes(spec) + novelty_bytes(novelty, spec)};
+}
+
 NoveltyScorer::NoveltyScorer(const config::NoveltyConfig& c, int descriptor_dim)
     : source_(c.source()),
       k_(static_cast<int>(c.k())),

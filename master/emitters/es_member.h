@@ -50,6 +50,10 @@ void validate_novelty(const config::NoveltyConfig& config, const std::string& wh
 // points at their configured size (a growable one: its initial size).
 uint64_t es_member_bytes(const TaskSpec& spec);
 uint64_t novelty_bytes(const config::NoveltyConfig& config, const TaskSpec& spec);
+// `members` ES optimisers of `population` samples each (plus its mean) sharing one novelty
+// archive: the footprint of the ES emitters (emitter.h).
+EmitterFootprint es_footprint(uint64_t members, int population, const config::NoveltyConfig& novelty,
+                              const TaskSpec& spec);
 
 // A random initial genotype (uniform in the task's initialisation box), keyed by `key`.
 Eigen::VectorXf random_genotype(const TaskSpec& spec, uint64_t key);

@@ -26,10 +26,10 @@ std::vector<int> top_k(const std::vector<double>& score, int k) {
 }  // namespace
 
 EmitterFootprint MeEsEmitter::footprint(const Config& config, const TaskSpec& spec) {
-  const uint64_t population =
-      static_cast<uint64_t>(es_parameters(config.es(), kDefaultPopulation, kDefaultL2).population);
-  return {population + 1, es_member_bytes(spec) + novelty_bytes(config.novelty(), spec) +
-                              config.recent() * sizeof(float) * static_cast<uint64_t>(spec.genotype_dim)};
+  EmitterFootprint f = es_footprint(1, es_parameters(config.es(), kDefaultPopulation, kDefaultL2).population,
+                                    config.novelty(), spec);
+  f.state_bytes += config.recent() * sizeof(float) * static_cast<uint64_t>(spec.genotype_dim);  // recent elites
+  return f;
 }
 
 void MeEsEmitter::validate(const Config& config, const std::string& where) {

@@ -9,8 +9,7 @@
 namespace qdfleet {
 
 EmitterFootprint MemesEmitter::footprint(const Config& m, const TaskSpec& spec) {
-  const uint64_t population = static_cast<uint64_t>(es_parameters(m.es(), kDefaultPopulation).population);
-  return {m.emitters() * (population + 1), m.emitters() * es_member_bytes(spec) + novelty_bytes(m.novelty(), spec)};
+  return es_footprint(m.emitters(), es_parameters(m.es(), kDefaultPopulation).population, m.novelty(), spec);
 }
 
 void MemesEmitter::validate(const Config& m, const std::string& where) {

@@ -25,10 +25,16 @@ std::string checksum_trailer(const Sha256& digest) {
 }  // namespace
 
 std::string checkpoint_bytes(const checkpoint::Checkpoint& checkpoint) {
-  checkpoint::Checkpoint body = checkpoint;
-  body.clear_sha256();
   std::string bytes;
-  if (!body.SerializeToString(&bytes)) throw std::runtime_error("cannot serialize checkpoint");
+  bool serialized;
+  if (checkpoint.has_sha256()) {  // a checkpoint read back: hash it without its old trailer
+    checkpoint::Checkpoint body = checkpoint;
+    body.clear_sha256();
+    serialized = body.SerializeToString(&bytes);
+  } else {
+    serialized = checkpoint.SerializeToString(&bytes);  // no copy of a large archive
+  }
+  if (!serialized) throw std::runtime_error("cannot serialize checkpoint");
   return bytes + checksum_trailer(sha256(bytes));
 }
 

@@ -2,7 +2,6 @@
 // Built fresh from a config, or restored from a checkpoint.
 #pragma once
 
-#include <functional>
 #include <memory>
 #include <string>
 
@@ -21,7 +20,7 @@ struct SetupOptions {
   // machine's memory.
   uint64_t memory_limit = 0;
   // Hears the long set-up steps (CVT k-means), if set.
-  std::function<void(const std::string& phase)> progress;
+  CvtLocator::Progress progress;
 };
 
 struct Experiment {

@@ -13,7 +13,7 @@ std::string json_number(double x);
 // A JSON string: quoted, with quotes, backslashes and control characters escaped.
 std::string json_string(const std::string& text);
 
-// {"name":count,...} of a map of counters (names are plain text without quotes).
+// {"name":count,...} of a map of counters, names escaped as JSON strings.
 std::string json_counts(const std::map<std::string, uint64_t>& counts);
 
 }  // namespace qdfleet

@@ -4,10 +4,8 @@
 #include <unistd.h>
 
 #include <boost/asio/signal_set.hpp>
-#include <cerrno>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <iostream>
 
 #include "common/config_error.h"

@@ -416,9 +416,8 @@ void Master::close_outputs(int exit_code) {
                     ? " and its checkpoint holds generation " + std::to_string(checkpoint_generation_)
                     : " before its first checkpoint");
   }
-  completed_ = exit_code == 0;
-  state_ = completed_ ? qdwire::master_status_t::STATE_COMPLETED
-                      : qdwire::master_status_t::STATE_INTERRUPTED;
+  state_ = exit_code == 0 ? qdwire::master_status_t::STATE_COMPLETED
+                         : qdwire::master_status_t::STATE_INTERRUPTED;
   publish_status();
   announce_end(options_.final_status_repeats, exit_code);
 }
@@ -451,7 +450,8 @@ void Master::interrupt(int signal_number) {
 
 RunSummary Master::summary() {
   reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
-  return reporter_.summary(loop_seconds() - loop_base_, completed_, failure_);
+  return reporter_.summary(loop_seconds() - loop_base_,
+                           state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
 }
 
 }  // namespace qdfleet

@@ -136,7 +136,6 @@ class Master {
   std::string failure_;   // why the run failed, for the summary
   bool loop_started_ = false;
   bool finished_ = false;
-  bool completed_ = false;
   double finish_time_ = 0;
 };
 

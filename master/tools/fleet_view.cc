@@ -24,6 +24,11 @@ std::string group_thousands(long long v) {
 
 namespace {
 
+// One "WARNING" line per text a master or worker reported (at most `n` of `texts`).
+void print_warnings(std::ostream& os, const std::string& lead, int n, const std::vector<std::string>& texts) {
+  for (int i = 0; i < std::min<int>(n, static_cast<int>(texts.size())); ++i) os << lead << texts[i] << "\n";
+}
+
 std::string rate(double per_s) {
   if (!(per_s >= 0) || !std::isfinite(per_s)) return "-";
   return group_thousands(std::llround(per_s));
@@ -160,8 +165,7 @@ std::string FleetView::render(int64_t now_us) const {
       std::snprintf(buf, sizeof buf, "    %12s  %s\n", group_thousands(count).c_str(), reason.c_str());
       os << buf;
     }
-    for (int i = 0; i < std::min<int>(s.n_warnings, static_cast<int>(s.warnings.size())); ++i)
-      os << "  WARNING: " << s.warnings[i] << "\n";
+    print_warnings(os, "  WARNING: ", s.n_warnings, s.warnings);
   }
 
   // Workers, sorted by id; forgotten after worker_forget_s of silence.
@@ -196,8 +200,7 @@ std::string FleetView::render(int64_t now_us) const {
   }
   if (rows.empty()) os << "  (no heartbeats yet)\n";
   for (const auto* r : rows)
-    for (int i = 0; i < std::min<int>(r->second.last.n_warnings, static_cast<int>(r->second.last.warnings.size())); ++i)
-      os << "  WARNING from " << r->first << ": " << r->second.last.warnings[i] << "\n";
+    print_warnings(os, "  WARNING from " + r->first + ": ", r->second.last.n_warnings, r->second.last.warnings);
 
   // Bus counters.
   os << "\nbus: " << group_thousands(static_cast<long long>(messages_)) << " messages";
