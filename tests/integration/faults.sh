@@ -76,8 +76,11 @@ check_result() {
 key=()
 case "$case_name" in
   kill_one_worker)  # kill -9 one of three workers mid-generation
+    # Leases (5 s) outlast the liveness timeout (1.2 s): the dead worker's units come back
+    # because it was found dead, never because a lease ran out first on a loaded machine.
+    extra=(--set 'scheduler { lease_floor_s: 5 }')
     start_worker w1; start_worker w2; start_worker w3
-    start_master "$cfg"
+    start_master "$cfg" "${extra[@]}"
     wait_generation 60
     kill -9 "$pid_w2"
     wait_master
@@ -92,9 +95,10 @@ case "$case_name" in
     sleep 0.5
     start_worker w3; start_worker w4
     wait_master ;;
-  stop_worker)  # SIGSTOP past the lease and the liveness timeout, then SIGCONT
+  stop_worker)  # SIGSTOP past the liveness timeout, then SIGCONT
+    extra=(--set 'scheduler { lease_floor_s: 5 }')  # as kill_one_worker
     start_worker w1; start_worker w2
-    start_master "$cfg"
+    start_master "$cfg" "${extra[@]}"
     wait_generation 60
     kill -STOP "$pid_w1"
     sleep 2
