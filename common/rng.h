@@ -42,6 +42,7 @@ enum class Stream : uint64_t {
   kInit = 4,       // initial population
   kEs = 5,         // ES emitters: initial means and perturbation noise
   kReevaluation = 6,  // corrected metrics: the re-evaluation's episode seeds
+  kLearner = 7,    // deep-RL learners: network initialisation, training and PG batches
 };
 
 // Writes n standard normal floats: element j is a pure function of (key, counter + j / 2)

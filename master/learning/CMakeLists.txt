@@ -1,0 +1,6 @@
+# Deep-RL learners: replay buffer, TD3, their losses (networks: common/nn/).
+add_library(qdfleet_learning STATIC
+  replay_buffer.cc
+  td3.cc
+)
+target_link_libraries(qdfleet_learning PUBLIC qdfleet_common)

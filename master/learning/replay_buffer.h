@@ -1,0 +1,64 @@
+// The learners' replay buffer: a ring of at most `capacity` transitions (s, a, r, s', done),
+// filled in the order transitions are added and overwriting the oldest once full (QDax's
+// ReplayBuffer). Sampling is uniform with replacement and keyed: the batch of a key is a
+// pure function of the key and the buffer's contents.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "master/learning/trajectory.h"
+
+namespace qdfleet {
+
+// A batch of transitions, one per column.
+struct TransitionBatch {
+  Eigen::MatrixXf obs, actions, next_obs;  // obs_dim / action_dim x n
+  Eigen::VectorXf rewards, dones;          // n; done 1: no bootstrap after the step
+  int size() const { return static_cast<int>(rewards.size()); }
+};
+
+class ReplayBuffer {
+ public:
+  // Throws std::invalid_argument on a capacity or size below 1.
+  ReplayBuffer(int64_t capacity, int obs_dim, int action_dim);
+
+  int64_t capacity() const { return capacity_; }
+  int64_t size() const { return size_; }
+  int obs_dim() const { return obs_dim_; }
+  int action_dim() const { return action_dim_; }
+  // Transitions ever added (the ring position is added() % capacity()).
+  int64_t added() const { return added_; }
+
+  // Appends the trajectory's steps in order (none for an empty one). Throws std::invalid_argument on a shape that
+  // is not the buffer's.
+  void add(const Trajectory& trajectory);
+  // n transitions drawn uniformly with replacement by stream `key`. Throws std::logic_error
+  // when the buffer is empty.
+  TransitionBatch sample(int n, uint64_t key) const;
+  // Transition i of the ring (i < size()), for tests.
+  TransitionBatch at(int64_t i) const;
+
+  // The contents as bytes and back (checkpoints). load() throws std::runtime_error on bytes
+  // that are not a buffer of this shape and capacity.
+  std::string save() const;
+  void load(const std::string& bytes);
+  // Bytes a full buffer of this shape holds.
+  static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim);
+
+ private:
+  void put(int64_t slot, const float* obs, const float* action, float reward, const float* next_obs,
+           float done);
+
+  int64_t capacity_;
+  int obs_dim_, action_dim_;
+  int64_t size_ = 0, added_ = 0;
+  // One row of `stride_` floats a transition: obs, action, reward, next_obs, done. Grown as
+  // transitions arrive, so a large capacity costs nothing until it is used.
+  int stride_;
+  std::vector<float> rows_;
+};
+
+}  // namespace qdfleet

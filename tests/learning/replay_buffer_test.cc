@@ -1,0 +1,100 @@
+#include "master/learning/replay_buffer.h"
+
+#include <gtest/gtest.h>
+
+namespace qdfleet {
+namespace {
+
+// A trajectory of `steps` steps whose values encode (tag, step): obs = tag * 100 + t.
+Trajectory numbered(int tag, int steps, bool terminated, int obs_dim = 2, int action_dim = 1) {
+  Trajectory t;
+  t.obs.resize(obs_dim, steps + 1);
+  t.actions.resize(action_dim, steps);
+  t.rewards.resize(steps);
+  for (int s = 0; s <= steps; ++s) t.obs.col(s).setConstant(static_cast<float>(tag * 100 + s));
+  for (int s = 0; s < steps; ++s) {
+    t.actions.col(s).setConstant(static_cast<float>(-(tag * 100 + s)));
+    t.rewards[s] = static_cast<float>(tag + 0.5 * s);
+  }
+  t.terminated = terminated;
+  return t;
+}
+
+TEST(ReplayBuffer, StoresTransitionsInOrderWithNextObservationAndDone) {
+  ReplayBuffer b(100, 2, 1);
+  b.add(numbered(1, 3, true));
+  b.add(numbered(2, 2, false));
+  ASSERT_EQ(b.size(), 5);
+  const TransitionBatch t2 = b.at(2);  // last step of the terminated episode
+  EXPECT_EQ(t2.obs(0, 0), 102);
+  EXPECT_EQ(t2.next_obs(1, 0), 103);
+  EXPECT_EQ(t2.actions(0, 0), -102);
+  EXPECT_EQ(t2.rewards[0], 2.0f);
+  EXPECT_EQ(t2.dones[0], 1.0f);
+  EXPECT_EQ(b.at(1).dones[0], 0.0f);
+  const TransitionBatch t4 = b.at(4);  // last step of the truncated one: no done
+  EXPECT_EQ(t4.obs(0, 0), 201);
+  EXPECT_EQ(t4.next_obs(0, 0), 202);
+  EXPECT_EQ(t4.dones[0], 0.0f);
+}
+
+TEST(ReplayBuffer, WrapsAroundOverwritingTheOldest) {
+  ReplayBuffer b(4, 2, 1);
+  b.add(numbered(1, 3, false));  // slots 0..2
+  b.add(numbered(2, 3, false));  // slot 3, then 0, 1
+  EXPECT_EQ(b.size(), 4);
+  EXPECT_EQ(b.added(), 6);
+  EXPECT_EQ(b.at(0).obs(0, 0), 201);
+  EXPECT_EQ(b.at(1).obs(0, 0), 202);
+  EXPECT_EQ(b.at(2).obs(0, 0), 102);
+  EXPECT_EQ(b.at(3).obs(0, 0), 200);
+}
+
+TEST(ReplayBuffer, SamplesAreAPureFunctionOfKeyAndContents) {
+  ReplayBuffer a(50, 2, 1), b(50, 2, 1);
+  for (int i = 0; i < 5; ++i) {
+    a.add(numbered(i, 7, i % 2 == 0));
+    b.add(numbered(i, 7, i % 2 == 0));
+  }
+  const TransitionBatch x = a.sample(64, 99), y = b.sample(64, 99), z = a.sample(64, 100);
+  EXPECT_EQ(x.obs, y.obs);
+  EXPECT_EQ(x.rewards, y.rewards);
+  EXPECT_NE(x.obs, z.obs);
+  // Every sampled row is a stored transition: next obs is obs + 1 within an episode.
+  for (int j = 0; j < 64; ++j) EXPECT_EQ(x.next_obs(0, j), x.obs(0, j) + 1);
+}
+
+TEST(ReplayBuffer, UniformOverTheStoredTransitions) {
+  ReplayBuffer b(10, 2, 1);
+  b.add(numbered(0, 10, false));
+  std::vector<int> hits(10, 0);
+  const TransitionBatch s = b.sample(20000, 7);
+  for (int j = 0; j < s.size(); ++j) ++hits[static_cast<int>(s.obs(0, j))];
+  for (int h : hits) EXPECT_NEAR(h, 2000, 200);
+}
+
+TEST(ReplayBuffer, SavesAndLoadsExactly) {
+  ReplayBuffer a(6, 2, 1);
+  a.add(numbered(1, 4, true));
+  a.add(numbered(2, 4, false));
+  ReplayBuffer b(6, 2, 1);
+  b.load(a.save());
+  EXPECT_EQ(b.size(), a.size());
+  EXPECT_EQ(b.added(), a.added());
+  EXPECT_EQ(b.save(), a.save());
+  ReplayBuffer other(7, 2, 1);
+  EXPECT_THROW(other.load(a.save()), std::runtime_error);
+  std::string cut = a.save();
+  cut.pop_back();
+  EXPECT_THROW(b.load(cut), std::runtime_error);
+}
+
+TEST(ReplayBuffer, RejectsWrongShapesAndEmptySampling) {
+  ReplayBuffer b(10, 3, 1);
+  EXPECT_THROW(b.sample(1, 1), std::logic_error);
+  EXPECT_THROW(b.add(numbered(0, 2, false)), std::invalid_argument);  // obs_dim 2
+  EXPECT_THROW(ReplayBuffer(0, 1, 1), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace qdfleet
