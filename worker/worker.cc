@@ -11,6 +11,7 @@
 #include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
@@ -173,6 +174,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
   const auto t0 = std::chrono::steady_clock::now();
   WorkResult answer(unit, options_.id);
   qdwire::eval_result_t& result = answer.message();
+  std::vector<qdwire::trajectory_chunk_t> chunks;
   try {
     // The task travels with every unit; rebuild the evaluator only when it changes.
     std::string task_bytes(unit.task_config.begin(), unit.task_config.end());
@@ -188,6 +190,17 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     const int n = unit.count;
     const int dd = evaluator->descriptor_dim();
     answer.resize(n, dd);
+    const bool record = unit.trajectory_chunk_rows > 0;
+    const Evaluator::TrajectoryShape shape = evaluator->trajectory_shape();
+    if (record && shape.obs_dim == 0) {
+      config::TaskConfig task;
+      task.ParseFromString(last_task);
+      throw ConfigError("the unit asks for trajectories and task '" + task.name() +
+                        "' is not a Markov decision process");
+    }
+    std::vector<float> rows;
+    std::vector<int32_t> steps(record ? n : 0);
+    std::vector<uint8_t> terminated(record ? n : 0);
     // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
     // samples of a large policy never needs all of them in memory at once.
     const size_t g = static_cast<size_t>(unit.genotype_dim);
@@ -196,23 +209,44 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     for (int first = 0; first < n; first += chunk) {
       const int m = std::min(chunk, n - first);
       rebuild_genotypes(unit, first, m, genotypes.data());
-      evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first,
-                          result.fitness.data() + first,
-                          result.descriptors.data() + static_cast<size_t>(first) * dd,
-                          reinterpret_cast<uint8_t*>(result.valid.data()) + first);
+      double* fitness = result.fitness.data() + first;
+      double* descriptors = result.descriptors.data() + static_cast<size_t>(first) * dd;
+      uint8_t* valid = reinterpret_cast<uint8_t*>(result.valid.data()) + first;
+      if (record)
+        evaluator->evaluate_recording(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
+                                      descriptors, valid, rows, steps.data() + first,
+                                      terminated.data() + first);
+      else
+        evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
+                            descriptors, valid);
     }
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).
+    const int width = trajectory_row_width(shape.obs_dim, shape.action_dim);
+    size_t row = 0;  // start of candidate i's rows in the stream
     for (int i = 0; i < n; ++i) {
+      const size_t own = record && steps[i] > 0 ? static_cast<size_t>(steps[i] + 1) * width : 0;
       if (result.valid[i] && !evaluation_finite(result, i)) {
         result.valid[i] = 0;
         result.fitness[i] = 0;
         for (int k = 0; k < dd; ++k) result.descriptors[i * dd + k] = 0;
+        if (record) {  // and its trajectory goes too
+          rows.erase(rows.begin() + static_cast<std::ptrdiff_t>(row),
+                     rows.begin() + static_cast<std::ptrdiff_t>(row + own));
+          steps[i] = 0;
+          terminated[i] = 0;
+          continue;
+        }
       }
+      row += own;
     }
+    if (record)
+      chunks = make_trajectory_chunks(result, steps, terminated, shape.obs_dim, shape.action_dim,
+                                      rows, unit.trajectory_chunk_rows);
     evaluations_done_ += n;
   } catch (const std::exception& e) {
     answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());
+    chunks.clear();
   }
   if (result.status != qdwire::eval_result_t::STATUS_OK && !options_.quiet) {
     std::lock_guard<std::mutex> lock(log_mutex_);
@@ -224,6 +258,8 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
   result.eval_seconds = seconds;
   busy_us_ += static_cast<int64_t>(seconds * 1e6);
   ++units_done_;
+  // The chunks first: the master completes the unit when the result finds them there.
+  for (const qdwire::trajectory_chunk_t& c : chunks) bus_.publish_message(channels_.trajectory(), c);
   bus_.publish_message(channels_.result(), result);
 }
 

@@ -144,6 +144,10 @@ const RobotTaskInfo* find_robot_task(const std::string& name) {
   return nullptr;
 }
 
+bool robot_task_is_mdp(const RobotTaskInfo& info) {
+  return info.controller == ControllerKind::kMlp && info.reward == RewardKind::kLocomotion;
+}
+
 int robot_genotype_dim(const RobotTaskInfo& info, const RobotTaskParams& params) {
   if (info.controller == ControllerKind::kSinusoid)
     return kSinusoidGenesPerJoint * info.independent_joints;
@@ -208,6 +212,7 @@ TaskSpec robot_task_spec(const config::TaskConfig& config) {
   spec.descriptor_upper =
       Eigen::Map<const Eigen::VectorXd>(info->descriptor_upper.data(), spec.descriptor_dim);
   spec.qd_offset = info->offset_per_step * p.episode_length + info->offset_total;
+  if (robot_task_is_mdp(*info)) spec.mdp = {info->obs_dim, info->action_dim, p.episode_length, p.hidden};
   return spec;
 }
 

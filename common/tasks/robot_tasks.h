@@ -70,6 +70,10 @@ struct RobotTaskParams {
 // or on an option the task cannot use (hidden sizes of an open-loop controller).
 RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskConfig& config);
 
+// Whether the task is a Markov decision process the deep-RL learners can use: a closed-loop
+// (MLP) policy and a reward at every step (not the hexapod's open loop and final reward).
+bool robot_task_is_mdp(const RobotTaskInfo& info);
+
 // Genes of the open-loop controller: amplitude and phase of each independent joint.
 constexpr int kSinusoidGenesPerJoint = 2;
 // Genotype size of the task: MLP parameters, or the open-loop genes.

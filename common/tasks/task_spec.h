@@ -21,6 +21,14 @@ struct TaskSpec {
   Eigen::VectorXd descriptor_lower;
   Eigen::VectorXd descriptor_upper;
   double qd_offset = 0;  // makes every fitness non-negative in the QD score
+  // A Markov decision process for the deep-RL learners (robot_task_is_mdp): the genotype
+  // is an MLP policy obs_dim -> policy_hidden... -> action_dim (common/tasks/policy_mlp.h)
+  // and an episode lasts at most episode_length steps. All 0 / empty for other tasks.
+  struct Mdp {
+    int obs_dim = 0, action_dim = 0, episode_length = 0;
+    std::vector<int> policy_hidden;
+  } mdp;
+  bool is_mdp() const { return mdp.obs_dim > 0; }
 };
 
 // Builds the spec of config.name() from its row of the task table (task_table.h), with

@@ -139,9 +139,10 @@ struct Channels {
   std::string request() const { return prefix + "/REQUEST"; }
   std::string heartbeat() const { return prefix + "/HEARTBEAT"; }
   std::string result() const { return prefix + "/RESULT"; }
+  std::string trajectory() const { return prefix + "/TRAJECTORY"; }
   std::string status() const { return prefix + "/STATUS"; }
   std::string work(const std::string& worker_id) const { return prefix + "/WORK/" + worker_id; }
-  // The prefix of a STATUS, REQUEST, HEARTBEAT or RESULT channel.
+  // The prefix of a STATUS, REQUEST, HEARTBEAT, RESULT or TRAJECTORY channel.
   static std::string prefix_of(const std::string& channel) { return channel.substr(0, channel.rfind('/')); }
 };
 

@@ -14,12 +14,18 @@ const char* wire_layout(const std::string& type_name) {
        "byte task_config[task_config_size]; int32_t genotype_dim; int32_t n_bases; "
        "int32_t n_base_values; float bases[n_base_values]; int32_t count; "
        "int16_t base_index[count]; float noise_scale[count]; int64_t noise_key[count]; "
-       "int64_t episode_seeds[count];"},
+       "int64_t episode_seeds[count]; int32_t trajectory_chunk_rows;"},
       {"eval_result_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
        "int32_t status; string error; int32_t count; int32_t descriptor_dim; "
        "double fitness[count]; int32_t n_descriptor_values; "
-       "double descriptors[n_descriptor_values]; boolean valid[count]; double eval_seconds;"},
+       "double descriptors[n_descriptor_values]; boolean valid[count]; double eval_seconds; "
+       "int32_t n_steps; int32_t steps[n_steps]; boolean terminated[n_steps]; "
+       "int32_t trajectory_chunks;"},
+      {"trajectory_chunk_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
+       "int32_t chunk; int32_t obs_dim; int32_t action_dim; int32_t n_values; "
+       "float values[n_values];"},
       {"master_status_t",
        "int64_t utime; int64_t run_id; int32_t epoch; string experiment; int64_t generation; "
        "int64_t evaluations; int64_t max_evaluations; double eval_per_s; "

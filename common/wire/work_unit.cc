@@ -1,5 +1,6 @@
 #include "common/wire/work_unit.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -32,6 +33,7 @@ void WorkUnitWriter::begin(int64_t unit_id, int64_t generation, int64_t first_in
   unit_.noise_scale.clear();
   unit_.noise_key.clear();
   unit_.episode_seeds.clear();
+  unit_.trajectory_chunk_rows = trajectory_chunk_rows_;
   slot_.clear();
 }
 
@@ -59,7 +61,7 @@ const qdwire::eval_batch_t& WorkUnitWriter::unit() {
 }
 
 bool well_formed(const qdwire::eval_batch_t& unit) {
-  if (unit.count < 0 || unit.genotype_dim < 0 || unit.n_bases < 0 ||
+  if (unit.count < 0 || unit.genotype_dim < 0 || unit.n_bases < 0 || unit.trajectory_chunk_rows < 0 ||
       unit.n_base_values != static_cast<int64_t>(unit.n_bases) * unit.genotype_dim)
     return false;
   for (int i = 0; i < unit.count; ++i)
@@ -86,6 +88,8 @@ WorkResult::WorkResult(const qdwire::eval_batch_t& unit, const std::string& work
   result_.worker_id = worker_id;
   result_.status = qdwire::eval_result_t::STATUS_OK;
   result_.eval_seconds = 0;
+  result_.n_steps = 0;
+  result_.trajectory_chunks = 0;
   resize(0, 0);
 }
 
@@ -103,6 +107,79 @@ void WorkResult::fail(bool bad_unit, const std::string& error) {
                             : static_cast<int32_t>(qdwire::eval_result_t::STATUS_TASK_ERROR);
   result_.error = error;
   resize(0, 0);
+  result_.n_steps = 0;
+  result_.steps.clear();
+  result_.terminated.clear();
+  result_.trajectory_chunks = 0;
+}
+
+int trajectory_chunk_rows(int obs_dim, int action_dim, int max_bytes) {
+  // Header fields and the worker id: well under 256 bytes.
+  const int row_bytes = 4 * trajectory_row_width(obs_dim, action_dim);
+  return std::max(1, (max_bytes - 256) / row_bytes);
+}
+
+int64_t trajectory_rows(const qdwire::eval_result_t& r) {
+  int64_t rows = 0;
+  for (int32_t s : r.steps)
+    if (s > 0) rows += static_cast<int64_t>(s) + 1;
+  return rows;
+}
+
+std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
+    qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
+    const std::vector<uint8_t>& terminated, int obs_dim, int action_dim,
+    const std::vector<float>& rows, int rows_per_chunk) {
+  result.n_steps = static_cast<int32_t>(steps.size());
+  result.steps = steps;
+  result.terminated.assign(terminated.begin(), terminated.end());
+  const int width = trajectory_row_width(obs_dim, action_dim);
+  const int64_t total = static_cast<int64_t>(rows.size()) / width;
+  std::vector<qdwire::trajectory_chunk_t> chunks;
+  for (int64_t first = 0; first < total; first += rows_per_chunk) {
+    qdwire::trajectory_chunk_t c;
+    c.utime = utime_now();
+    c.run_id = result.run_id;
+    c.epoch = result.epoch;
+    c.unit_id = result.unit_id;
+    c.worker_id = result.worker_id;
+    c.chunk = static_cast<int32_t>(chunks.size());
+    c.obs_dim = obs_dim;
+    c.action_dim = action_dim;
+    const int64_t n = std::min<int64_t>(rows_per_chunk, total - first);
+    c.n_values = static_cast<int32_t>(n * width);
+    c.values.assign(rows.begin() + first * width, rows.begin() + (first + n) * width);
+    chunks.push_back(std::move(c));
+  }
+  result.trajectory_chunks = static_cast<int32_t>(chunks.size());
+  return chunks;
+}
+
+bool trajectories_fit(const qdwire::eval_result_t& r, int max_steps, int rows_per_chunk) {
+  if (r.n_steps != r.count || static_cast<int>(r.steps.size()) != r.count ||
+      static_cast<int>(r.terminated.size()) != r.count || rows_per_chunk < 1)
+    return false;
+  for (int i = 0; i < r.count; ++i) {
+    const int32_t s = r.steps[i];
+    if (r.valid[i] ? (s < 1 || s > max_steps) : (s != 0 || r.terminated[i])) return false;
+  }
+  const int64_t rows = trajectory_rows(r);
+  return r.trajectory_chunks == (rows + rows_per_chunk - 1) / rows_per_chunk;
+}
+
+bool chunk_fits(const qdwire::trajectory_chunk_t& c, int obs_dim, int action_dim, int64_t rows,
+                int rows_per_chunk) {
+  if (c.obs_dim != obs_dim || c.action_dim != action_dim || c.chunk < 0 || rows_per_chunk < 1)
+    return false;
+  const int64_t first = static_cast<int64_t>(c.chunk) * rows_per_chunk;
+  if (first >= rows) return false;
+  const int64_t n = std::min<int64_t>(rows_per_chunk, rows - first);
+  if (c.n_values != n * trajectory_row_width(obs_dim, action_dim) ||
+      static_cast<int64_t>(c.values.size()) != c.n_values)
+    return false;
+  for (float v : c.values)
+    if (!std::isfinite(v)) return false;
+  return true;
 }
 
 bool result_fits(const qdwire::eval_result_t& r, int count, int descriptor_dim) {

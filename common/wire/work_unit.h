@@ -16,6 +16,9 @@
 
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
+
+#include <vector>
 
 namespace qdfleet {
 namespace work_unit {
@@ -45,12 +48,15 @@ class WorkUnitWriter {
   // its batch, so each distinct base goes into a unit once; `base` points to genotype_dim
   // floats. Throws std::length_error past work_unit::kMaxBases bases.
   void add(int base_id, const float* base, float scale, uint64_t noise_key, int64_t episode_seed);
+  // Asks the units begun from now on for trajectories in chunks of `rows` rows (0: none).
+  void set_trajectory_chunk_rows(int rows) { trajectory_chunk_rows_ = rows; }
   // The unit so far, time-stamped now.
   const qdwire::eval_batch_t& unit();
 
  private:
   qdwire::eval_batch_t unit_;
   std::unordered_map<int, int16_t> slot_;  // base_id -> base index in the unit
+  int trajectory_chunk_rows_ = 0;
 };
 
 // Whether a decoded unit is consistent: array sizes, base indices in range, finite scales.
@@ -75,6 +81,28 @@ class WorkResult {
  private:
   qdwire::eval_result_t result_;
 };
+
+// Trajectories (proto/lcm/trajectory_chunk_t.lcm): floats in one row of the stream.
+inline int trajectory_row_width(int obs_dim, int action_dim) { return obs_dim + action_dim + 1; }
+// Rows in the largest chunk that fits `max_bytes` on the wire (at least 1).
+int trajectory_chunk_rows(int obs_dim, int action_dim, int max_bytes);
+// Rows of a result's trajectory stream: steps + 1 for each candidate that ran.
+int64_t trajectory_rows(const qdwire::eval_result_t& result);
+// Sets a result's trajectory fields (steps, terminated, trajectory_chunks) and returns its
+// chunks, cut from `rows` (the stream) every `rows_per_chunk` rows.
+std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
+    qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
+    const std::vector<uint8_t>& terminated, int obs_dim, int action_dim,
+    const std::vector<float>& rows, int rows_per_chunk);
+// Whether the trajectory fields of a fitting OK result (result_fits) are consistent with a
+// unit that asked for chunks of rows_per_chunk rows of episodes of at most max_steps steps:
+// a step count per candidate, in [1, max_steps] for a valid one and 0 for an invalid one,
+// and as many chunks as the stream needs.
+bool trajectories_fit(const qdwire::eval_result_t& result, int max_steps, int rows_per_chunk);
+// Whether `chunk` can be chunk chunk.chunk of such a result's stream of `rows` rows: the
+// shape, its number of values and finite values.
+bool chunk_fits(const qdwire::trajectory_chunk_t& chunk, int obs_dim, int action_dim, int64_t rows,
+                int rows_per_chunk);
 
 // Whether an OK result holds exactly `count` evaluations of `descriptor_dim` values.
 bool result_fits(const qdwire::eval_result_t& result, int count, int descriptor_dim);

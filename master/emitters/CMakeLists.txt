@@ -11,6 +11,7 @@ add_library(qdfleet_emitters STATIC
   es_family.cc
   me_es.cc
   memes.cc
+  pga_me.cc
   registry.cc
 )
-target_link_libraries(qdfleet_emitters PUBLIC qdfleet_archive qdfleet_tasks PRIVATE PkgConfig::NANOFLANN)
+target_link_libraries(qdfleet_emitters PUBLIC qdfleet_archive qdfleet_learning qdfleet_tasks PRIVATE PkgConfig::NANOFLANN Threads::Threads)

@@ -6,25 +6,33 @@ namespace qdfleet {
 
 CandidateBatch Emitter::ask(uint64_t generation, const Archive& archive) {
   const auto t0 = std::chrono::steady_clock::now();
-  novelty_in_call_ = 0;
+  phases_in_call_ = 0;
   CandidateBatch batch = do_ask(generation, archive);
-  times_.ask_s += seconds_since(t0) - novelty_in_call_;
+  times_.ask_s += seconds_since(t0) - phases_in_call_;
   return batch;
 }
 
 InsertStats Emitter::tell(uint64_t generation, const CandidateBatch& candidates,
                           const Evaluations& evaluations, Archive& archive) {
   const auto t0 = std::chrono::steady_clock::now();
-  novelty_in_call_ = 0;
+  phases_in_call_ = 0;
   const InsertStats stats = do_tell(generation, candidates, evaluations, archive);
-  times_.tell_s += seconds_since(t0) - novelty_in_call_;
+  times_.tell_s += seconds_since(t0) - phases_in_call_;
   return stats;
 }
 
-Emitter::NoveltyTimer::~NoveltyTimer() {
+void Emitter::keepalive() {
+  if (!keepalive_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_keepalive_ < std::chrono::seconds(1)) return;
+  last_keepalive_ = now;
+  keepalive_();
+}
+
+Emitter::PhaseTimer::~PhaseTimer() {
   const double s = seconds_since(start_);
-  emitter_.times_.novelty_s += s;
-  emitter_.novelty_in_call_ += s;
+  emitter_.times_.*phase_ += s;
+  emitter_.phases_in_call_ += s;
 }
 
 Evaluations Evaluations::slice(int first, int count) const {
@@ -32,6 +40,8 @@ Evaluations Evaluations::slice(int first, int count) const {
   e.fitness = fitness.segment(first, count);
   e.descriptors = descriptors.middleCols(first, count);
   e.valid.assign(valid.begin() + first, valid.begin() + first + count);
+  if (!trajectories.empty())
+    e.trajectories.assign(trajectories.begin() + first, trajectories.begin() + first + count);
   return e;
 }
 

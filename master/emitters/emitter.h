@@ -5,11 +5,13 @@
 #include <Eigen/Core>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "master/archive/archive.h"
 #include "master/archive/candidate_batch.h"
+#include "master/learning/trajectory.h"
 
 namespace qdfleet {
 
@@ -18,6 +20,9 @@ struct Evaluations {
   Eigen::VectorXd fitness;      // n
   Eigen::MatrixXd descriptors;  // descriptor_dim x n
   std::vector<uint8_t> valid;   // n; 0 = invalid (dead, failed, quarantined, ...)
+  // n when the emitter wants trajectories (Emitter::wants_trajectories), else empty; an
+  // invalid candidate's has no steps.
+  std::vector<Trajectory> trajectories;
   int size() const { return static_cast<int>(fitness.size()); }
   Evaluations slice(int first, int count) const;
 };
@@ -32,6 +37,7 @@ EvaluatedBatch offers(const CandidateBatch& candidates, const Evaluations& evalu
 struct EmitterTimes {
   double ask_s = 0;      // proposing candidates
   double novelty_s = 0;  // novelty scores and novelty-archive upkeep
+  double training_s = 0; // deep-RL learners: critic and greedy-actor training
   double tell_s = 0;     // the rest of tell(): ES updates, archive insertion
 };
 
@@ -51,19 +57,26 @@ class Emitter {
   CandidateBatch ask(uint64_t generation, const Archive& archive);
   // The evaluations of ask(generation), possibly truncated to the budget; in asynchronous
   // mode (only for an algorithm whose registry row says so, registry.h) one work unit's
-  // share at a time. Timed as tell, less its novelty time.
+  // share at a time. Timed as tell, less its novelty and training time.
   InsertStats tell(uint64_t generation, const CandidateBatch& candidates,
                    const Evaluations& evaluations, Archive& archive);
   // How many of `candidates` (ask()'s batch, possibly cut by the budget, before it is told)
   // the algorithm's paper counts as evaluations: MEMES and the ES family count the samples
   // of their steps, not the evaluations of the means they offer. Default: all of them.
   virtual int counted_evaluations(const CandidateBatch& candidates) const { return candidates.size(); }
+  // Whether tell() needs each evaluation's trajectory (the deep-RL emitters): the master
+  // then asks the workers for them.
+  virtual bool wants_trajectories() const { return false; }
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }
   // Throws ConfigError on a state it cannot read.
   virtual void load_state(const std::string& /*state*/) {}
 
   const EmitterTimes& times() const { return times_; }
+  // Called now and then (at most once a second) during long ask() and tell() calls, on the
+  // caller's thread: the master publishes its STATUS with it, so a fleet does not take a
+  // learner's minutes of training for a dead master.
+  void set_keepalive(std::function<void()> keepalive) { keepalive_ = std::move(keepalive); }
 
  protected:
   // The algorithm: what ask() and tell() do.
@@ -71,24 +84,36 @@ class Emitter {
   virtual InsertStats do_tell(uint64_t generation, const CandidateBatch& candidates,
                               const Evaluations& evaluations, Archive& archive) = 0;
 
-  // While one lives, time counts as novelty rather than as ask or tell:
-  //   { const NoveltyTimer timer(*this); novelty_.add(...); scores = novelty_.score(...); }
-  class NoveltyTimer {
+  // While one lives, time counts as `phase` of EmitterTimes rather than as ask or tell.
+  class PhaseTimer {
    public:
-    explicit NoveltyTimer(Emitter& emitter)
-        : emitter_(emitter), start_(std::chrono::steady_clock::now()) {}
-    ~NoveltyTimer();
-    NoveltyTimer(const NoveltyTimer&) = delete;
-    NoveltyTimer& operator=(const NoveltyTimer&) = delete;
+    PhaseTimer(Emitter& emitter, double EmitterTimes::*phase)
+        : emitter_(emitter), phase_(phase), start_(std::chrono::steady_clock::now()) {}
+    ~PhaseTimer();
+    PhaseTimer(const PhaseTimer&) = delete;
+    PhaseTimer& operator=(const PhaseTimer&) = delete;
 
    private:
     Emitter& emitter_;
+    double EmitterTimes::*phase_;
     std::chrono::steady_clock::time_point start_;
+  };
+  //   { const NoveltyTimer timer(*this); novelty_.add(...); scores = novelty_.score(...); }
+  struct NoveltyTimer : PhaseTimer {
+    explicit NoveltyTimer(Emitter& emitter) : PhaseTimer(emitter, &EmitterTimes::novelty_s) {}
+  };
+  // Calls the keepalive if a second has passed since the last call (the caller's thread).
+  void keepalive();
+
+  struct TrainingTimer : PhaseTimer {
+    explicit TrainingTimer(Emitter& emitter) : PhaseTimer(emitter, &EmitterTimes::training_s) {}
   };
 
  private:
+  std::function<void()> keepalive_;
+  std::chrono::steady_clock::time_point last_keepalive_{};
   EmitterTimes times_;
-  double novelty_in_call_ = 0;  // novelty seconds inside the ask() or tell() running now
+  double phases_in_call_ = 0;  // PhaseTimer seconds inside the ask() or tell() running now
 };
 
 }  // namespace qdfleet

@@ -8,6 +8,7 @@
 #include "master/emitters/me_es.h"
 #include "master/emitters/me_sampling.h"
 #include "master/emitters/memes.h"
+#include "master/emitters/pga_me.h"
 
 namespace qdfleet {
 
@@ -19,6 +20,7 @@ EmitterRegistry::EmitterRegistry() {
   add(emitter_row<EsFamilyEmitter>("es"));
   add(emitter_row<MeEsEmitter>("me_es"));
   add(emitter_row<MemesEmitter>("memes"));
+  add(emitter_row<PgaMeEmitter>("pga_me"));
 }
 
 EmitterRegistry& EmitterRegistry::instance() {

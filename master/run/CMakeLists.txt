@@ -3,6 +3,7 @@ add_library(qdfleet_run STATIC
   experiment.cc
   checkpoint.cc
   scheduler.cc
+  trajectory_assembly.cc
   master.cc
   run_reporter.cc
   json.cc

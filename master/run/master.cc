@@ -62,6 +62,19 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
+  if (exp_.emitter->wants_trajectories()) {
+    const TaskSpec::Mdp& mdp = exp_.spec.mdp;
+    const int rows = trajectory_chunk_rows(mdp.obs_dim, mdp.action_dim,
+                                           static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
+    trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.obs_dim, mdp.action_dim, mdp.episode_length, rows);
+    writer_.set_trajectory_chunk_rows(rows);
+  }
+}
+
+Master::Unheard::~Unheard() {
+  const double unheard = master_.now() - start_;
+  master_.scheduler_.excuse(unheard);
+  master_.last_worker_seen_ += unheard;
 }
 
 double Master::now() const {
@@ -74,12 +87,16 @@ double Master::loop_seconds() const {
 }
 
 void Master::start() {
+  exp_.emitter->set_keepalive([this] { publish_status(); });
   bus_.subscribe(channels_.request(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n); });
   bus_.subscribe(channels_.heartbeat(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_heartbeat(d, n); });
   bus_.subscribe(channels_.result(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_result(d, n); });
+  if (trajectories_)
+    bus_.subscribe(channels_.trajectory(),
+                   [this](const std::string&, const uint8_t* d, size_t n) { on_trajectory(d, n); });
   bus_.subscribe(channels_.status(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
   loop_base_ = exp_.loop_seconds;
@@ -167,28 +184,69 @@ void Master::on_result(const uint8_t* data, size_t size) {
     dispatch();
     return;
   }
-  const UnitSpan span = unit->second.span;
-  const uint64_t index = unit->second.batch;
   const int d = exp_.spec.descriptor_dim;
-  if (!result_fits(r, span.count, d)) return reporter_.reject("result with wrong sizes");
+  if (!result_fits(r, unit->second.span.count, d) ||
+      (!trajectories_ && (r.n_steps != 0 || r.trajectory_chunks != 0)))
+    return reporter_.reject("result with wrong sizes");
   // Workers send invalid candidates as invalid: a valid NaN or infinity is not theirs, and
   // the genuine result must still win the unit.
   if (!valid_values_finite(r)) return reporter_.reject("result with non-finite values");
-  if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, t) !=
+  if (!trajectories_) return accept_result(r, size, {});
+  if (!scheduler_.is_open(r.unit_id)) {
+    scheduler_.on_result(r.unit_id, r.worker_id, -1, t);  // a duplicate: counted there
+    return;
+  }
+  const std::string refused = trajectories_->add_result(r, size);
+  if (!refused.empty()) return reporter_.reject(refused);
+  if (!trajectories_->complete(r.unit_id)) return;  // chunks still on their way
+  size_t bytes = 0;
+  const qdwire::eval_result_t whole = trajectories_->result(r.unit_id);
+  std::vector<Trajectory> steps = trajectories_->take(r.unit_id, bytes);
+  accept_result(whole, bytes, std::move(steps));
+}
+
+void Master::on_trajectory(const uint8_t* data, size_t size) {
+  qdwire::trajectory_chunk_t c;
+  if (!decode_exact(data, size, c)) return reporter_.reject("malformed trajectory chunk");
+  if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(exp_.epoch))
+    return reporter_.reject("trajectory from another run or epoch");
+  if (units_.count(c.unit_id) == 0 || !scheduler_.is_open(c.unit_id)) {
+    // Of a unit answered already (a late copy) or never issued.
+    if (c.unit_id < 1 || c.unit_id >= next_unit_id_) reporter_.reject("trajectory for an unknown unit");
+    return;
+  }
+  const std::string refused = trajectories_->add_chunk(c, size);
+  if (!refused.empty()) return reporter_.reject(refused);
+  if (!trajectories_->complete(c.unit_id)) return;
+  size_t bytes = 0;
+  const qdwire::eval_result_t whole = trajectories_->result(c.unit_id);
+  std::vector<Trajectory> steps = trajectories_->take(c.unit_id, bytes);
+  accept_result(whole, bytes, std::move(steps));
+}
+
+void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
+                           std::vector<Trajectory> trajectories) {
+  const auto unit = units_.find(r.unit_id);
+  const UnitSpan span = unit->second.span;
+  const uint64_t index = unit->second.batch;
+  const int d = exp_.spec.descriptor_dim;
+  if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, now()) !=
       Scheduler::Outcome::kAccepted)
     return;  // a duplicate of a unit already answered (counted by the scheduler)
-  reporter_.accepted_result(size);
+  reporter_.accepted_result(bytes);
   Batch& batch = batches_.at(index);
   for (int i = 0; i < r.count; ++i) {
     const int j = span.first + i;
     batch.results.fitness[j] = r.fitness[i];
     for (int k = 0; k < d; ++k) batch.results.descriptors(k, j) = r.descriptors[i * d + k];
     batch.results.valid[j] = r.valid[i] ? 1 : 0;
+    if (!trajectories.empty()) batch.results.trajectories[j] = std::move(trajectories[i]);
   }
   if (async_) {
     // Steady state: this unit's candidates go into the archive now.
     const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
     exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(unit_candidates));
+    const Unheard unheard(*this);
     exp_.emitter->tell(index, unit_candidates, batch.results.slice(span.first, span.count),
                        *exp_.archive);
   }
@@ -230,7 +288,10 @@ void Master::new_batch(uint64_t budget) {
   // In synchronous mode the batch index is the generation number.
   const uint64_t index = next_batch_++;
   Batch& batch = batches_[index];
-  batch.candidates = exp_.emitter->ask(index, *exp_.archive);
+  {
+    const Unheard unheard(*this);
+    batch.candidates = exp_.emitter->ask(index, *exp_.archive);
+  }
   if (static_cast<uint64_t>(batch.candidates.size()) > budget)
     batch.candidates.truncate(static_cast<int>(budget));
   const int n = batch.candidates.size();
@@ -239,6 +300,7 @@ void Master::new_batch(uint64_t budget) {
   batch.results.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
   batch.results.descriptors.setZero(exp_.spec.descriptor_dim, n);
   batch.results.valid.assign(n, 0);
+  if (trajectories_) batch.results.trajectories.assign(n, Trajectory());
   batch.remaining = n;
   outstanding_ += static_cast<uint64_t>(n);
   std::vector<UnitSpan> spans;
@@ -295,11 +357,16 @@ void Master::complete_batch(uint64_t index) {
   auto node = batches_.extract(index);
   Batch& batch = node.mapped();
   for (auto it = units_.begin(); it != units_.end();) {
-    if (it->second.batch == index) it = units_.erase(it);
-    else ++it;
+    if (it->second.batch == index) {
+      if (trajectories_) trajectories_->forget(it->first);
+      it = units_.erase(it);
+    } else {
+      ++it;
+    }
   }
   if (!async_) {
     exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(batch.candidates));
+    const Unheard unheard(*this);
     exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
   }
@@ -392,6 +459,7 @@ void Master::finish(int exit_code) {
   if (finished_) return;
   finish_time_ = now();
   finished_ = true;
+  exp_.emitter->set_keepalive(nullptr);
   tick_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <unordered_map>
 
@@ -24,6 +25,7 @@
 #include "master/run/experiment.h"
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
+#include "master/run/trajectory_assembly.h"
 #include "qdwire/master_status_t.hpp"
 
 namespace qdfleet {
@@ -56,6 +58,9 @@ class Master {
   void on_request(const uint8_t* data, size_t size);
   void on_heartbeat(const uint8_t* data, size_t size);
   void on_result(const uint8_t* data, size_t size);
+  void on_trajectory(const uint8_t* data, size_t size);
+  // Takes the OK result `r` of a unit in flight (with its trajectories when asked for).
+  void accept_result(const qdwire::eval_result_t& r, size_t bytes, std::vector<Trajectory> trajectories);
   // Another master's STATUS on this prefix.
   void on_status(const uint8_t* data, size_t size);
   // Asks for batches until the mode's number is in flight (1 when synchronous).
@@ -84,6 +89,19 @@ class Master {
   int unit_count_limit(int candidates) const;
   double now() const;
   double loop_seconds() const;
+  // While one lives the master runs an emitter call and hears nothing: the scheduler is
+  // excused that time (Scheduler::excuse).
+  class Unheard {
+   public:
+    explicit Unheard(Master& master) : master_(master), start_(master.now()) {}
+    ~Unheard();
+    Unheard(const Unheard&) = delete;
+    Unheard& operator=(const Unheard&) = delete;
+
+   private:
+    Master& master_;
+    double start_;
+  };
 
   boost::asio::io_context& io_;
   LcmBus& bus_;
@@ -95,6 +113,8 @@ class Master {
   RunReporter reporter_;
   WorkUnitWriter writer_;
   UnitCost unit_cost_;
+  // Units' trajectories being put together, when the emitter wants them.
+  std::unique_ptr<TrajectoryAssembly> trajectories_;
   boost::asio::steady_timer tick_timer_;
   std::chrono::steady_clock::time_point clock_zero_;
   double loop_start_ = 0;  // now() when this process's loop began (first unit sent)

@@ -31,6 +31,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
      << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
      << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
+     << ",\"emitter_training_s\":" << json_number(s.emitter_times.training_s)
      << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
      << ",\"rejected\":" << json_counts(s.rejected) << "}";
   return os.str();

@@ -178,4 +178,10 @@ double Scheduler::lease_seconds() const {
   return std::max(options_.lease_floor_s, options_.lease_factor * mean_unit_seconds_);
 }
 
+void Scheduler::excuse(double seconds) {
+  if (!(seconds > 0)) return;
+  for (auto& [id, w] : workers_) w.last_seen += seconds;
+  for (auto& [id, lease] : leases_) lease.deadline += seconds;
+}
+
 }  // namespace qdfleet

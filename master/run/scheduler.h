@@ -64,10 +64,17 @@ class Scheduler {
   // re-queued at once, one attempt spent). Returns the number of units re-queued.
   int expire(double now);
 
+  // The master could not listen for `seconds` (a long emitter call on its thread): what the
+  // workers sent meanwhile waits unread, so their silence and the leases' clocks are moved
+  // on by that much rather than counted against them.
+  void excuse(double seconds);
+
   // Units that ran out of attempts since the last call; they are no longer open, and the
   // caller decides what their candidates become.
   std::vector<UnitSpan> take_quarantined();
 
+  // Whether unit_id is queued or leased (not yet answered or given up on).
+  bool is_open(int64_t unit_id) const { return open_units_.count(unit_id) > 0; }
   int queued() const { return static_cast<int>(queue_.size()); }
   int in_flight() const { return static_cast<int>(leases_.size()); }
   bool generation_done() const { return queue_.empty() && leases_.empty() && open_units_.empty(); }

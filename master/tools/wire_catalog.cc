@@ -23,6 +23,7 @@ WireType identify_wire_type(const uint8_t* data, size_t size) {
   const int64_t fp = read_fingerprint(data);
   if (fp == qdwire::eval_batch_t::getHash()) return WireType::kEvalBatch;
   if (fp == qdwire::eval_result_t::getHash()) return WireType::kEvalResult;
+  if (fp == qdwire::trajectory_chunk_t::getHash()) return WireType::kTrajectoryChunk;
   if (fp == qdwire::master_status_t::getHash()) return WireType::kMasterStatus;
   if (fp == qdwire::work_request_t::getHash()) return WireType::kWorkRequest;
   if (fp == qdwire::worker_heartbeat_t::getHash()) return WireType::kWorkerHeartbeat;
@@ -33,6 +34,7 @@ const char* wire_type_name(WireType type) {
   switch (type) {
     case WireType::kEvalBatch: return "eval_batch_t";
     case WireType::kEvalResult: return "eval_result_t";
+    case WireType::kTrajectoryChunk: return "trajectory_chunk_t";
     case WireType::kMasterStatus: return "master_status_t";
     case WireType::kWorkRequest: return "work_request_t";
     case WireType::kWorkerHeartbeat: return "worker_heartbeat_t";
@@ -47,6 +49,7 @@ Decoded decode_any(const uint8_t* data, size_t size, WireType* type) {
   switch (t) {
     case WireType::kEvalBatch: return decode_as<qdwire::eval_batch_t>(data, size);
     case WireType::kEvalResult: return decode_as<qdwire::eval_result_t>(data, size);
+    case WireType::kTrajectoryChunk: return decode_as<qdwire::trajectory_chunk_t>(data, size);
     case WireType::kMasterStatus: return decode_as<qdwire::master_status_t>(data, size);
     case WireType::kWorkRequest: return decode_as<qdwire::work_request_t>(data, size);
     case WireType::kWorkerHeartbeat: return decode_as<qdwire::worker_heartbeat_t>(data, size);

@@ -11,12 +11,21 @@
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 
 namespace qdfleet {
 
-enum class WireType { kUnknown, kEvalBatch, kEvalResult, kMasterStatus, kWorkRequest, kWorkerHeartbeat };
+enum class WireType {
+  kUnknown,
+  kEvalBatch,
+  kEvalResult,
+  kTrajectoryChunk,
+  kMasterStatus,
+  kWorkRequest,
+  kWorkerHeartbeat
+};
 
 // The type whose LCM fingerprint opens `data` (kUnknown when none, or fewer than 8 bytes).
 WireType identify_wire_type(const uint8_t* data, size_t size);

@@ -13,15 +13,21 @@
 #include "master/run/experiment.h"
 #include "master/run/experiment_config.h"
 #include "master/run/master.h"
+#include "worker/evaluators/evaluator.h"
 #include "worker/evaluators/evaluator_registry.h"
 
 namespace qdfleet {
 namespace fixture {
 
-// An arm experiment of `dof` genes, grid 12 x 12, seed 9, with `emitter` as its algorithm.
+// An arm experiment of `dof` genes, grid 12 x 12, seed 9, with `emitter` as its algorithm;
+// an ant_uni one of 12-step episodes and 8-8 policies, grid 3^4, for the deep-RL emitters,
+// which need a Markov decision process.
 inline std::string config_text(const std::string& emitter, int dof = 10, uint64_t evals = 4000) {
-  return "name: \"t\" seed: 9 task { name: \"arm\" arm { dof: " + std::to_string(dof) +
-         " } } archive { grid { shape: [12, 12] } } emitter { " + emitter +
+  const std::string task = emitter.rfind("pga_me", 0) == 0
+      ? "task { name: \"ant_uni\" robot { episode_length: 12 hidden_sizes: [8, 8] } } "
+        "archive { grid { shape: [3, 3, 3, 3] } }"
+      : "task { name: \"arm\" arm { dof: " + std::to_string(dof) + " } } archive { grid { shape: [12, 12] } }";
+  return "name: \"t\" seed: 9 " + task + " emitter { " + emitter +
          " } budget { max_evaluations: " + std::to_string(evals) +
          " } output { checkpoint_every: 0 }";
 }
@@ -30,7 +36,8 @@ inline Experiment make(const std::string& emitter, int dof = 10, uint64_t evals 
   return Experiment::create(parse_config_text(config_text(emitter, dof, evals), "test"));
 }
 
-// Scores a batch here, with the seeds the master would give it.
+// Scores a batch here, with the seeds the master would give it; with the trajectories a
+// worker would send when the emitter wants them.
 inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64_t generation) {
   std::unique_ptr<Evaluator> ev = make_evaluator(e.config.task());
   const int n = c.size();
@@ -41,7 +48,32 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
   r.fitness.resize(n);
   r.descriptors.resize(e.spec.descriptor_dim, n);
   r.valid.assign(n, 0);
-  ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data());
+  if (!e.emitter->wants_trajectories()) {
+    ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data());
+    return r;
+  }
+  std::vector<float> rows;
+  std::vector<int32_t> steps(n);
+  std::vector<uint8_t> terminated(n);
+  ev->evaluate_recording(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(),
+                         r.valid.data(), rows, steps.data(), terminated.data());
+  const int o = e.spec.mdp.obs_dim, a = e.spec.mdp.action_dim, w = o + a + 1;
+  size_t at = 0;
+  for (int i = 0; i < n; ++i) {
+    Trajectory t;
+    t.obs.resize(o, steps[i] > 0 ? steps[i] + 1 : 0);
+    t.actions.resize(a, steps[i]);
+    t.rewards.resize(steps[i]);
+    t.terminated = terminated[i];
+    for (int s = 0; steps[i] > 0 && s <= steps[i]; ++s, at += w) {
+      t.obs.col(s) = Eigen::Map<const Eigen::VectorXf>(rows.data() + at, o);
+      if (s < steps[i]) {
+        t.actions.col(s) = Eigen::Map<const Eigen::VectorXf>(rows.data() + at + o, a);
+        t.rewards[s] = rows[at + o + a];
+      }
+    }
+    r.trajectories.push_back(std::move(t));
+  }
   return r;
 }
 
@@ -87,6 +119,9 @@ inline const char* const kNsrEs = "es { objective: NOVELTY_FITNESS es { populati
 inline const char* const kNsraEs = "es { objective: ADAPTIVE es { population: 20 } stagnation_generations: 3 }";
 inline const char* const kMeEs = "me_es { es { population: 20 } switch_every: 3 }";
 inline const char* const kMeSampling = "me_sampling { map_elites { batch_size: 16 } samples: 4 }";
+inline const char* const kPgaMe =
+    "pga_me { batch_size: 10 pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "
+    "transitions_batch_size: 32 replay_buffer_size: 300 }";
 inline const char* const kMapElites = "map_elites { batch_size: 32 }";
 
 }  // namespace fixture

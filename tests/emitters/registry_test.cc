@@ -125,7 +125,7 @@ TEST(EmitterRegistry, AConfigNamesExactlyOneAlgorithm) {
 
 TEST(EmitterCheckpoints, EveryEmitterResumesExactly) {
   const std::vector<const char*> emitters = {kMapElites, kEs,    kNsEs,     kNsrEs,     kNsraEs,
-                                             kMeEs,      kMemes, kMemesAll, kMeSampling};
+                                             kMeEs,      kMemes, kMemesAll, kMeSampling, kPgaMe};
   std::set<const google::protobuf::FieldDescriptor*> covered;
   for (const char* emitter : emitters) {
     Experiment straight = make(emitter);

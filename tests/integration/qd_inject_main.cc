@@ -42,6 +42,8 @@ qdwire::eval_result_t result(int64_t run, int32_t epoch, int64_t unit, int count
   r.descriptors.assign(static_cast<size_t>(count) * dd, 0.5);
   r.valid.assign(count, 1);
   r.eval_seconds = 0.001;
+  r.n_steps = 0;
+  r.trajectory_chunks = 0;
   return r;
 }
 
@@ -139,6 +141,7 @@ int qd_inject(int argc, char** argv) {
           u.run_id = 42;
           u.unit_id = 1;
           u.worker_seq = 1;
+          u.trajectory_chunk_rows = static_cast<int32_t>(rng.index(3)) - 1;  // -1 is malformed
           const auto garbage = random_bytes(rng.index(40));
           u.task_config.assign(garbage.begin(), garbage.end());
           u.task_config_size = static_cast<int32_t>(u.task_config.size());

@@ -13,6 +13,7 @@
 #include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
@@ -78,6 +79,7 @@ int main(int argc, char** argv) {
     batch.epoch = 0;
     batch.unit_id = 31;
     batch.worker_seq = 8;
+    batch.trajectory_chunk_rows = 100;
     batch.generation = 3;
     batch.first_index = 100;
     batch.task_config = {0x0a, 0x03, 'a', 'r', 'm'};
@@ -107,6 +109,22 @@ int main(int argc, char** argv) {
     res.n_descriptor_values = 4;
     res.valid = {true, false};
     res.eval_seconds = 0.002;
+    res.n_steps = 2;
+    res.steps = {1, 0};
+    res.terminated = {true, false};
+    res.trajectory_chunks = 1;
+    qdwire::trajectory_chunk_t chunk;
+    chunk.utime = kStart + 3900;
+    chunk.run_id = 0x5eed;
+    chunk.epoch = 0;
+    chunk.unit_id = 31;
+    chunk.worker_id = "w1";
+    chunk.chunk = 0;
+    chunk.obs_dim = 2;
+    chunk.action_dim = 1;
+    chunk.values = {0.5f, -0.5f, 1.0f, 2.0f, 0.75f, -0.25f, 0.0f, 0.0f};  // one step, the last obs
+    chunk.n_values = 8;
+    write(log, chunk.utime, "QD/TRAJECTORY", qdfleet::encode_message(chunk));
     write(log, res.utime, "QD/RESULT", qdfleet::encode_message(res));
 
     qdwire::master_status_t st;

@@ -4,6 +4,8 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
+#include <vector>
 
 namespace qdfleet {
 
@@ -18,6 +20,22 @@ class Evaluator {
   // of its genotype and seed: the same on every worker, thread and run.
   virtual void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
                         double* descriptors, uint8_t* valid) = 0;
+
+  // Observation and action sizes when the task is an MDP whose episodes the evaluator can
+  // record for the learners (eval_batch_t.trajectory_chunk_rows); 0 and 0 otherwise.
+  struct TrajectoryShape {
+    int obs_dim = 0, action_dim = 0;
+  };
+  virtual TrajectoryShape trajectory_shape() const { return {}; }
+  // evaluate() that also records each candidate's trajectory: appends its rows (layout of
+  // qdwire::trajectory_chunk_t, nothing for an invalid candidate) to `rows` and writes
+  // steps[count] (0 when invalid) and terminated[count]. Only for a trajectory_shape().
+  virtual void evaluate_recording(const float* /*genotypes*/, int /*count*/, const int64_t* /*seeds*/,
+                                  double* /*fitness*/, double* /*descriptors*/, uint8_t* /*valid*/,
+                                  std::vector<float>& /*rows*/, int32_t* /*steps*/,
+                                  uint8_t* /*terminated*/) {
+    throw std::logic_error("this task records no trajectories");
+  }
 };
 
 }  // namespace qdfleet

@@ -2,6 +2,8 @@
 
 #include "common/config_error.h"
 
+#include <stdexcept>
+
 namespace qdfleet {
 
 namespace {
@@ -22,6 +24,34 @@ void RobotEvaluator::evaluate(const float* genotypes, int count, const int64_t* 
   const int g = genotype_dim(), d = descriptor_dim();
   for (int i = 0; i < count; ++i) {
     const EpisodeResult r = episode_.run(genotypes + static_cast<size_t>(i) * g, seeds[i]);
+    valid[i] = r.valid ? 1 : 0;
+    fitness[i] = r.valid ? r.fitness : 0.0;
+    for (int k = 0; k < d; ++k) descriptors[static_cast<size_t>(i) * d + k] = r.valid ? r.descriptor[k] : 0.0;
+  }
+}
+
+Evaluator::TrajectoryShape RobotEvaluator::trajectory_shape() const {
+  const RobotTaskInfo& task = episode_.task();
+  if (!robot_task_is_mdp(task)) return {};
+  return {task.obs_dim, task.action_dim};
+}
+
+void RobotEvaluator::evaluate_recording(const float* genotypes, int count, const int64_t* seeds,
+                                        double* fitness, double* descriptors, uint8_t* valid,
+                                        std::vector<float>& rows, int32_t* steps,
+                                        uint8_t* terminated) {
+  if (trajectory_shape().obs_dim == 0)
+    throw std::logic_error("task " + episode_.task().name + " records no trajectories");
+  const int g = genotype_dim(), d = descriptor_dim();
+  TrajectoryRecord record;
+  for (int i = 0; i < count; ++i) {
+    record.rows.swap(rows);
+    const size_t before = record.rows.size();
+    const EpisodeResult r = episode_.run(genotypes + static_cast<size_t>(i) * g, seeds[i], nullptr, &record);
+    record.rows.swap(rows);
+    if (!r.valid) rows.resize(before);
+    steps[i] = r.valid ? record.steps : 0;
+    terminated[i] = r.valid && record.terminated ? 1 : 0;
     valid[i] = r.valid ? 1 : 0;
     fitness[i] = r.valid ? r.fitness : 0.0;
     for (int k = 0; k < d; ++k) descriptors[static_cast<size_t>(i) * d + k] = r.valid ? r.descriptor[k] : 0.0;

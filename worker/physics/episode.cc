@@ -181,7 +181,10 @@ void RobotEpisode::gait_targets(const float* genes, int step, double* targets) c
   }
 }
 
-EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrace* trace) {
+EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrace* trace,
+                                TrajectoryRecord* record) {
+  if (record != nullptr && task_.controller != ControllerKind::kMlp)
+    throw std::invalid_argument("run: " + task_.name + " has an open-loop controller: no transitions");
   // Genes: MLP parameters, or the open-loop amplitudes and phases; clipped only to a
   // configured bound, as the master does.
   thread_local std::vector<float> genes;
@@ -194,7 +197,7 @@ EpisodeResult RobotEpisode::run(const float* genotype, int64_t seed, EpisodeTrac
   if (task_.controller == ControllerKind::kSinusoid) return rollout(genes.data(), nullptr, seed, trace);
   if (!policy_->load(genes.data())) return invalid_result();
   const ActionFn policy = [this](int, const float* obs, float* actions) { policy_->forward(obs, actions); };
-  return rollout(nullptr, &policy, seed, trace);
+  return rollout(nullptr, &policy, seed, trace, record);
 }
 
 EpisodeResult RobotEpisode::run_actions(const ActionFn& act, int64_t seed, EpisodeTrace* trace) {
@@ -210,7 +213,7 @@ EpisodeResult RobotEpisode::invalid_result() const {
 }
 
 EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int64_t seed,
-                                    EpisodeTrace* trace) {
+                                    EpisodeTrace* trace, TrajectoryRecord* record) {
   EpisodeResult res = invalid_result();
   const int dd = descriptor_dim();
   const RobotModel& m = setup_.model;
@@ -220,6 +223,7 @@ EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int6
   reset_world(seed);
   PhysicsWorld& w = *world_;
   if (trace) *trace = EpisodeTrace();
+  const size_t record_start = record ? record->rows.size() : 0;
   std::vector<double> contact_sum(feet, 0.0);
   double fitness = 0;
   Eigen::Vector3d final_root = w.root_position();
@@ -289,10 +293,27 @@ EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int6
         alive = false;
         res.terminated = true;
       }
+      if (record) {
+        record->rows.insert(record->rows.end(), obs_.begin(), obs_.end());
+        record->rows.insert(record->rows.end(), action_.begin(), action_.end());
+        record->rows.push_back(static_cast<float>(reward));
+        if (!alive || step + 1 == params_.episode_length) {
+          observe(obs_.data());  // the state after the last counted step
+          record->rows.insert(record->rows.end(), obs_.begin(), obs_.end());
+          record->rows.insert(record->rows.end(), action_.size() + 1, 0.0f);
+        }
+      }
     }
     if (!alive && !trace) break;
   }
-  if (!valid) return invalid_result();
+  if (!valid || (record && !std::isfinite(fitness))) {
+    if (record) record->rows.resize(record_start);
+    return invalid_result();
+  }
+  if (record) {
+    record->steps = counted;
+    record->terminated = res.terminated;
+  }
 
   if (task_.reward == RewardKind::kCircleHeading) {
     const Eigen::Vector3d d = final_root - start_root;

@@ -55,6 +55,16 @@ struct EpisodeResult {
   bool terminated = false;  // ended by the healthy range before the episode length
 };
 
+// The transitions of an episode's counted steps 1..T, for the learners (MLP controllers
+// only): T rows of obs_dim + action_dim + 1 floats (the observation before the step, the
+// clipped action, the step's reward), then one row with the observation after step T and
+// zeros. Empty for an invalid episode.
+struct TrajectoryRecord {
+  std::vector<float> rows;
+  int steps = 0;
+  bool terminated = false;
+};
+
 // Optional per-step record, for tests and tools.
 struct EpisodeTrace {
   std::vector<double> reward;
@@ -75,7 +85,10 @@ class RobotEpisode {
 
   // Runs one episode. The seed matters only for the uncertain variant. If `trace` is given
   // the whole episode length is recorded (steps after termination too).
-  EpisodeResult run(const float* genotype, int64_t seed, EpisodeTrace* trace = nullptr);
+  // With `record`, the episode's transitions are appended to record->rows (MLP controllers;
+  // an open-loop task throws std::invalid_argument).
+  EpisodeResult run(const float* genotype, int64_t seed, EpisodeTrace* trace = nullptr,
+                    TrajectoryRecord* record = nullptr);
 
   // The same with the policy replaced by `act` (tests and tools drive a robot with
   // scripted actions). Throws std::invalid_argument for an open-loop task.
@@ -95,7 +108,8 @@ class RobotEpisode {
 
  private:
   // One episode driven by the open-loop `gait` genes, or else by `act`.
-  EpisodeResult rollout(const float* gait, const ActionFn* act, int64_t seed, EpisodeTrace* trace);
+  EpisodeResult rollout(const float* gait, const ActionFn* act, int64_t seed, EpisodeTrace* trace,
+                        TrajectoryRecord* record = nullptr);
   EpisodeResult invalid_result() const;
 
   const RobotTaskInfo task_;

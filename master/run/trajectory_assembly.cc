@@ -1,0 +1,98 @@
+#include "master/run/trajectory_assembly.h"
+
+#include <cmath>
+
+#include "common/wire/work_unit.h"
+
+namespace qdfleet {
+
+TrajectoryAssembly::TrajectoryAssembly(int obs_dim, int action_dim, int max_steps, int rows_per_chunk)
+    : obs_dim_(obs_dim),
+      action_dim_(action_dim),
+      max_steps_(max_steps),
+      rows_per_chunk_(rows_per_chunk),
+      width_(trajectory_row_width(obs_dim, action_dim)) {}
+
+std::string TrajectoryAssembly::add_chunk(const qdwire::trajectory_chunk_t& c, size_t bytes) {
+  // What can be checked before the result says how long the stream is.
+  if (c.obs_dim != obs_dim_ || c.action_dim != action_dim_ || c.chunk < 0 || c.n_values <= 0 ||
+      c.n_values % width_ != 0 || c.n_values / width_ > rows_per_chunk_ ||
+      static_cast<int64_t>(c.values.size()) != c.n_values)
+    return "trajectory chunk of the wrong shape";
+  for (float v : c.values)
+    if (!std::isfinite(v)) return "trajectory with non-finite values";
+  Unit& u = units_[c.unit_id];
+  if (u.has_result && !chunk_fits(c, obs_dim_, action_dim_, u.rows, rows_per_chunk_))
+    return "trajectory of the wrong length";
+  if (u.chunks.count(c.chunk) > 0) return "";  // a copy from another attempt
+  u.chunks.emplace(c.chunk, c.values);
+  u.bytes += bytes;
+  return "";
+}
+
+std::string TrajectoryAssembly::add_result(const qdwire::eval_result_t& r, size_t bytes) {
+  if (!trajectories_fit(r, max_steps_, rows_per_chunk_)) return "trajectory of the wrong length";
+  Unit& u = units_[r.unit_id];
+  if (u.has_result) return "";
+  u.has_result = true;
+  u.result = r;
+  u.rows = trajectory_rows(r);
+  u.bytes += bytes;
+  // Chunks that came first and do not belong to this stream.
+  for (auto it = u.chunks.begin(); it != u.chunks.end();) {
+    const int64_t first = static_cast<int64_t>(it->first) * rows_per_chunk_;
+    const int64_t n = first < u.rows ? std::min<int64_t>(rows_per_chunk_, u.rows - first) : -1;
+    if (n * width_ != static_cast<int64_t>(it->second.size())) {
+      it = u.chunks.erase(it);
+      ++dropped_chunks_;
+    } else {
+      ++it;
+    }
+  }
+  return "";
+}
+
+bool TrajectoryAssembly::complete(int64_t unit_id) const {
+  const auto it = units_.find(unit_id);
+  return it != units_.end() && it->second.has_result &&
+         static_cast<int32_t>(it->second.chunks.size()) == it->second.result.trajectory_chunks;
+}
+
+const qdwire::eval_result_t& TrajectoryAssembly::result(int64_t unit_id) const {
+  return units_.at(unit_id).result;
+}
+
+std::vector<Trajectory> TrajectoryAssembly::take(int64_t unit_id, size_t& bytes) {
+  Unit& u = units_.at(unit_id);
+  // The stream, chunk by chunk (chunk indices 0..n-1 are all there and in order).
+  std::vector<float> stream;
+  stream.reserve(static_cast<size_t>(u.rows) * width_);
+  for (const auto& [index, values] : u.chunks) stream.insert(stream.end(), values.begin(), values.end());
+  std::vector<Trajectory> out(static_cast<size_t>(u.result.count));
+  size_t at = 0;
+  for (int i = 0; i < u.result.count; ++i) {
+    const int steps = u.result.steps[i];
+    Trajectory& t = out[i];
+    t.obs.resize(obs_dim_, steps > 0 ? steps + 1 : 0);
+    t.actions.resize(action_dim_, steps);
+    t.rewards.resize(steps);
+    t.terminated = u.result.terminated[i];
+    if (steps == 0) continue;
+    for (int s = 0; s <= steps; ++s) {
+      const float* row = stream.data() + at;
+      for (int k = 0; k < obs_dim_; ++k) t.obs(k, s) = row[k];
+      if (s < steps) {
+        for (int k = 0; k < action_dim_; ++k) t.actions(k, s) = row[obs_dim_ + k];
+        t.rewards[s] = row[obs_dim_ + action_dim_];
+      }
+      at += static_cast<size_t>(width_);
+    }
+  }
+  bytes = u.bytes;
+  units_.erase(unit_id);
+  return out;
+}
+
+void TrajectoryAssembly::forget(int64_t unit_id) { units_.erase(unit_id); }
+
+}  // namespace qdfleet
