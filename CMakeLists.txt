@@ -15,6 +15,10 @@ option(QDFLEET_BUILD_BENCHMARKS "Build qd-bench (Google Benchmark)" ON)
 option(QDFLEET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(QDFLEET_TSAN "Build with ThreadSanitizer (not with QDFLEET_SANITIZE)" OFF)
 option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+# A fixed instruction-set level for a whole fleet, e.g. x86-64-v3 (AVX2 and FMA: the deep-RL
+# learners run 2.4-3.2x faster, qd-bench-learner). Results are the same on every machine
+# built at the same level and differ from another level's: build master and workers alike.
+set(QDFLEET_ISA "" CACHE STRING "Instruction-set level for -march (empty: the compiler's default, x86-64)")
 
 # All programs land in the build root: build/qd-run, build/qd-master, ...
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
@@ -22,8 +26,13 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 # No fused multiply-add contraction: the same source must give the same floating-point
 # results on every architecture of a fleet (master and workers draw the same noise).
 add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(QDFLEET_NATIVE AND QDFLEET_ISA)
+  message(FATAL_ERROR "QDFLEET_NATIVE and QDFLEET_ISA exclude each other")
+endif()
 if(QDFLEET_NATIVE)
   add_compile_options(-march=native)
+elseif(QDFLEET_ISA)
+  add_compile_options(-march=${QDFLEET_ISA})
 endif()
 if(QDFLEET_SANITIZE AND QDFLEET_TSAN)
   message(FATAL_ERROR "QDFLEET_SANITIZE and QDFLEET_TSAN exclude each other: use two build directories")

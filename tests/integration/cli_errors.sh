@@ -31,6 +31,14 @@ expect_stderr "unknown task 'nope'"
 expect_exit 2 "$QD_MASTER" "$cfg" --set 'archive { grid { shape: [8, 8, 8] } }' --out "$WORK/o"
 expect_stderr "descriptor dimensions"
 
+# The deep-RL emitters need a Markov decision process: not the arm, not the open-loop hexapod.
+for bin in "$QD_RUN" "$QD_MASTER"; do
+  expect_exit 2 "$bin" "$QD_SOURCE_DIR/deploy/configs/arm.pbtxt" --set 'emitter { pga_me { } }' --out "$WORK/o"
+  expect_stderr "emitter.pga_me needs a task that is a Markov decision process"
+done
+expect_exit 2 "$QD_RUN" "$QD_SOURCE_DIR/deploy/configs/hexapod_omni.pbtxt" --set 'emitter { pga_me { } }' --out "$WORK/o"
+expect_stderr "task 'hexapod_omni' is not"
+
 expect_exit 2 "$QD_RUN" "$cfg" --set 'budget { max_evaluations: 0 }' --out "$WORK/o"
 expect_stderr "budget"
 

@@ -3,13 +3,31 @@
 # processes in a private network namespace. Every case must complete with the exact
 # evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: faults.sh CASE}
+case_name=${1:?usage: faults.sh [pga_me_]CASE}
 enter_private_netns "$@"
 : "${QD_INJECT:?}"
 
 url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 cfg="$WORK/faults.pbtxt"
-cat >"$cfg" <<'CFG'
+if [[ $case_name == pga_me_* ]]; then
+  # The same case for PGA-ME: units that ask for trajectories, chunks that get lost or come
+  # from a dead worker's unit, a learner that must end as the reference's (the digest holds
+  # the emitter state: networks, optimiser moments, buffer).
+  case_name=${case_name#pga_me_}
+  cat >"$cfg" <<'CFG'
+name: "faults_pga_me"
+seed: 21
+task { name: "ant_uni" robot { episode_length: 10 hidden_sizes: [8, 8] } }
+archive { grid { shape: [4, 4, 4, 4] } }
+emitter { pga_me { batch_size: 20 pg_training_steps: 5 critic_training_steps: 10 critic_hidden: [32, 32]
+                   transitions_batch_size: 32 replay_buffer_size: 2000 } }
+budget { max_evaluations: 4000 }
+scheduler { unit_size: 4 lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
+output { checkpoint_every: 20 progress_period_s: 0.2 }
+CFG
+  budget=4000
+else
+  cat >"$cfg" <<'CFG'
 name: "faults"
 seed: 21
 task { name: "arm" arm { dof: 30 } }
@@ -19,7 +37,8 @@ budget { max_evaluations: 24000 }
 scheduler { lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
-budget=24000
+  budget=24000
+fi
 extra=()
 slow="delay_ms=10"
 
@@ -110,7 +129,7 @@ case "$case_name" in
     [ "$(json_field "$WORK/fleet.json" units_reissued_worker_lost)" -ge 1 ] || fail "its units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   loss10 | loss30)  # kernel drops 10% / 30% of UDP datagrams inside the namespace
     pct=${case_name#loss}
-    budget=12000
+    budget=$((budget / 2))  # 100 generations
     extra=(--set "budget { max_evaluations: $budget }")
     nft add table inet qdfault
     nft add chain inet qdfault in '{ type filter hook input priority 0; }'

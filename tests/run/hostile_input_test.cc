@@ -18,6 +18,7 @@
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 #include "worker/worker.h"
@@ -33,6 +34,19 @@ archive { grid { shape: [12, 12] } }
 emitter { map_elites { batch_size: 48 } }
 budget { max_evaluations: 6000 }
 scheduler { lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
+output { checkpoint_every: 0 }
+)";
+
+// PGA-ME on short ant_uni episodes: units that ask for trajectories, chunks on the wire.
+const char* kPgaMeConfig = R"(
+name: "hostile_pga_me"
+seed: 8
+task { name: "ant_uni" robot { episode_length: 8 hidden_sizes: [8, 8] } }
+archive { grid { shape: [3, 3, 3, 3] } }
+emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
+                   transitions_batch_size: 16 replay_buffer_size: 500 } }
+budget { max_evaluations: 120 }
+scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
 output { checkpoint_every: 0 }
 )";
 
@@ -83,7 +97,33 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   u.task_config.assign(tb.begin(), tb.end());
   u.task_config_size = static_cast<int32_t>(tb.size());
   t.emplace_back(ch.work("w"), encode_message(u));
+  qdwire::trajectory_chunk_t c{};
+  c.run_id = 12345;
+  c.unit_id = 7;
+  c.worker_id = "w";
+  c.obs_dim = 27;
+  c.action_dim = 8;
+  c.values.assign(2 * 36, 0.5f);
+  c.n_values = 2 * 36;
+  t.emplace_back(ch.trajectory(), encode_message(c));
   return t;
+}
+
+// A well-formed chunk of the live run for a unit that may be in flight, with a NaN among
+// its values: it must be refused, and the genuine chunk must still complete the unit.
+std::vector<uint8_t> forged_chunk(int64_t run_id, Rng& rng) {
+  qdwire::trajectory_chunk_t c{};
+  c.run_id = run_id;
+  c.unit_id = 1 + static_cast<int64_t>(rng.index(40));
+  c.worker_id = "w";
+  c.chunk = static_cast<int32_t>(rng.index(2));
+  c.obs_dim = 27;
+  c.action_dim = 8;
+  const int rows = 1 + static_cast<int>(rng.index(9));
+  c.values.assign(static_cast<size_t>(rows) * 36, 0.25f);
+  c.values[rng.index(c.values.size())] = NAN;
+  c.n_values = static_cast<int32_t>(c.values.size());
+  return encode_message(c);
 }
 
 struct Outcome {
@@ -92,8 +132,9 @@ struct Outcome {
   uint64_t injected = 0;
 };
 
-Outcome run(int hostile_messages) {
-  Experiment e = Experiment::create(parse_config_text(kConfig, "test"));
+Outcome run(int hostile_messages, const char* config = kConfig) {
+  Experiment e = Experiment::create(parse_config_text(config, "test"));
+  const bool trajectories = e.emitter->wants_trajectories();
   char tmpl[] = "/tmp/qdfleet-hostile-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
   boost::asio::io_context io;
@@ -128,6 +169,12 @@ Outcome run(int hostile_messages) {
   // hostile traffic is interleaved with the run's by the order of handlers, not by a clock.
   std::function<void()> inject = [&] {
     for (int k = 0; k < 20 && out.injected < static_cast<uint64_t>(hostile_messages); ++k) {
+      if (trajectories && rng.index(4) == 0) {
+        const std::vector<uint8_t> m = forged_chunk(master.run_id(), rng);
+        bus.publish(ch.trajectory(), m.data(), m.size());
+        ++out.injected;
+        continue;
+      }
       const auto& [channel, valid] = base[rng.index(base.size())];
       std::vector<uint8_t> m = valid;
       switch (rng.index(5)) {
@@ -181,6 +228,23 @@ TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
   clean.checkpoint.archive().SerializeToString(&a);
   hostile.checkpoint.archive().SerializeToString(&b);
   EXPECT_EQ(a, b) << "the archive changed under hostile input";
+}
+
+TEST(HostileInput, TrajectoriesSurviveHostileChunksAndTheLearnerIsUntouched) {
+  const Outcome clean = run(0, kPgaMeConfig);
+  const Outcome hostile = run(4000, kPgaMeConfig);
+  EXPECT_EQ(hostile.summary.evaluations, 120u);
+  EXPECT_TRUE(hostile.summary.completed);
+  for (const char* reason : {"malformed trajectory chunk", "trajectory from another run or epoch",
+                             "trajectory with non-finite values"})
+    EXPECT_GT(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, 10u)
+        << reason;
+  std::string a, b;
+  clean.checkpoint.archive().SerializeToString(&a);
+  hostile.checkpoint.archive().SerializeToString(&b);
+  EXPECT_EQ(a, b) << "the archive changed under hostile input";
+  EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())
+      << "the learner or its buffer changed under hostile input";
 }
 
 }  // namespace

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# PGA-ME against MAP-Elites at equal evaluations (100 offspring a generation each) on
+# ant_uni and walker2d_uni, deploy/configs/pga_me/, seeds 1 2 3:
+#   bash deploy/reproduce/pga_me.sh [OUT [EVALUATIONS [SEEDS]]]
+# (default runs/pga_me, 10,000 evaluations = 100 generations). Builds with
+# -DQDFLEET_ISA=x86-64-v3 in build-v3/ unless QD_BUILD_DIR names a build: the learner is
+# 2-3x faster there, and results differ from the default build's in the last bits.
+# Prints per config the median over the seeds of QD score, coverage and max fitness, and
+# each seed's values.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-runs/pga_me}
+evals=${2:-10000}
+seeds=${3:-1 2 3}
+if [ -z "${QD_BUILD_DIR:-}" ]; then
+  bash deploy/install-deps.sh >/dev/null
+  cmake -S . -B build-v3 -DCMAKE_BUILD_TYPE=Release -DQDFLEET_ISA=x86-64-v3 >/dev/null
+  cmake --build build-v3 -j "$(nproc)" --target qd-run >/dev/null
+  export QD_BUILD_DIR=build-v3
+fi
+configs=()
+for task in ant_uni walker2d_uni; do
+  configs+=(deploy/configs/pga_me/pga_me_$task.pbtxt deploy/configs/pga_me/map_elites_$task.pbtxt)
+done
+bash deploy/reproduce/run.sh "$out" "$seeds" "${configs[@]}" -- --quiet --no-plot \
+  --set "budget { max_evaluations: $evals }" >/dev/null
+# Medians over the seeds (results.csv columns: config, seed, ..., coverage 8, qd 9, max 10).
+printf "%-26s %5s %14s %10s %12s  %s\n" config seeds "QD score" coverage "max fitness" "per seed (QD score / max fitness)"
+for c in "${configs[@]}"; do
+  name=$(basename "$c" .pbtxt)
+  awk -F, -v c="$name" '
+    function median(a, n,   i, j, t) {
+      for (i = 1; i <= n; i++) for (j = i + 1; j <= n; j++) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+      return n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+    }
+    $1 == c { n++; cov[n] = $8; qd[n] = $9; mx[n] = $10; each = each sprintf(" s%s %.0f / %.1f", $2, $9, $10) }
+    END { if (n) printf "%-26s %5d %14.0f %9.2f%% %12.2f %s\n", c, n, median(qd, n), median(cov, n), median(mx, n), each }' \
+    "$out/results.csv"
+done
