@@ -87,12 +87,13 @@ EmitterFootprint PgaMeEmitter::footprint(const Config& c, const TaskSpec& spec) 
   require_mdp(spec);
   const uint64_t buffer = ReplayBuffer::bytes_when_full(static_cast<int64_t>(c.replay_buffer_size()),
                                                         spec.mdp.obs_dim, spec.mdp.action_dim);
-  // One generation's trajectories wait in the batch and in the checkpoint's copy.
+  // The buffer, and twice its bytes while a checkpoint is written (the emitter state, then
+  // the file's bytes); one generation's trajectories wait in the batch.
   const uint64_t trajectories = static_cast<uint64_t>(std::max(c.batch_size(), c.initial_population())) *
                                 (spec.mdp.episode_length + 1) *
                                 (spec.mdp.obs_dim + spec.mdp.action_dim + 1) * 4;
   return {std::max<uint64_t>(c.batch_size(), c.initial_population()),
-          2 * buffer + Td3::state_bytes(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(c, spec)) +
+          3 * buffer + Td3::state_bytes(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(c, spec)) +
               trajectories};
 }
 
@@ -122,9 +123,11 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
     return CandidateBatch::from_genotypes(x);
   }
   const int n = static_cast<int>(config_.batch_size());
-  // Without transitions there is nothing to learn from: isoline children take the PG places.
-  const int n_iso = buffer_.size() > 0 ? isoline_children_ : n;
-  const int n_pg = buffer_.size() > 0 ? n - n_iso - 1 : 0;
+  // Without transitions (every earlier evaluation invalid) there is nothing to learn from:
+  // isoline children take the places of the policy-gradient ones and the greedy actor.
+  const bool learning = buffer_.size() > 0;
+  const int n_iso = learning ? isoline_children_ : n;
+  const int n_pg = learning ? n - n_iso - 1 : 0;
   Eigen::MatrixXf x(g, n);
   auto parents = [&](const std::vector<int>& cells, int first, int count) {
     Eigen::MatrixXf p(g, count);
@@ -158,15 +161,7 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
     work(0);
     for (std::thread& t : pool) t.join();
   }
-  x.col(n - 1) = td3_.greedy_policy().cwiseMax(spec_.genotype_lower).cwiseMin(spec_.genotype_upper);
-  if (n_pg == 0 && buffer_.size() == 0) {
-    // No learner yet either: the last place is an isoline child too.
-    const std::vector<int> cells = archive.sample_cells(2, rng);
-    x.col(n - 1) = isoline_variation(parents(cells, 0, 1), parents(cells, 1, 1),
-                                     static_cast<float>(config_.iso_sigma()),
-                                     static_cast<float>(config_.line_sigma()), spec_.genotype_lower,
-                                     spec_.genotype_upper, rng);
-  }
+  if (learning) x.col(n - 1) = td3_.greedy_policy().cwiseMax(spec_.genotype_lower).cwiseMin(spec_.genotype_upper);
   return CandidateBatch::from_genotypes(x);
 }
 

@@ -198,11 +198,7 @@ void Master::on_result(const uint8_t* data, size_t size) {
   }
   const std::string refused = trajectories_->add_result(r, size);
   if (!refused.empty()) return reporter_.reject(refused);
-  if (!trajectories_->complete(r.unit_id)) return;  // chunks still on their way
-  size_t bytes = 0;
-  const qdwire::eval_result_t whole = trajectories_->result(r.unit_id);
-  std::vector<Trajectory> steps = trajectories_->take(r.unit_id, bytes);
-  accept_result(whole, bytes, std::move(steps));
+  accept_if_whole(r.unit_id);  // unless chunks are still on their way
 }
 
 void Master::on_trajectory(const uint8_t* data, size_t size) {
@@ -217,10 +213,14 @@ void Master::on_trajectory(const uint8_t* data, size_t size) {
   }
   const std::string refused = trajectories_->add_chunk(c, size);
   if (!refused.empty()) return reporter_.reject(refused);
-  if (!trajectories_->complete(c.unit_id)) return;
+  accept_if_whole(c.unit_id);
+}
+
+void Master::accept_if_whole(int64_t unit_id) {
+  if (!trajectories_->complete(unit_id)) return;
   size_t bytes = 0;
-  const qdwire::eval_result_t whole = trajectories_->result(c.unit_id);
-  std::vector<Trajectory> steps = trajectories_->take(c.unit_id, bytes);
+  const qdwire::eval_result_t whole = trajectories_->result(unit_id);
+  std::vector<Trajectory> steps = trajectories_->take(unit_id, bytes);
   accept_result(whole, bytes, std::move(steps));
 }
 

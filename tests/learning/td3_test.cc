@@ -1,8 +1,8 @@
 // TD3 on a problem whose optimum is known: a discounted scalar linear-quadratic regulator
 //   s' = s + a,  r = -(s^2 + a^2),  gamma = 0.9,
 // whose optimal policy is a = -k s with k from the discounted Riccati equation. TD3 learns
-// from exploratory episodes and must reach >= 95 % of the optimal policy's improvement over
-// doing nothing.
+// from exploratory episodes and, within 1,500 updates, must reach >= 95 % of the optimal
+// policy's improvement over doing nothing (six seeds gave 97.9-99.3 %).
 #include "master/learning/td3.h"
 
 #include <gtest/gtest.h>
@@ -91,7 +91,7 @@ TEST(Td3, SolvesADiscountedLinearQuadraticRegulator) {
   // Exploration: random actions, then the greedy policy with Gaussian noise.
   for (int e = 0; e < 100; ++e)
     buffer.add(episode(2 * rng.uniform() - 1, 10, [&](float) { return static_cast<float>(2 * rng.uniform() - 1); }));
-  for (int round = 0; round < 30; ++round) {
+  for (int round = 0; round < 15; ++round) {
     for (int e = 0; e < 20; ++e) {
       const Eigen::VectorXf policy = td3.greedy_policy();
       buffer.add(episode(2 * rng.uniform() - 1, 10, [&](float s) {
@@ -112,7 +112,7 @@ TEST(Td3, SolvesADiscountedLinearQuadraticRegulator) {
   std::printf("optimal %.4f, zero policy %.4f, TD3 %.4f: %.1f %% of the optimal improvement\n",
               optimal, nothing, learned, 100 * share);
   EXPECT_GE(share, 0.95);
-  EXPECT_EQ(td3.steps(), 3000);
+  EXPECT_EQ(td3.steps(), 1500);
 }
 
 TEST(Td3, PolicyImprovementRaisesTheCriticsValue) {

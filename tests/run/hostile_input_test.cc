@@ -213,15 +213,10 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
   return out;
 }
 
-TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
-  const Outcome clean = run(0);
-  const Outcome hostile = run(20000);
-  EXPECT_EQ(hostile.injected, 20000u);
-  EXPECT_EQ(hostile.summary.evaluations, clean.summary.evaluations);
-  EXPECT_TRUE(hostile.summary.completed);
-  // Every damaged kind of message was refused for its own reason.
-  for (const char* reason : {"malformed result", "malformed request", "malformed heartbeat",
-                             "result from another run or epoch"})
+// Each reason was counted more than ten times, and the archive is the clean run's.
+void expect_refused_and_unchanged(const Outcome& clean, const Outcome& hostile,
+                                  std::initializer_list<const char*> reasons) {
+  for (const char* reason : reasons)
     EXPECT_GT(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, 10u)
         << reason;
   std::string a, b;
@@ -230,19 +225,24 @@ TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
   EXPECT_EQ(a, b) << "the archive changed under hostile input";
 }
 
+TEST(HostileInput, FleetFinishesWithTheCleanArchiveAndCountsRejects) {
+  const Outcome clean = run(0);
+  const Outcome hostile = run(20000);
+  EXPECT_EQ(hostile.injected, 20000u);
+  EXPECT_EQ(hostile.summary.evaluations, clean.summary.evaluations);
+  EXPECT_TRUE(hostile.summary.completed);
+  // Every damaged kind of message was refused for its own reason.
+  expect_refused_and_unchanged(clean, hostile, {"malformed result", "malformed request", "malformed heartbeat",
+                                                "result from another run or epoch"});
+}
+
 TEST(HostileInput, TrajectoriesSurviveHostileChunksAndTheLearnerIsUntouched) {
   const Outcome clean = run(0, kPgaMeConfig);
   const Outcome hostile = run(4000, kPgaMeConfig);
   EXPECT_EQ(hostile.summary.evaluations, 120u);
   EXPECT_TRUE(hostile.summary.completed);
-  for (const char* reason : {"malformed trajectory chunk", "trajectory from another run or epoch",
-                             "trajectory with non-finite values"})
-    EXPECT_GT(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, 10u)
-        << reason;
-  std::string a, b;
-  clean.checkpoint.archive().SerializeToString(&a);
-  hostile.checkpoint.archive().SerializeToString(&b);
-  EXPECT_EQ(a, b) << "the archive changed under hostile input";
+  expect_refused_and_unchanged(clean, hostile, {"malformed trajectory chunk", "trajectory from another run or epoch",
+                                                "trajectory with non-finite values"});
   EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())
       << "the learner or its buffer changed under hostile input";
 }
