@@ -327,8 +327,13 @@ void Worker::send_heartbeat() {
 void Worker::schedule_heartbeat() {
   heartbeat_timer_.expires_after(
       std::chrono::microseconds(static_cast<int64_t>(options_.heartbeat_period_s * 1e6)));
-  heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {
+  const auto due = heartbeat_timer_.expiry();
+  heartbeat_timer_.async_wait([this, due](const boost::system::error_code& ec) {
     if (ec) return;
+    // A late timer means the io thread was busy (qd-run's master in a long emitter call on
+    // it): what arrived meanwhile waits unread, so that time is not the master's silence.
+    const auto late = std::chrono::steady_clock::now() - due;
+    if (late > std::chrono::milliseconds(500)) last_status_ += late;
     send_heartbeat();
     schedule_heartbeat();
   });

@@ -139,6 +139,37 @@ TEST(Td3, PolicyImprovementRaisesTheCriticsValue) {
   EXPECT_EQ(td3.improve_policy(start, 100, 1e-3, buffer, 3), better);
 }
 
+TEST(Td3, TerminationEndsTheBootstrapAndTruncationDoesNot) {
+  // One-step episodes of reward 1: terminated, Q(s, a) = 1; truncated, the critic
+  // bootstraps from the next state and its values climb toward 1 / (1 - gamma).
+  auto mean_q = [](bool terminated) {
+    Td3Settings s;
+    s.policy_hidden = {8};
+    s.critic_hidden = {16, 16};
+    s.batch_size = 32;
+    s.critic_learning_rate = 1e-3;
+    s.discount = 0.9;
+    Td3 td3(2, 1, s, 4);
+    ReplayBuffer buffer(1000, 2, 1);
+    Rng rng(3);
+    for (int e = 0; e < 200; ++e) {
+      Trajectory t;
+      t.obs = Eigen::MatrixXf::NullaryExpr(2, 2, [&] { return static_cast<float>(rng.uniform()); });
+      t.actions = Eigen::MatrixXf::NullaryExpr(1, 1, [&] { return static_cast<float>(2 * rng.uniform() - 1); });
+      t.rewards = Eigen::VectorXf::Ones(1);
+      t.terminated = terminated;
+      buffer.add(t);
+    }
+    for (int i = 0; i < 2000; ++i) td3.train_step(buffer, derive_key(9, i));
+    const TransitionBatch b = buffer.sample(500, 1);
+    nn::Mlp<float>::Tape q;
+    td3.critic_net().forward(td3.critic1().data(), critic_inputs(b.obs, b.actions), q);
+    return q.output().mean();
+  };
+  EXPECT_NEAR(mean_q(true), 1.0f, 0.1f);
+  EXPECT_GT(mean_q(false), 2.0f);
+}
+
 TEST(Td3, TrainingIsDeterministicAndTheStateRoundTrips) {
   ReplayBuffer buffer(1000, 2, 1);
   Rng rng(1);

@@ -81,6 +81,22 @@ TEST(Scheduler, SilentWorkerIsForgottenAndItsUnitsReissuedAtOnce) {
   EXPECT_EQ(s.assign(3.5).size(), 2u);
 }
 
+TEST(Scheduler, TimeTheMasterCouldNotListenIsExcused) {
+  // A 10 s emitter call: neither the worker's silence nor the lease counts it.
+  Scheduler s({1.0, 10.0, 3.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.excuse(10.0);
+  EXPECT_EQ(s.expire(10.5), 0);
+  EXPECT_EQ(s.workers_alive(), 1);
+  // Past the excused time the usual rules hold: the lease (1 s) runs out first.
+  EXPECT_EQ(s.expire(11.2), 1);
+  EXPECT_EQ(s.reissued_lease_expired(), 1u);
+  EXPECT_EQ(s.expire(13.5), 0);
+  EXPECT_EQ(s.workers_alive(), 0);  // silent for 3.5 s of listening
+}
+
 TEST(Scheduler, ReissuesAreCountedByCause) {
   // Leases of 1 s run out while both workers are heard: lease expiries.
   Scheduler s({1.0, 10.0, 3.0}, kRun);
