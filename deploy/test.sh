@@ -74,6 +74,8 @@ if [ "${QDFLEET_SANITIZE:-1}" != 0 ]; then
   echo "== ThreadSanitizer build: unit tests and a fleet of worker processes"
   build_sanitized build-tsan -DQDFLEET_TSAN=ON
   logs=$PWD/build-tsan/sanitizer-logs
+  # TD3's LQR test is one thread of matrix products (minutes under TSan, nothing for it to
+  # see); the Release and ASan passes run it.
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/tsan.supp:log_path=$logs/tsan \
-    run_ctest build-tsan -L 'unit|tsan'
+    run_ctest build-tsan -L 'unit|tsan' -E '^Td3\.SolvesADiscountedLinearQuadraticRegulator$'
 fi
