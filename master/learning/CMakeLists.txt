@@ -1,5 +1,6 @@
 # Deep-RL learners: replay buffer, TD3, their losses (networks: common/nn/).
 add_library(qdfleet_learning STATIC
+  trajectory.cc
   replay_buffer.cc
   td3.cc
 )

@@ -49,38 +49,40 @@ void ReplayBuffer::add(const Trajectory& t) {
   }
 }
 
-TransitionBatch ReplayBuffer::sample(int n, uint64_t key) const {
-  if (size_ == 0) throw std::logic_error("replay buffer: sampling an empty buffer");
+TransitionBatch ReplayBuffer::batch(int n) const {
   TransitionBatch b;
   b.obs.resize(obs_dim_, n);
   b.actions.resize(action_dim_, n);
   b.next_obs.resize(obs_dim_, n);
   b.rewards.resize(n);
   b.dones.resize(n);
+  return b;
+}
+
+void ReplayBuffer::copy_to(int64_t slot, TransitionBatch& b, int j) const {
+  const float* row = rows_.data() + slot * stride_;
+  std::memcpy(b.obs.col(j).data(), row, sizeof(float) * obs_dim_);
+  row += obs_dim_;
+  std::memcpy(b.actions.col(j).data(), row, sizeof(float) * action_dim_);
+  row += action_dim_;
+  b.rewards[j] = *row++;
+  std::memcpy(b.next_obs.col(j).data(), row, sizeof(float) * obs_dim_);
+  row += obs_dim_;
+  b.dones[j] = *row;
+}
+
+TransitionBatch ReplayBuffer::sample(int n, uint64_t key) const {
+  if (size_ == 0) throw std::logic_error("replay buffer: sampling an empty buffer");
+  TransitionBatch b = batch(n);
   Rng rng(key);
-  for (int j = 0; j < n; ++j) {
-    const float* row = rows_.data() + static_cast<int64_t>(rng.index(static_cast<uint64_t>(size_))) * stride_;
-    std::memcpy(b.obs.col(j).data(), row, sizeof(float) * obs_dim_);
-    row += obs_dim_;
-    std::memcpy(b.actions.col(j).data(), row, sizeof(float) * action_dim_);
-    row += action_dim_;
-    b.rewards[j] = *row++;
-    std::memcpy(b.next_obs.col(j).data(), row, sizeof(float) * obs_dim_);
-    row += obs_dim_;
-    b.dones[j] = *row;
-  }
+  for (int j = 0; j < n; ++j) copy_to(static_cast<int64_t>(rng.index(static_cast<uint64_t>(size_))), b, j);
   return b;
 }
 
 TransitionBatch ReplayBuffer::at(int64_t i) const {
   if (i < 0 || i >= size_) throw std::out_of_range("replay buffer: no transition " + std::to_string(i));
-  TransitionBatch b;
-  const float* row = rows_.data() + i * stride_;
-  b.obs = Eigen::Map<const Eigen::MatrixXf>(row, obs_dim_, 1);
-  b.actions = Eigen::Map<const Eigen::MatrixXf>(row + obs_dim_, action_dim_, 1);
-  b.rewards = Eigen::VectorXf::Constant(1, row[obs_dim_ + action_dim_]);
-  b.next_obs = Eigen::Map<const Eigen::MatrixXf>(row + obs_dim_ + action_dim_ + 1, obs_dim_, 1);
-  b.dones = Eigen::VectorXf::Constant(1, row[stride_ - 1]);
+  TransitionBatch b = batch(1);
+  copy_to(i, b, 0);
   return b;
 }
 

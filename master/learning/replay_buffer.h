@@ -49,6 +49,9 @@ class ReplayBuffer {
   static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim);
 
  private:
+  // An uninitialised batch of n transitions, and slot's transition into its column j.
+  TransitionBatch batch(int n) const;
+  void copy_to(int64_t slot, TransitionBatch& b, int j) const;
   void put(int64_t slot, const float* obs, const float* action, float reward, const float* next_obs,
            float done);
 

@@ -6,6 +6,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
+#include <vector>
 
 namespace qdfleet {
 
@@ -16,5 +18,13 @@ struct Trajectory {
   bool terminated = false;
   int steps() const { return static_cast<int>(rewards.size()); }
 };
+
+// Splits a stream of rows of obs_dim + action_dim + 1 floats (the wire layout of
+// proto/lcm/trajectory_chunk_t.lcm: per candidate with steps[i] > 0, its steps' rows, then a
+// row with its last observation) into one trajectory per candidate (none for steps 0). The
+// stream must hold exactly those rows.
+std::vector<Trajectory> split_trajectories(const std::vector<float>& rows, int obs_dim, int action_dim,
+                                           const std::vector<int32_t>& steps,
+                                           const std::vector<uint8_t>& terminated);
 
 }  // namespace qdfleet

@@ -218,10 +218,8 @@ void Master::on_trajectory(const uint8_t* data, size_t size) {
 
 void Master::accept_if_whole(int64_t unit_id) {
   if (!trajectories_->complete(unit_id)) return;
-  size_t bytes = 0;
-  const qdwire::eval_result_t whole = trajectories_->result(unit_id);
-  std::vector<Trajectory> steps = trajectories_->take(unit_id, bytes);
-  accept_result(whole, bytes, std::move(steps));
+  TrajectoryAssembly::Whole whole = trajectories_->take(unit_id);
+  accept_result(whole.result, whole.encoded_bytes, std::move(whole.trajectories));
 }
 
 void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,

@@ -58,39 +58,19 @@ bool TrajectoryAssembly::complete(int64_t unit_id) const {
          static_cast<int32_t>(it->second.chunks.size()) == it->second.result.trajectory_chunks;
 }
 
-const qdwire::eval_result_t& TrajectoryAssembly::result(int64_t unit_id) const {
-  return units_.at(unit_id).result;
-}
-
-std::vector<Trajectory> TrajectoryAssembly::take(int64_t unit_id, size_t& bytes) {
+TrajectoryAssembly::Whole TrajectoryAssembly::take(int64_t unit_id) {
   Unit& u = units_.at(unit_id);
   // The stream, chunk by chunk (chunk indices 0..n-1 are all there and in order).
   std::vector<float> stream;
   stream.reserve(static_cast<size_t>(u.rows) * width_);
   for (const auto& [index, values] : u.chunks) stream.insert(stream.end(), values.begin(), values.end());
-  std::vector<Trajectory> out(static_cast<size_t>(u.result.count));
-  size_t at = 0;
-  for (int i = 0; i < u.result.count; ++i) {
-    const int steps = u.result.steps[i];
-    Trajectory& t = out[i];
-    t.obs.resize(obs_dim_, steps > 0 ? steps + 1 : 0);
-    t.actions.resize(action_dim_, steps);
-    t.rewards.resize(steps);
-    t.terminated = u.result.terminated[i];
-    if (steps == 0) continue;
-    for (int s = 0; s <= steps; ++s) {
-      const float* row = stream.data() + at;
-      for (int k = 0; k < obs_dim_; ++k) t.obs(k, s) = row[k];
-      if (s < steps) {
-        for (int k = 0; k < action_dim_; ++k) t.actions(k, s) = row[obs_dim_ + k];
-        t.rewards[s] = row[obs_dim_ + action_dim_];
-      }
-      at += static_cast<size_t>(width_);
-    }
-  }
-  bytes = u.bytes;
+  Whole whole;
+  whole.trajectories = split_trajectories(stream, obs_dim_, action_dim_, u.result.steps,
+                                          std::vector<uint8_t>(u.result.terminated.begin(), u.result.terminated.end()));
+  whole.result = std::move(u.result);
+  whole.encoded_bytes = u.bytes;
   units_.erase(unit_id);
-  return out;
+  return whole;
 }
 
 void TrajectoryAssembly::forget(int64_t unit_id) { units_.erase(unit_id); }

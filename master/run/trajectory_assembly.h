@@ -33,11 +33,15 @@ class TrajectoryAssembly {
 
   // Whether the unit holds its result and all its chunks.
   bool complete(int64_t unit_id) const;
-  // The result of a complete unit.
-  const qdwire::eval_result_t& result(int64_t unit_id) const;
-  // The trajectories of a complete unit's candidates, in unit order (invalid ones empty),
-  // and the encoded bytes of its result and chunks; forgets the unit.
-  std::vector<Trajectory> take(int64_t unit_id, size_t& encoded_bytes);
+  // A complete unit: its result, its candidates' trajectories in unit order (invalid ones
+  // empty) and the encoded bytes of its result and chunks.
+  struct Whole {
+    qdwire::eval_result_t result;
+    std::vector<Trajectory> trajectories;
+    size_t encoded_bytes = 0;
+  };
+  // Takes a complete unit out (and forgets it).
+  Whole take(int64_t unit_id);
   // Forgets a unit (answered, given up on, or its batch is done).
   void forget(int64_t unit_id);
 

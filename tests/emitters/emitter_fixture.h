@@ -57,23 +57,7 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
   std::vector<uint8_t> terminated(n);
   ev->evaluate_recording(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(),
                          r.valid.data(), rows, steps.data(), terminated.data());
-  const int o = e.spec.mdp.obs_dim, a = e.spec.mdp.action_dim, w = o + a + 1;
-  size_t at = 0;
-  for (int i = 0; i < n; ++i) {
-    Trajectory t;
-    t.obs.resize(o, steps[i] > 0 ? steps[i] + 1 : 0);
-    t.actions.resize(a, steps[i]);
-    t.rewards.resize(steps[i]);
-    t.terminated = terminated[i];
-    for (int s = 0; steps[i] > 0 && s <= steps[i]; ++s, at += w) {
-      t.obs.col(s) = Eigen::Map<const Eigen::VectorXf>(rows.data() + at, o);
-      if (s < steps[i]) {
-        t.actions.col(s) = Eigen::Map<const Eigen::VectorXf>(rows.data() + at + o, a);
-        t.rewards[s] = rows[at + o + a];
-      }
-    }
-    r.trajectories.push_back(std::move(t));
-  }
+  r.trajectories = split_trajectories(rows, e.spec.mdp.obs_dim, e.spec.mdp.action_dim, steps, terminated);
   return r;
 }
 

@@ -67,9 +67,9 @@ TEST(TrajectoryAssembly, WholeInAnyOrderAndSplitIntoCandidates) {
       EXPECT_EQ(t.add_result(a.result, 100), "");
     }
     ASSERT_TRUE(t.complete(4));
-    size_t bytes = 0;
-    const std::vector<Trajectory> tr = t.take(4, bytes);
-    EXPECT_EQ(bytes, 120u);
+    const TrajectoryAssembly::Whole whole = t.take(4);
+    const std::vector<Trajectory>& tr = whole.trajectories;
+    EXPECT_EQ(whole.encoded_bytes, 120u);
     ASSERT_EQ(tr.size(), 3u);
     EXPECT_EQ(tr[0].steps(), 2);
     EXPECT_EQ(tr[1].steps(), 0);
@@ -95,9 +95,7 @@ TEST(TrajectoryAssembly, CopiesFromAReissueCompleteTheUnitOnce) {
   EXPECT_EQ(t.add_result(first.result, 100), "");    // a second result: the first is kept
   EXPECT_EQ(t.add_chunk(second.chunks[1], 10), "");
   ASSERT_TRUE(t.complete(4));
-  size_t bytes = 0;
-  t.take(4, bytes);
-  EXPECT_EQ(bytes, 120u);
+  EXPECT_EQ(t.take(4).encoded_bytes, 120u);
 }
 
 TEST(TrajectoryAssembly, RefusesBadChunksForTheirReason) {
