@@ -191,8 +191,8 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     const int dd = evaluator->descriptor_dim();
     answer.resize(n, dd);
     const bool record = unit.trajectory_chunk_rows > 0;
-    const Evaluator::TrajectoryShape shape = evaluator->trajectory_shape();
-    if (record && shape.obs_dim == 0) {
+    const TrajectoryShape shape = evaluator->trajectory_shape();
+    if (record && shape.empty()) {
       config::TaskConfig task;
       task.ParseFromString(last_task);
       throw ConfigError("the unit asks for trajectories and task '" + task.name() +
@@ -222,7 +222,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     }
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).
-    const int width = trajectory_row_width(shape.obs_dim, shape.action_dim);
+    const int width = shape.row_width();
     size_t row = 0;  // start of candidate i's rows in the stream
     for (int i = 0; i < n; ++i) {
       const size_t own = record && steps[i] > 0 ? static_cast<size_t>(steps[i] + 1) * width : 0;
@@ -241,8 +241,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
       row += own;
     }
     if (record)
-      chunks = make_trajectory_chunks(result, steps, terminated, shape.obs_dim, shape.action_dim,
-                                      rows, unit.trajectory_chunk_rows);
+      chunks = make_trajectory_chunks(result, steps, terminated, shape, rows, unit.trajectory_chunk_rows);
     evaluations_done_ += n;
   } catch (const std::exception& e) {
     answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());

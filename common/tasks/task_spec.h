@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/tasks/trajectory_shape.h"
 #include "proto/config.pb.h"
 
 namespace qdfleet {
@@ -23,10 +24,13 @@ struct TaskSpec {
   double qd_offset = 0;  // makes every fitness non-negative in the QD score
   // A Markov decision process for the deep-RL learners (robot_task_is_mdp): the genotype
   // is an MLP policy obs_dim -> policy_hidden... -> action_dim (common/tasks/policy_mlp.h)
-  // and an episode lasts at most episode_length steps. All 0 / empty for other tasks.
+  // and an episode lasts at most episode_length steps; a state descriptor (one per step,
+  // state_dim = descriptor_dim values) says where the robot is. All 0 / empty for other tasks.
   struct Mdp {
     int obs_dim = 0, action_dim = 0, episode_length = 0;
     std::vector<int> policy_hidden;
+    int state_dim = 0;
+    TrajectoryShape shape() const { return {obs_dim, action_dim, state_dim}; }
   } mdp;
   bool is_mdp() const { return mdp.obs_dim > 0; }
 };

@@ -24,7 +24,7 @@ const char* wire_layout(const std::string& type_name) {
        "int32_t trajectory_chunks;"},
       {"trajectory_chunk_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
-       "int32_t chunk; int32_t obs_dim; int32_t action_dim; int32_t n_values; "
+       "int32_t chunk; int32_t obs_dim; int32_t action_dim; int32_t state_dim; int32_t n_values; "
        "float values[n_values];"},
       {"master_status_t",
        "int64_t utime; int64_t run_id; int32_t epoch; string experiment; int64_t generation; "

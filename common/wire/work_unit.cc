@@ -113,9 +113,9 @@ void WorkResult::fail(bool bad_unit, const std::string& error) {
   result_.trajectory_chunks = 0;
 }
 
-int trajectory_chunk_rows(int obs_dim, int action_dim, int max_bytes) {
+int trajectory_chunk_rows(const TrajectoryShape& shape, int max_bytes) {
   // Header fields and the worker id: well under 256 bytes.
-  const int row_bytes = 4 * trajectory_row_width(obs_dim, action_dim);
+  const int row_bytes = 4 * shape.row_width();
   return std::max(1, (max_bytes - 256) / row_bytes);
 }
 
@@ -128,12 +128,12 @@ int64_t trajectory_rows(const qdwire::eval_result_t& r) {
 
 std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
     qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
-    const std::vector<uint8_t>& terminated, int obs_dim, int action_dim,
+    const std::vector<uint8_t>& terminated, const TrajectoryShape& shape,
     const std::vector<float>& rows, int rows_per_chunk) {
   result.n_steps = static_cast<int32_t>(steps.size());
   result.steps = steps;
   result.terminated.assign(terminated.begin(), terminated.end());
-  const int width = trajectory_row_width(obs_dim, action_dim);
+  const int width = shape.row_width();
   const int64_t total = static_cast<int64_t>(rows.size()) / width;
   std::vector<qdwire::trajectory_chunk_t> chunks;
   for (int64_t first = 0; first < total; first += rows_per_chunk) {
@@ -144,8 +144,9 @@ std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
     c.unit_id = result.unit_id;
     c.worker_id = result.worker_id;
     c.chunk = static_cast<int32_t>(chunks.size());
-    c.obs_dim = obs_dim;
-    c.action_dim = action_dim;
+    c.obs_dim = shape.obs_dim;
+    c.action_dim = shape.action_dim;
+    c.state_dim = shape.state_dim;
     const int64_t n = std::min<int64_t>(rows_per_chunk, total - first);
     c.n_values = static_cast<int32_t>(n * width);
     c.values.assign(rows.begin() + first * width, rows.begin() + (first + n) * width);
@@ -167,14 +168,14 @@ bool trajectories_fit(const qdwire::eval_result_t& r, int max_steps, int rows_pe
   return r.trajectory_chunks == (rows + rows_per_chunk - 1) / rows_per_chunk;
 }
 
-bool chunk_fits(const qdwire::trajectory_chunk_t& c, int obs_dim, int action_dim, int64_t rows,
+bool chunk_fits(const qdwire::trajectory_chunk_t& c, const TrajectoryShape& shape, int64_t rows,
                 int rows_per_chunk) {
-  if (c.obs_dim != obs_dim || c.action_dim != action_dim || c.chunk < 0 || rows_per_chunk < 1)
+  if (chunk_shape(c) != shape || c.chunk < 0 || rows_per_chunk < 1)
     return false;
   const int64_t first = static_cast<int64_t>(c.chunk) * rows_per_chunk;
   if (first >= rows) return false;
   const int64_t n = std::min<int64_t>(rows_per_chunk, rows - first);
-  if (c.n_values != n * trajectory_row_width(obs_dim, action_dim) ||
+  if (c.n_values != n * shape.row_width() ||
       static_cast<int64_t>(c.values.size()) != c.n_values)
     return false;
   for (float v : c.values)

@@ -14,6 +14,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "common/tasks/trajectory_shape.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
@@ -82,17 +83,16 @@ class WorkResult {
   qdwire::eval_result_t result_;
 };
 
-// Trajectories (proto/lcm/trajectory_chunk_t.lcm): floats in one row of the stream.
-inline int trajectory_row_width(int obs_dim, int action_dim) { return obs_dim + action_dim + 1; }
+// Trajectories (proto/lcm/trajectory_chunk_t.lcm), rows of shape.row_width() floats.
 // Rows in the largest chunk that fits `max_bytes` on the wire (at least 1).
-int trajectory_chunk_rows(int obs_dim, int action_dim, int max_bytes);
+int trajectory_chunk_rows(const TrajectoryShape& shape, int max_bytes);
 // Rows of a result's trajectory stream: steps + 1 for each candidate that ran.
 int64_t trajectory_rows(const qdwire::eval_result_t& result);
 // Sets a result's trajectory fields (steps, terminated, trajectory_chunks) and returns its
 // chunks, cut from `rows` (the stream) every `rows_per_chunk` rows.
 std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
     qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
-    const std::vector<uint8_t>& terminated, int obs_dim, int action_dim,
+    const std::vector<uint8_t>& terminated, const TrajectoryShape& shape,
     const std::vector<float>& rows, int rows_per_chunk);
 // Whether the trajectory fields of a fitting OK result (result_fits) are consistent with a
 // unit that asked for chunks of rows_per_chunk rows of episodes of at most max_steps steps:
@@ -101,8 +101,12 @@ std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
 bool trajectories_fit(const qdwire::eval_result_t& result, int max_steps, int rows_per_chunk);
 // Whether `chunk` can be chunk chunk.chunk of such a result's stream of `rows` rows: the
 // shape, its number of values and finite values.
-bool chunk_fits(const qdwire::trajectory_chunk_t& chunk, int obs_dim, int action_dim, int64_t rows,
+bool chunk_fits(const qdwire::trajectory_chunk_t& chunk, const TrajectoryShape& shape, int64_t rows,
                 int rows_per_chunk);
+// The shape a chunk says it has.
+inline TrajectoryShape chunk_shape(const qdwire::trajectory_chunk_t& c) {
+  return {c.obs_dim, c.action_dim, c.state_dim};
+}
 
 // Whether an OK result holds exactly `count` evaluations of `descriptor_dim` values.
 bool result_fits(const qdwire::eval_result_t& result, int count, int descriptor_dim);

@@ -90,8 +90,7 @@ EmitterFootprint PgaMeEmitter::footprint(const Config& c, const TaskSpec& spec) 
   // The buffer, and twice its bytes while a checkpoint is written (the emitter state, then
   // the file's bytes); one generation's trajectories wait in the batch.
   const uint64_t trajectories = static_cast<uint64_t>(std::max(c.batch_size(), c.initial_population())) *
-                                (spec.mdp.episode_length + 1) *
-                                (spec.mdp.obs_dim + spec.mdp.action_dim + 1) * 4;
+                                (spec.mdp.episode_length + 1) * spec.mdp.shape().row_width() * 4;
   return {std::max<uint64_t>(c.batch_size(), c.initial_population()),
           3 * buffer + Td3::state_bytes(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(c, spec)) +
               trajectories};

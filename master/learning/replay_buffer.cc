@@ -7,19 +7,19 @@
 
 namespace qdfleet {
 
-ReplayBuffer::ReplayBuffer(int64_t capacity, int obs_dim, int action_dim)
-    : capacity_(capacity), obs_dim_(obs_dim), action_dim_(action_dim),
-      stride_(2 * obs_dim + action_dim + 2) {
-  if (capacity < 1 || obs_dim < 1 || action_dim < 1)
+ReplayBuffer::ReplayBuffer(int64_t capacity, int obs_dim, int action_dim, int state_dim)
+    : capacity_(capacity), obs_dim_(obs_dim), action_dim_(action_dim), state_dim_(state_dim),
+      stride_(2 * obs_dim + action_dim + 2 + state_dim) {
+  if (capacity < 1 || obs_dim < 1 || action_dim < 1 || state_dim < 0)
     throw std::invalid_argument("replay buffer: capacity and sizes must be at least 1");
 }
 
-uint64_t ReplayBuffer::bytes_when_full(int64_t capacity, int obs_dim, int action_dim) {
-  return static_cast<uint64_t>(capacity) * static_cast<uint64_t>(2 * obs_dim + action_dim + 2) * 4;
+uint64_t ReplayBuffer::bytes_when_full(int64_t capacity, int obs_dim, int action_dim, int state_dim) {
+  return static_cast<uint64_t>(capacity) * static_cast<uint64_t>(2 * obs_dim + action_dim + 2 + state_dim) * 4;
 }
 
 void ReplayBuffer::put(int64_t slot, const float* obs, const float* action, float reward,
-                       const float* next_obs, float done) {
+                       const float* next_obs, float done, const float* state) {
   float* row = rows_.data() + slot * stride_;
   std::memcpy(row, obs, sizeof(float) * obs_dim_);
   row += obs_dim_;
@@ -28,14 +28,15 @@ void ReplayBuffer::put(int64_t slot, const float* obs, const float* action, floa
   *row++ = reward;
   std::memcpy(row, next_obs, sizeof(float) * obs_dim_);
   row += obs_dim_;
-  *row = done;
+  *row++ = done;
+  if (state_dim_ > 0) std::memcpy(row, state, sizeof(float) * state_dim_);
 }
 
 void ReplayBuffer::add(const Trajectory& t) {
   const int steps = t.steps();
   if (steps == 0 && t.obs.cols() == 0) return;  // an invalid evaluation's: nothing happened
   if (t.obs.rows() != obs_dim_ || t.actions.rows() != action_dim_ || t.obs.cols() != steps + 1 ||
-      t.actions.cols() != steps)
+      t.actions.cols() != steps || (state_dim_ > 0 && (t.states.rows() != state_dim_ || t.states.cols() != steps + 1)))
     throw std::invalid_argument("replay buffer: trajectory of the wrong shape");
   for (int s = 0; s < steps; ++s) {
     const int64_t slot = added_ % capacity_;
@@ -44,7 +45,8 @@ void ReplayBuffer::add(const Trajectory& t) {
       size_ = slot + 1;
     }
     const float done = (t.terminated && s == steps - 1) ? 1.0f : 0.0f;
-    put(slot, t.obs.col(s).data(), t.actions.col(s).data(), t.rewards[s], t.obs.col(s + 1).data(), done);
+    put(slot, t.obs.col(s).data(), t.actions.col(s).data(), t.rewards[s], t.obs.col(s + 1).data(), done,
+        state_dim_ > 0 ? t.states.col(s).data() : nullptr);
     ++added_;
   }
 }
@@ -56,6 +58,7 @@ TransitionBatch ReplayBuffer::batch(int n) const {
   b.next_obs.resize(obs_dim_, n);
   b.rewards.resize(n);
   b.dones.resize(n);
+  b.states.resize(state_dim_, n);
   return b;
 }
 
@@ -68,7 +71,8 @@ void ReplayBuffer::copy_to(int64_t slot, TransitionBatch& b, int j) const {
   b.rewards[j] = *row++;
   std::memcpy(b.next_obs.col(j).data(), row, sizeof(float) * obs_dim_);
   row += obs_dim_;
-  b.dones[j] = *row;
+  b.dones[j] = *row++;
+  if (state_dim_ > 0) std::memcpy(b.states.col(j).data(), row, sizeof(float) * state_dim_);
 }
 
 TransitionBatch ReplayBuffer::sample(int n, uint64_t key) const {
@@ -87,32 +91,46 @@ TransitionBatch ReplayBuffer::at(int64_t i) const {
 }
 
 namespace {
-constexpr char kMagic[8] = {'q', 'd', 'r', 'b', 'u', 'f', '1', '\0'};
-}
+// Version 1 (no state descriptors): 5 counters; version 2: 6.
+constexpr char kMagicV1[8] = {'q', 'd', 'r', 'b', 'u', 'f', '1', '\0'};
+constexpr char kMagic[8] = {'q', 'd', 'r', 'b', 'u', 'f', '2', '\0'};
+}  // namespace
 
 std::string ReplayBuffer::save() const {
   std::string out(kMagic, sizeof(kMagic));
-  const int64_t header[5] = {capacity_, obs_dim_, action_dim_, size_, added_};
+  const int64_t header[6] = {capacity_, obs_dim_, action_dim_, state_dim_, size_, added_};
   out.append(reinterpret_cast<const char*>(header), sizeof(header));
   out.append(reinterpret_cast<const char*>(rows_.data()), rows_.size() * sizeof(float));
   return out;
 }
 
 void ReplayBuffer::load(const std::string& bytes) {
-  int64_t header[5];
-  if (bytes.size() < sizeof(kMagic) + sizeof(header) || bytes.compare(0, sizeof(kMagic), kMagic, sizeof(kMagic)) != 0)
+  const bool v1 = bytes.size() >= sizeof(kMagic) && bytes.compare(0, sizeof(kMagicV1), kMagicV1, sizeof(kMagicV1)) == 0;
+  if (!v1 && (bytes.size() < sizeof(kMagic) || bytes.compare(0, sizeof(kMagic), kMagic, sizeof(kMagic)) != 0))
     throw std::runtime_error("replay buffer: not a saved buffer");
-  std::memcpy(header, bytes.data() + sizeof(kMagic), sizeof(header));
-  if (header[0] != capacity_ || header[1] != obs_dim_ || header[2] != action_dim_)
+  int64_t header[6] = {};  // capacity, obs, action, state, size, added
+  const size_t header_bytes = (v1 ? 5 : 6) * sizeof(int64_t);
+  if (bytes.size() < sizeof(kMagic) + header_bytes) throw std::runtime_error("replay buffer: not a saved buffer");
+  if (v1) {
+    std::memcpy(header, bytes.data() + sizeof(kMagic), 3 * sizeof(int64_t));
+    std::memcpy(header + 4, bytes.data() + sizeof(kMagic) + 3 * sizeof(int64_t), 2 * sizeof(int64_t));
+  } else {
+    std::memcpy(header, bytes.data() + sizeof(kMagic), header_bytes);
+  }
+  if (header[0] != capacity_ || header[1] != obs_dim_ || header[2] != action_dim_ ||
+      (!v1 && header[3] != state_dim_))
     throw std::runtime_error("replay buffer: saved with another capacity or shape");
-  const int64_t size = header[3], added = header[4];
+  const int64_t size = header[4], added = header[5];
   if (size < 0 || size > capacity_ || added < size || (added < capacity_ && added != size))
     throw std::runtime_error("replay buffer: inconsistent counters");
-  const size_t floats = static_cast<size_t>(size) * stride_;
-  if (bytes.size() != sizeof(kMagic) + sizeof(header) + floats * sizeof(float))
+  const int saved_stride = v1 ? stride_ - state_dim_ : stride_;
+  const size_t floats = static_cast<size_t>(size) * saved_stride;
+  const char* data = bytes.data() + sizeof(kMagic) + header_bytes;
+  if (bytes.size() != sizeof(kMagic) + header_bytes + floats * sizeof(float))
     throw std::runtime_error("replay buffer: wrong length");
-  rows_.resize(floats);
-  std::memcpy(rows_.data(), bytes.data() + sizeof(kMagic) + sizeof(header), floats * sizeof(float));
+  rows_.assign(static_cast<size_t>(size) * stride_, 0.0f);
+  for (int64_t r = 0; r < size; ++r)  // a version-1 row gets zero state descriptors
+    std::memcpy(rows_.data() + r * stride_, data + r * saved_stride * sizeof(float), saved_stride * sizeof(float));
   size_ = size;
   added_ = added;
 }

@@ -1,4 +1,5 @@
-// The learners' replay buffer: a ring of at most `capacity` transitions (s, a, r, s', done),
+// The learners' replay buffer: a ring of at most `capacity` transitions (s, a, r, s', done,
+// and the state descriptor of s when state_dim > 0),
 // filled in the order transitions are added and overwriting the oldest once full (QDax's
 // ReplayBuffer). Sampling is uniform with replacement and keyed: the batch of a key is a
 // pure function of the key and the buffer's contents.
@@ -17,18 +18,20 @@ namespace qdfleet {
 struct TransitionBatch {
   Eigen::MatrixXf obs, actions, next_obs;  // obs_dim / action_dim x n
   Eigen::VectorXf rewards, dones;          // n; done 1: no bootstrap after the step
+  Eigen::MatrixXf states;                  // state_dim x n: the state descriptor of obs
   int size() const { return static_cast<int>(rewards.size()); }
 };
 
 class ReplayBuffer {
  public:
-  // Throws std::invalid_argument on a capacity or size below 1.
-  ReplayBuffer(int64_t capacity, int obs_dim, int action_dim);
+  // Throws std::invalid_argument on a capacity or size below 1 (state_dim below 0).
+  ReplayBuffer(int64_t capacity, int obs_dim, int action_dim, int state_dim = 0);
 
   int64_t capacity() const { return capacity_; }
   int64_t size() const { return size_; }
   int obs_dim() const { return obs_dim_; }
   int action_dim() const { return action_dim_; }
+  int state_dim() const { return state_dim_; }
   // Transitions ever added (the ring position is added() % capacity()).
   int64_t added() const { return added_; }
 
@@ -42,23 +45,25 @@ class ReplayBuffer {
   TransitionBatch at(int64_t i) const;
 
   // The contents as bytes and back (checkpoints). load() throws std::runtime_error on bytes
-  // that are not a buffer of this shape and capacity.
+  // that are not a buffer of this shape and capacity; a buffer saved before state
+  // descriptors were kept loads with zero state descriptors.
   std::string save() const;
   void load(const std::string& bytes);
   // Bytes a full buffer of this shape holds.
-  static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim);
+  static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim, int state_dim = 0);
 
  private:
   // An uninitialised batch of n transitions, and slot's transition into its column j.
   TransitionBatch batch(int n) const;
   void copy_to(int64_t slot, TransitionBatch& b, int j) const;
   void put(int64_t slot, const float* obs, const float* action, float reward, const float* next_obs,
-           float done);
+           float done, const float* state);
 
   int64_t capacity_;
-  int obs_dim_, action_dim_;
+  int obs_dim_, action_dim_, state_dim_;
   int64_t size_ = 0, added_ = 0;
-  // One row of `stride_` floats a transition: obs, action, reward, next_obs, done. Grown as
+  // One row of `stride_` floats a transition: obs, action, reward, next_obs, done, state
+  // descriptor. Grown as
   // transitions arrive, so a large capacity costs nothing until it is used.
   int stride_;
   std::vector<float> rows_;

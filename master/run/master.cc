@@ -64,9 +64,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
   if (exp_.emitter->wants_trajectories()) {
     const TaskSpec::Mdp& mdp = exp_.spec.mdp;
-    const int rows = trajectory_chunk_rows(mdp.obs_dim, mdp.action_dim,
-                                           static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
-    trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.obs_dim, mdp.action_dim, mdp.episode_length, rows);
+    const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
+    trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
     writer_.set_trajectory_chunk_rows(rows);
   }
 }

@@ -6,23 +6,19 @@
 
 namespace qdfleet {
 
-TrajectoryAssembly::TrajectoryAssembly(int obs_dim, int action_dim, int max_steps, int rows_per_chunk)
-    : obs_dim_(obs_dim),
-      action_dim_(action_dim),
-      max_steps_(max_steps),
-      rows_per_chunk_(rows_per_chunk),
-      width_(trajectory_row_width(obs_dim, action_dim)) {}
+TrajectoryAssembly::TrajectoryAssembly(const TrajectoryShape& shape, int max_steps, int rows_per_chunk)
+    : shape_(shape), max_steps_(max_steps), rows_per_chunk_(rows_per_chunk), width_(shape.row_width()) {}
 
 std::string TrajectoryAssembly::add_chunk(const qdwire::trajectory_chunk_t& c, size_t bytes) {
   // What can be checked before the result says how long the stream is.
-  if (c.obs_dim != obs_dim_ || c.action_dim != action_dim_ || c.chunk < 0 || c.n_values <= 0 ||
+  if (chunk_shape(c) != shape_ || c.chunk < 0 || c.n_values <= 0 ||
       c.n_values % width_ != 0 || c.n_values / width_ > rows_per_chunk_ ||
       static_cast<int64_t>(c.values.size()) != c.n_values)
     return "trajectory chunk of the wrong shape";
   for (float v : c.values)
     if (!std::isfinite(v)) return "trajectory with non-finite values";
   Unit& u = units_[c.unit_id];
-  if (u.has_result && !chunk_fits(c, obs_dim_, action_dim_, u.rows, rows_per_chunk_))
+  if (u.has_result && !chunk_fits(c, shape_, u.rows, rows_per_chunk_))
     return "trajectory of the wrong length";
   if (u.chunks.count(c.chunk) > 0) return "";  // a copy from another attempt
   u.chunks.emplace(c.chunk, c.values);
@@ -65,7 +61,7 @@ TrajectoryAssembly::Whole TrajectoryAssembly::take(int64_t unit_id) {
   stream.reserve(static_cast<size_t>(u.rows) * width_);
   for (const auto& [index, values] : u.chunks) stream.insert(stream.end(), values.begin(), values.end());
   Whole whole;
-  whole.trajectories = split_trajectories(stream, obs_dim_, action_dim_, u.result.steps,
+  whole.trajectories = split_trajectories(stream, shape_, u.result.steps,
                                           std::vector<uint8_t>(u.result.terminated.begin(), u.result.terminated.end()));
   whole.result = std::move(u.result);
   whole.encoded_bytes = u.bytes;

@@ -19,7 +19,7 @@ namespace qdfleet {
 
 class TrajectoryAssembly {
  public:
-  TrajectoryAssembly(int obs_dim, int action_dim, int max_steps, int rows_per_chunk);
+  TrajectoryAssembly(const TrajectoryShape& shape, int max_steps, int rows_per_chunk);
 
   int rows_per_chunk() const { return rows_per_chunk_; }
 
@@ -56,7 +56,8 @@ class TrajectoryAssembly {
     std::map<int32_t, std::vector<float>> chunks;  // chunk index -> values
     size_t bytes = 0;                           // encoded bytes of what is held
   };
-  int obs_dim_, action_dim_, max_steps_, rows_per_chunk_, width_;
+  TrajectoryShape shape_;
+  int max_steps_, rows_per_chunk_, width_;
   std::unordered_map<int64_t, Unit> units_;
   uint64_t dropped_chunks_ = 0;
 };

@@ -57,7 +57,7 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
   std::vector<uint8_t> terminated(n);
   ev->evaluate_recording(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(),
                          r.valid.data(), rows, steps.data(), terminated.data());
-  r.trajectories = split_trajectories(rows, e.spec.mdp.obs_dim, e.spec.mdp.action_dim, steps, terminated);
+  r.trajectories = split_trajectories(rows, e.spec.mdp.shape(), steps, terminated);
   return r;
 }
 

@@ -20,6 +20,14 @@ Trajectory numbered(int tag, int steps, bool terminated, int obs_dim = 2, int ac
   return t;
 }
 
+// The same with a state descriptor of 2 values per state: (tag, step) itself.
+Trajectory with_states(int tag, int steps, bool terminated) {
+  Trajectory t = numbered(tag, steps, terminated);
+  t.states.resize(2, steps + 1);
+  for (int s = 0; s <= steps; ++s) t.states.col(s) << static_cast<float>(tag), static_cast<float>(s);
+  return t;
+}
+
 TEST(ReplayBuffer, StoresTransitionsInOrderWithNextObservationAndDone) {
   ReplayBuffer b(100, 2, 1);
   b.add(numbered(1, 3, true));
@@ -36,6 +44,46 @@ TEST(ReplayBuffer, StoresTransitionsInOrderWithNextObservationAndDone) {
   EXPECT_EQ(t4.obs(0, 0), 201);
   EXPECT_EQ(t4.next_obs(0, 0), 202);
   EXPECT_EQ(t4.dones[0], 0.0f);
+}
+
+TEST(ReplayBuffer, KeepsTheStateDescriptorOfEachTransitionsState) {
+  ReplayBuffer b(100, 2, 1, 2);
+  b.add(with_states(1, 3, true));
+  b.add(with_states(2, 2, false));
+  const TransitionBatch t = b.at(4);
+  EXPECT_EQ(t.states(0, 0), 2.0f);
+  EXPECT_EQ(t.states(1, 0), 1.0f);  // of obs (step 1), not of next_obs
+  EXPECT_EQ(t.obs(0, 0), 201);
+  const TransitionBatch s = b.sample(32, 5);
+  for (int j = 0; j < 32; ++j) EXPECT_EQ(s.obs(0, j), s.states(0, j) * 100 + s.states(1, j));
+  EXPECT_THROW(b.add(numbered(3, 2, false)), std::invalid_argument);  // no state descriptors
+  ReplayBuffer c(100, 2, 1, 2);
+  c.load(b.save());
+  EXPECT_EQ(c.save(), b.save());
+  ReplayBuffer no_states(100, 2, 1);
+  EXPECT_THROW(no_states.load(b.save()), std::runtime_error);
+}
+
+TEST(ReplayBuffer, LoadsABufferSavedBeforeStateDescriptorsWithZeros) {
+  // Version 1: magic "qdrbuf1", capacity, obs, action, size, added, then rows of
+  // obs, action, reward, next obs, done.
+  const int64_t header[5] = {10, 2, 1, 2, 2};
+  std::string v1("qdrbuf1", 8);
+  v1.append(reinterpret_cast<const char*>(header), sizeof(header));
+  const float rows[2][7] = {{1, 1, -1, 0.5f, 2, 2, 0}, {2, 2, -2, 1.5f, 3, 3, 1}};
+  v1.append(reinterpret_cast<const char*>(rows), sizeof(rows));
+  ReplayBuffer b(10, 2, 1, 2);
+  b.load(v1);
+  ASSERT_EQ(b.size(), 2);
+  const TransitionBatch t = b.at(1);
+  EXPECT_EQ(t.obs(1, 0), 2.0f);
+  EXPECT_EQ(t.rewards[0], 1.5f);
+  EXPECT_EQ(t.next_obs(0, 0), 3.0f);
+  EXPECT_EQ(t.dones[0], 1.0f);
+  EXPECT_EQ(t.states(0, 0), 0.0f);
+  EXPECT_EQ(t.states(1, 0), 0.0f);
+  v1.pop_back();
+  EXPECT_THROW(b.load(v1), std::runtime_error);
 }
 
 TEST(ReplayBuffer, WrapsAroundOverwritingTheOldest) {

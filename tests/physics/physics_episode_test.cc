@@ -122,6 +122,41 @@ TEST(RobotEpisode, ContactFractionsAreFractionsOfCountedSteps) {
   }
 }
 
+TEST(RobotEpisode, RecordedRowsCarryTheStateDescriptorOfTheObservedState) {
+  // Row s holds the state before step s + 1: the state after step s (the trace's root
+  // s - 1; its contacts s - 1, or s where the task reads contacts before the step), the reset
+  // state for row 0; the last row the state after the last counted step.
+  for (const char* name : {"ant_uni", "ant_omni", "walker2d_uni"}) {
+    const RobotTaskInfo& t = *find_robot_task(name);
+    RobotEpisode ep(t, robot_task_params(t, task_config(name)));
+    const auto g = random_genotypes(t, 1, 11);
+    EpisodeTrace trace;
+    TrajectoryRecord record;
+    const EpisodeResult r = ep.run(g.data(), 0, &trace, &record);
+    ASSERT_TRUE(r.valid) << name;
+    const int sd = ep.descriptor_dim();
+    const int width = t.obs_dim + t.action_dim + 1 + sd;
+    ASSERT_EQ(record.rows.size(), static_cast<size_t>(r.steps + 1) * width) << name;
+    const bool feet = t.descriptor == DescriptorKind::kFeetContact;
+    const int lag = t.prestep_descriptors ? 0 : 1;
+    for (int row = 1; row < r.steps; ++row) {
+      const float* state = record.rows.data() + static_cast<size_t>(row) * width + t.obs_dim + t.action_dim + 1;
+      for (int k = 0; k < sd; ++k) {
+        const double expected = feet ? trace.contacts[row - lag][k] : trace.root[row - 1][k];
+        EXPECT_FLOAT_EQ(state[k], static_cast<float>(expected)) << name << " row " << row << " k " << k;
+      }
+    }
+    const float* last = record.rows.data() + static_cast<size_t>(r.steps) * width + t.obs_dim + t.action_dim + 1;
+    for (int k = 0; k < sd && (!feet || lag == 1); ++k)
+      EXPECT_FLOAT_EQ(last[k], static_cast<float>(feet ? trace.contacts[r.steps - 1][k] : trace.root[r.steps - 1][k]))
+          << name;
+    const float* first = record.rows.data() + t.obs_dim + t.action_dim + 1;
+    if (!feet) {
+      EXPECT_NEAR(first[0], 0.0f, 1e-3) << name;  // the start
+    }
+  }
+}
+
 TEST(RobotEpisode, AntAtRestTouchesTheGroundWithAllFeet) {
   const RobotTaskInfo& t = *find_robot_task("ant_uni");
   RobotEpisode ep(t, robot_task_params(t, task_config("ant_uni")));

@@ -103,8 +103,9 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   c.worker_id = "w";
   c.obs_dim = 27;
   c.action_dim = 8;
-  c.values.assign(2 * 36, 0.5f);
-  c.n_values = 2 * 36;
+  c.state_dim = 4;
+  c.values.assign(2 * 40, 0.5f);
+  c.n_values = 2 * 40;
   t.emplace_back(ch.trajectory(), encode_message(c));
   return t;
 }
@@ -119,8 +120,9 @@ std::vector<uint8_t> forged_chunk(int64_t run_id, Rng& rng) {
   c.chunk = static_cast<int32_t>(rng.index(2));
   c.obs_dim = 27;
   c.action_dim = 8;
+  c.state_dim = 4;
   const int rows = 1 + static_cast<int>(rng.index(9));
-  c.values.assign(static_cast<size_t>(rows) * 36, 0.25f);
+  c.values.assign(static_cast<size_t>(rows) * 40, 0.25f);
   c.values[rng.index(c.values.size())] = NAN;
   c.n_values = static_cast<int32_t>(c.values.size());
   return encode_message(c);

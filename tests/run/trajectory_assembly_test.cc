@@ -11,7 +11,8 @@
 namespace qdfleet {
 namespace {
 
-constexpr int kObs = 2, kAct = 1, kWidth = kObs + kAct + 1, kRowsPerChunk = 3;
+constexpr int kObs = 2, kAct = 1, kState = 2, kWidth = kObs + kAct + 1 + kState, kRowsPerChunk = 3;
+const TrajectoryShape kShape{kObs, kAct, kState};
 
 // A unit of three candidates: 2 steps, invalid, 1 step (terminated): 3 + 0 + 2 = 5 rows.
 struct Answer {
@@ -32,12 +33,12 @@ Answer answer(int64_t unit = 4) {
   std::vector<float> rows;
   for (int i = 0; i < 5 * kWidth; ++i) rows.push_back(static_cast<float>(i));
   Answer a;
-  a.chunks = make_trajectory_chunks(r, {2, 0, 1}, {0, 0, 1}, kObs, kAct, rows, kRowsPerChunk);
+  a.chunks = make_trajectory_chunks(r, {2, 0, 1}, {0, 0, 1}, kShape, rows, kRowsPerChunk);
   a.result = r;
   return a;
 }
 
-TrajectoryAssembly assembly() { return TrajectoryAssembly(kObs, kAct, 10, kRowsPerChunk); }
+TrajectoryAssembly assembly() { return TrajectoryAssembly(kShape, 10, kRowsPerChunk); }
 
 TEST(TrajectoryAssembly, ChunksAreCutAtTheUnitsRowCount) {
   const Answer a = answer();
@@ -80,6 +81,8 @@ TEST(TrajectoryAssembly, WholeInAnyOrderAndSplitIntoCandidates) {
     EXPECT_EQ(tr[0].actions(0, 1), 1 * kWidth + kObs);
     EXPECT_EQ(tr[0].rewards[1], 1 * kWidth + kObs + kAct);
     EXPECT_EQ(tr[0].obs(1, 2), 2 * kWidth + 1);
+    EXPECT_EQ(tr[0].states(1, 1), 1 * kWidth + kObs + kAct + 1 + 1);
+    EXPECT_EQ(tr[0].states(0, 2), 2 * kWidth + kObs + kAct + 1);  // the last state's
     EXPECT_EQ(tr[2].obs(0, 0), 3 * kWidth);
     EXPECT_EQ(tr[2].obs(0, 1), 4 * kWidth);
     EXPECT_EQ(t.units_held(), 0u);
@@ -109,6 +112,9 @@ TEST(TrajectoryAssembly, RefusesBadChunksForTheirReason) {
   EXPECT_EQ(t.add_chunk(c, 10), "trajectory with non-finite values");
   c = a.chunks[0];
   c.obs_dim = 3;
+  EXPECT_EQ(t.add_chunk(c, 10), "trajectory chunk of the wrong shape");
+  c = a.chunks[0];
+  c.state_dim = 1;
   EXPECT_EQ(t.add_chunk(c, 10), "trajectory chunk of the wrong shape");
   c = a.chunks[0];
   c.values.pop_back();

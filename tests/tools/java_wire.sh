@@ -32,7 +32,7 @@ grep -q "^events 10 decoded 10 unknown 0 failed 0 types 6$" "$out" || fail "Java
 grep -q "^Found 6 LCM types" "$out" || fail "lcm-spy's type database did not find the 6 types"
 for want in "QD/STATUS qdwire.master_status_t" "QD/HEARTBEAT qdwire.worker_heartbeat_t" "QD/REQUEST qdwire.work_request_t" \
             "QD/WORK/w1 qdwire.eval_batch_t" "QD/RESULT qdwire.eval_result_t" "QD/TRAJECTORY qdwire.trajectory_chunk_t" \
-            "steps = [1, 0]" "values = [0.5, -0.5, 1.0, 2.0, ... (8)]" \
+            "steps = [1, 0]" "values = [0.5, -0.5, 1.0, 2.0, ... (10)]" \
             'host = "hostA"' "pid = 4242" "busy_seconds = 1.0" 'experiment = "sample_run"' \
             'reject_reasons = ["malformed result", "result from another run or epoch"]' "reject_counts = [2, 7]" \
             "bases = [0.25, 0.5, 0.75]" "noise_key = [0, 99]" "base_index = [0, 0]" "episode_seeds = [11, 12]" "valid = [true, false]" \

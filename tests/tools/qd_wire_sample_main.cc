@@ -122,8 +122,10 @@ int main(int argc, char** argv) {
     chunk.chunk = 0;
     chunk.obs_dim = 2;
     chunk.action_dim = 1;
-    chunk.values = {0.5f, -0.5f, 1.0f, 2.0f, 0.75f, -0.25f, 0.0f, 0.0f};  // one step, the last obs
-    chunk.n_values = 8;
+    chunk.state_dim = 1;
+    // One step (obs, action, reward, state descriptor), then the last obs and its state.
+    chunk.values = {0.5f, -0.5f, 1.0f, 2.0f, 0.1f, 0.75f, -0.25f, 0.0f, 0.0f, 0.2f};
+    chunk.n_values = 10;
     write(log, chunk.utime, "QD/TRAJECTORY", qdfleet::encode_message(chunk));
     write(log, res.utime, "QD/RESULT", qdfleet::encode_message(res));
 

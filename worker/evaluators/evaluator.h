@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "common/tasks/trajectory_shape.h"
+
 namespace qdfleet {
 
 class Evaluator {
@@ -21,11 +23,9 @@ class Evaluator {
   virtual void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
                         double* descriptors, uint8_t* valid) = 0;
 
-  // Observation and action sizes when the task is an MDP whose episodes the evaluator can
-  // record for the learners (eval_batch_t.trajectory_chunk_rows); 0 and 0 otherwise.
-  struct TrajectoryShape {
-    int obs_dim = 0, action_dim = 0;
-  };
+  // Observation, action and state-descriptor sizes when the task is an MDP whose episodes
+  // the evaluator can record for the learners (eval_batch_t.trajectory_chunk_rows); empty
+  // otherwise.
   virtual TrajectoryShape trajectory_shape() const { return {}; }
   // evaluate() that also records each candidate's trajectory: appends its rows (layout of
   // qdwire::trajectory_chunk_t, nothing for an invalid candidate) to `rows` and writes

@@ -30,17 +30,17 @@ void RobotEvaluator::evaluate(const float* genotypes, int count, const int64_t* 
   }
 }
 
-Evaluator::TrajectoryShape RobotEvaluator::trajectory_shape() const {
+TrajectoryShape RobotEvaluator::trajectory_shape() const {
   const RobotTaskInfo& task = episode_.task();
   if (!robot_task_is_mdp(task)) return {};
-  return {task.obs_dim, task.action_dim};
+  return {task.obs_dim, task.action_dim, episode_.descriptor_dim()};
 }
 
 void RobotEvaluator::evaluate_recording(const float* genotypes, int count, const int64_t* seeds,
                                         double* fitness, double* descriptors, uint8_t* valid,
                                         std::vector<float>& rows, int32_t* steps,
                                         uint8_t* terminated) {
-  if (trajectory_shape().obs_dim == 0)
+  if (trajectory_shape().empty())
     throw std::logic_error("task " + episode_.task().name + " records no trajectories");
   const int g = genotype_dim(), d = descriptor_dim();
   TrajectoryRecord record;

@@ -101,6 +101,7 @@ RobotEpisode::RobotEpisode(const RobotTaskInfo& task, const RobotTaskParams& par
   q0_.assign(task_.action_dim, 0.0);
   qd0_.assign(task_.action_dim, 0.0);
   contact_.assign(setup_.model.feet.size(), 0);
+  state_before_.assign(descriptor_dim(), 0.0f);
 }
 
 void RobotEpisode::reset_world(int64_t seed) {
@@ -212,6 +213,16 @@ EpisodeResult RobotEpisode::invalid_result() const {
   return res;
 }
 
+void RobotEpisode::state_descriptor(const Eigen::Vector3d& root, float* out) const {
+  if (task_.descriptor == DescriptorKind::kFeetContact) {
+    for (int f = 0; f < descriptor_dim(); ++f)
+      out[f] = f < static_cast<int>(contact_.size()) ? static_cast<float>(contact_[f]) : 0.0f;
+  } else {
+    out[0] = static_cast<float>(root.x());
+    out[1] = static_cast<float>(root.y());
+  }
+}
+
 EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int64_t seed,
                                     EpisodeTrace* trace, TrajectoryRecord* record) {
   EpisodeResult res = invalid_result();
@@ -235,6 +246,7 @@ EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int6
     // The state the controller sees: the descriptors of the reference are taken here.
     const Eigen::Vector3d root_before = w.root_position();
     if (feet > 0) w.foot_contacts(contact_.data());
+    if (record) state_descriptor(root_before, state_before_.data());
     if (gait != nullptr) {
       std::fill(action_.begin(), action_.end(), 0.0f);
       gait_targets(gait, step, torque_.data());
@@ -297,10 +309,14 @@ EpisodeResult RobotEpisode::rollout(const float* gait, const ActionFn* act, int6
         record->rows.insert(record->rows.end(), obs_.begin(), obs_.end());
         record->rows.insert(record->rows.end(), action_.begin(), action_.end());
         record->rows.push_back(static_cast<float>(reward));
+        record->rows.insert(record->rows.end(), state_before_.begin(), state_before_.end());
         if (!alive || step + 1 == params_.episode_length) {
           observe(obs_.data());  // the state after the last counted step
           record->rows.insert(record->rows.end(), obs_.begin(), obs_.end());
           record->rows.insert(record->rows.end(), action_.size() + 1, 0.0f);
+          if (feet > 0) w.foot_contacts(contact_.data());
+          state_descriptor(root, state_before_.data());
+          record->rows.insert(record->rows.end(), state_before_.begin(), state_before_.end());
         }
       }
     }

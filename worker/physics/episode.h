@@ -56,9 +56,10 @@ struct EpisodeResult {
 };
 
 // The transitions of an episode's counted steps 1..T, for the learners (MLP controllers
-// only): T rows of obs_dim + action_dim + 1 floats (the observation before the step, the
-// clipped action, the step's reward), then one row with the observation after step T and
-// zeros. Empty for an invalid episode.
+// only): T rows of obs_dim + action_dim + 1 + descriptor_dim floats (the observation before
+// the step, the clipped action, the step's reward, the state descriptor before the step:
+// its feet contacts or root (x, y), unclipped), then one row with the observation and state
+// descriptor after step T and zeros for action and reward. Empty for an invalid episode.
 struct TrajectoryRecord {
   std::vector<float> rows;
   int steps = 0;
@@ -111,6 +112,8 @@ class RobotEpisode {
   EpisodeResult rollout(const float* gait, const ActionFn* act, int64_t seed, EpisodeTrace* trace,
                         TrajectoryRecord* record = nullptr);
   EpisodeResult invalid_result() const;
+  // The state descriptor of the current state (contact_ holding its feet contacts).
+  void state_descriptor(const Eigen::Vector3d& root, float* out) const;
 
   const RobotTaskInfo task_;
   const RobotTaskParams params_;
@@ -118,7 +121,7 @@ class RobotEpisode {
   int genotype_dim_;
   std::unique_ptr<PhysicsWorld> world_;
   std::unique_ptr<MlpPolicy> policy_;
-  std::vector<float> obs_, action_;
+  std::vector<float> obs_, action_, state_before_;
   std::vector<double> torque_, q0_, qd0_;
   std::vector<uint8_t> contact_;
 };
