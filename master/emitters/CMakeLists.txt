@@ -12,6 +12,8 @@ add_library(qdfleet_emitters STATIC
   me_es.cc
   memes.cc
   pga_me.cc
+  policy_gradient.cc
+  qd_pg.cc
   registry.cc
 )
 target_link_libraries(qdfleet_emitters PUBLIC qdfleet_archive qdfleet_learning qdfleet_tasks PRIVATE PkgConfig::NANOFLANN Threads::Threads)

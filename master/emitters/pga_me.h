@@ -26,6 +26,7 @@
 #include "master/learning/replay_buffer.h"
 #include "master/learning/td3.h"
 #include "proto/emitters/pga_me.pb.h"
+#include "proto/emitters/td3_learner.pb.h"
 
 namespace qdfleet {
 
@@ -35,8 +36,8 @@ class PgaMeEmitter final : public Emitter {
   static constexpr bool kAsynchronous = false;  // the critic trains between generations
   static void validate(const Config& config, const std::string& where);
   static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
-  // The TD3 settings of a config for a task's policies.
-  static Td3Settings td3_settings(const Config& config, const TaskSpec& spec);
+  // The config's TD3 settings (its fields of the same names).
+  static config::Td3Learner learner_config(const Config& config);
 
   // Throws ConfigError when the task is not a Markov decision process (spec.mdp).
   PgaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
@@ -57,6 +58,7 @@ class PgaMeEmitter final : public Emitter {
                       const Evaluations& evaluations, Archive& archive) override;
 
   config::PgaMe config_;
+  config::Td3Learner learner_;
   TaskSpec spec_;
   uint64_t seed_;
   int isoline_children_;

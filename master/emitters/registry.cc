@@ -9,6 +9,7 @@
 #include "master/emitters/me_sampling.h"
 #include "master/emitters/memes.h"
 #include "master/emitters/pga_me.h"
+#include "master/emitters/qd_pg.h"
 
 namespace qdfleet {
 
@@ -21,6 +22,7 @@ EmitterRegistry::EmitterRegistry() {
   add(emitter_row<MeEsEmitter>("me_es"));
   add(emitter_row<MemesEmitter>("memes"));
   add(emitter_row<PgaMeEmitter>("pga_me"));
+  add(emitter_row<QdPgEmitter>("qd_pg"));
 }
 
 EmitterRegistry& EmitterRegistry::instance() {

@@ -1,7 +1,9 @@
-# Deep-RL learners: replay buffer, TD3, their losses (networks: common/nn/).
+# Deep-RL learners: replay buffer, TD3, their losses, QD-PG's state archive (networks:
+# common/nn/).
 add_library(qdfleet_learning STATIC
   trajectory.cc
   replay_buffer.cc
   td3.cc
+  state_archive.cc
 )
 target_link_libraries(qdfleet_learning PUBLIC qdfleet_common)

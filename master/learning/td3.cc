@@ -67,9 +67,10 @@ uint64_t Td3::state_bytes(int obs_dim, int action_dim, const Td3Settings& s) {
   return 4 * (4 * policy + 8 * critic);  // online, target and two moments each
 }
 
-void Td3::train_step(const ReplayBuffer& buffer, uint64_t key) {
+void Td3::train_step(const ReplayBuffer& buffer, uint64_t key, const Relabel& relabel) {
   const int n = settings_.batch_size;
-  const TransitionBatch b = buffer.sample(n, derive_key(key, kBatchDraw));
+  TransitionBatch b = buffer.sample(n, derive_key(key, kBatchDraw));
+  if (relabel) relabel(b);
   // Targets.
   nn::Mlp<float>::Tape tape;
   policy_.forward(target_actor_.data(), b.next_obs, tape);

@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -54,8 +55,11 @@ class Td3 {
   // Training steps done so far.
   int64_t steps() const { return steps_; }
 
-  // One training step (above) on a batch of settings().batch_size drawn by `key`.
-  void train_step(const ReplayBuffer& buffer, uint64_t key);
+  // One training step (above) on a batch of settings().batch_size drawn by `key`. With
+  // `relabel`, the batch's rewards are what it writes into them (QD-PG's diversity critic
+  // learns from novelty rewards).
+  using Relabel = std::function<void(TransitionBatch&)>;
+  void train_step(const ReplayBuffer& buffer, uint64_t key, const Relabel& relabel = {});
 
   // `steps` Adam steps (learning rate `learning_rate`, fresh moments) of the policy with
   // parameters `policy` on -mean Q1(s, pi(s)), step i on a batch drawn by derive_key(key, i).

@@ -23,7 +23,8 @@ namespace fixture {
 // an ant_uni one of 12-step episodes and 8-8 policies, grid 3^4, for the deep-RL emitters,
 // which need a Markov decision process.
 inline std::string config_text(const std::string& emitter, int dof = 10, uint64_t evals = 4000) {
-  const std::string task = emitter.rfind("pga_me", 0) == 0
+  const bool mdp = emitter.rfind("pga_me", 0) == 0 || emitter.rfind("qd_pg", 0) == 0;
+  const std::string task = mdp
       ? "task { name: \"ant_uni\" robot { episode_length: 12 hidden_sizes: [8, 8] } } "
         "archive { grid { shape: [3, 3, 3, 3] } }"
       : "task { name: \"arm\" arm { dof: " + std::to_string(dof) + " } } archive { grid { shape: [12, 12] } }";
@@ -106,6 +107,10 @@ inline const char* const kMeSampling = "me_sampling { map_elites { batch_size: 1
 inline const char* const kPgaMe =
     "pga_me { batch_size: 10 pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "
     "transitions_batch_size: 32 replay_buffer_size: 300 }";
+inline const char* const kQdPg =
+    "qd_pg { quality_pg_batch_size: 4 diversity_pg_batch_size: 3 ga_batch_size: 3 "
+    "learner { pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "
+    "transitions_batch_size: 32 replay_buffer_size: 300 } archive_max_size: 50 }";
 inline const char* const kMapElites = "map_elites { batch_size: 32 }";
 
 }  // namespace fixture

@@ -125,7 +125,8 @@ TEST(EmitterRegistry, AConfigNamesExactlyOneAlgorithm) {
 
 TEST(EmitterCheckpoints, EveryEmitterResumesExactly) {
   const std::vector<const char*> emitters = {kMapElites, kEs,    kNsEs,     kNsrEs,     kNsraEs,
-                                             kMeEs,      kMemes, kMemesAll, kMeSampling, kPgaMe};
+                                             kMeEs,      kMemes, kMemesAll, kMeSampling, kPgaMe,
+                                             kQdPg};
   std::set<const google::protobuf::FieldDescriptor*> covered;
   for (const char* emitter : emitters) {
     Experiment straight = make(emitter);

@@ -170,6 +170,35 @@ TEST(Td3, TerminationEndsTheBootstrapAndTruncationDoesNot) {
   EXPECT_GT(mean_q(false), 2.0f);
 }
 
+TEST(Td3, ARelabelledBatchIsLearntAsIfItsRewardsWereStored) {
+  // QD-PG's diversity critic: rewards rewritten from the state descriptors at training time
+  // teach the learner exactly what a buffer holding those rewards would.
+  ReplayBuffer stored(1000, 2, 1, 1), relabelled_source(1000, 2, 1, 1);
+  for (int e = 0; e < 20; ++e) {
+    Trajectory t;
+    t.obs = Eigen::MatrixXf::Random(2, 6);
+    t.actions = Eigen::MatrixXf::Random(1, 5);
+    t.states = Eigen::MatrixXf::Random(1, 6);
+    t.rewards = Eigen::VectorXf::Random(5);
+    t.terminated = false;
+    relabelled_source.add(t);
+    t.rewards = t.states.leftCols(5).row(0).transpose().array().square();
+    stored.add(t);
+  }
+  Td3Settings s = lqr_settings();
+  Td3 a(2, 1, s, 3), b(2, 1, s, 3), c(2, 1, s, 3);
+  const Td3::Relabel square_of_state = [](TransitionBatch& batch) {
+    batch.rewards = batch.states.row(0).transpose().array().square();
+  };
+  for (int i = 0; i < 10; ++i) {
+    a.train_step(stored, derive_key(5, i));
+    b.train_step(relabelled_source, derive_key(5, i), square_of_state);
+    c.train_step(relabelled_source, derive_key(5, i));
+  }
+  EXPECT_EQ(a.digest(), b.digest());
+  EXPECT_NE(a.digest(), c.digest());
+}
+
 TEST(Td3, TrainingIsDeterministicAndTheStateRoundTrips) {
   ReplayBuffer buffer(1000, 2, 1);
   Rng rng(1);
