@@ -38,6 +38,8 @@ for bin in "$QD_RUN" "$QD_MASTER"; do
 done
 expect_exit 2 "$QD_RUN" "$QD_SOURCE_DIR/deploy/configs/hexapod_omni.pbtxt" --set 'emitter { pga_me { } }' --out "$WORK/o"
 expect_stderr "task 'hexapod_omni' is not"
+expect_exit 2 "$QD_MASTER" "$QD_SOURCE_DIR/deploy/configs/hexapod_omni.pbtxt" --set 'emitter { qd_pg { } }' --out "$WORK/o"
+expect_stderr "emitter.qd_pg needs a task that is a Markov decision process"
 
 expect_exit 2 "$QD_RUN" "$cfg" --set 'budget { max_evaluations: 0 }' --out "$WORK/o"
 expect_stderr "budget"

@@ -3,24 +3,32 @@
 # processes in a private network namespace. Every case must complete with the exact
 # evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: faults.sh [pga_me_]CASE}
+case_name=${1:?usage: faults.sh [pga_me_|qd_pg_]CASE}
 enter_private_netns "$@"
 : "${QD_INJECT:?}"
 
 url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 cfg="$WORK/faults.pbtxt"
-if [[ $case_name == pga_me_* ]]; then
-  # The same case for PGA-ME: units that ask for trajectories, chunks that get lost or come
-  # from a dead worker's unit, a learner that must end as the reference's (the digest holds
-  # the emitter state: networks, optimiser moments, buffer).
+if [[ $case_name == pga_me_* || $case_name == qd_pg_* ]]; then
+  # The same case for the policy-gradient emitters: units that ask for trajectories, chunks
+  # that get lost or come from a dead worker's unit, learners that must end as the
+  # reference's (the digest holds the emitter state: networks, optimiser moments, buffer and,
+  # for QD-PG, the state archive).
+  learner='pg_training_steps: 5 critic_training_steps: 10 critic_hidden: [32, 32]
+           transitions_batch_size: 32 replay_buffer_size: 2000'
+  if [[ $case_name == pga_me_* ]]; then
+    emitter="pga_me { batch_size: 20 $learner }"
+  else
+    emitter="qd_pg { quality_pg_batch_size: 7 diversity_pg_batch_size: 7 ga_batch_size: 6 learner { $learner } }"
+  fi
   case_name=${case_name#pga_me_}
-  cat >"$cfg" <<'CFG'
-name: "faults_pga_me"
+  case_name=${case_name#qd_pg_}
+  cat >"$cfg" <<CFG
+name: "faults_policy_gradient"
 seed: 21
 task { name: "ant_uni" robot { episode_length: 10 hidden_sizes: [8, 8] } }
 archive { grid { shape: [4, 4, 4, 4] } }
-emitter { pga_me { batch_size: 20 pg_training_steps: 5 critic_training_steps: 10 critic_hidden: [32, 32]
-                   transitions_batch_size: 32 replay_buffer_size: 2000 } }
+emitter { $emitter }
 budget { max_evaluations: 4000 }
 scheduler { unit_size: 4 lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
