@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# PGA-ME against MAP-Elites at equal evaluations (100 offspring a generation each) on
-# ant_uni and walker2d_uni, deploy/configs/pga_me/, seeds 1 2 3:
+# PGA-ME and QD-PG against MAP-Elites at equal evaluations (100 offspring a generation each)
+# on ant_uni and walker2d_uni, deploy/configs/{pga_me,qd_pg}/, seeds 1 2 3:
+#   [QD_ALGORITHMS="pga_me qd_pg map_elites"] [QD_TASKS="ant_uni walker2d_uni"] \
 #   bash deploy/reproduce/pga_me.sh [OUT [EVALUATIONS [SEEDS]]]
 # (default runs/pga_me, 10,000 evaluations = 100 generations). Builds with
 # -DQDFLEET_ISA=x86-64-v3 in build-v3/ unless QD_BUILD_DIR names a build: the learner is
@@ -19,8 +20,12 @@ if [ -z "${QD_BUILD_DIR:-}" ]; then
   export QD_BUILD_DIR=build-v3
 fi
 configs=()
-for task in ant_uni walker2d_uni; do
-  configs+=(deploy/configs/pga_me/pga_me_$task.pbtxt deploy/configs/pga_me/map_elites_$task.pbtxt)
+for task in ${QD_TASKS:-ant_uni walker2d_uni}; do
+  for algorithm in ${QD_ALGORITHMS:-pga_me qd_pg map_elites}; do
+    dir=pga_me
+    [ "$algorithm" = qd_pg ] && dir=qd_pg
+    configs+=("deploy/configs/$dir/${algorithm}_$task.pbtxt")
+  done
 done
 bash deploy/reproduce/run.sh "$out" "$seeds" "${configs[@]}" -- --quiet --no-plot \
   --set "budget { max_evaluations: $evals }" >/dev/null

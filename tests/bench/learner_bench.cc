@@ -4,10 +4,15 @@
 // Arguments: observation size, action size, policy hidden width (critics are 256-256).
 //   Ant (ant_uni, anttrap: 27 / 29 obs, 8 actions), Walker2d (17, 6), Humanoid (45, 17);
 //   policies 64-64 (MEMES, Lim et al.) and 256-256 (PBT-ME).
+// And QD-PG's state archive: the novelty rewards of one training batch (256 states) and one
+// generation's insertion (100 episodes of 250 steps), against an archive of QDax's 10,000
+// positions (the final-position tasks' (x, y) state descriptors; a feet-contact task holds
+// at most 2^feet distinct ones).
 #include <benchmark/benchmark.h>
 
 #include "common/memory_tuning.h"
 #include "common/rng.h"
+#include "master/learning/state_archive.h"
 #include "master/learning/td3.h"
 
 namespace qdfleet {
@@ -56,6 +61,40 @@ void BM_PolicyGradientStep(benchmark::State& state) {
 }
 BENCHMARK(BM_PolicyGradientStep)->Args({27, 8, 64})->Args({17, 6, 64})->Args({27, 8, 256})->Args({45, 17, 256})
     ->Unit(benchmark::kMillisecond);
+
+// An archive of 10,000 positions spread over a 60 m square (0.1 apart at the least).
+StateArchive full_state_archive() {
+  StateArchive a(2, StateArchiveSettings{});
+  Eigen::MatrixXf xy(2, 10000);
+  for (int j = 0; j < 10000; ++j) xy.col(j) << -30.0f + 0.6f * static_cast<float>(j % 100), -30.0f + 0.6f * static_cast<float>(j / 100);
+  a.insert(xy);
+  return a;
+}
+
+Eigen::MatrixXf random_positions(int n, uint64_t key) {
+  Rng rng(key);
+  return Eigen::MatrixXf::NullaryExpr(2, n, [&] { return static_cast<float>(60 * rng.uniform() - 30); });
+}
+
+void BM_StateNoveltyOfABatch(benchmark::State& state) {
+  const StateArchive archive = full_state_archive();
+  const Eigen::MatrixXf batch = random_positions(256, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(archive.novelty(batch));
+  state.SetItemsProcessed(256 * state.iterations());
+}
+BENCHMARK(BM_StateNoveltyOfABatch)->Unit(benchmark::kMillisecond);
+
+void BM_StateArchiveInsertionOfAGeneration(benchmark::State& state) {
+  const StateArchive full = full_state_archive();
+  const Eigen::MatrixXf generation = random_positions(100 * 250, 2);
+  for (auto _ : state) {
+    StateArchive a = full;
+    a.insert(generation);
+    benchmark::DoNotOptimize(a.size());
+  }
+  state.SetItemsProcessed(100 * 250 * state.iterations());
+}
+BENCHMARK(BM_StateArchiveInsertionOfAGeneration)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace qdfleet
