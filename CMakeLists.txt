@@ -52,6 +52,7 @@ endif()
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+pkg_check_modules(NANOFLANN REQUIRED IMPORTED_TARGET nanoflann)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Protobuf REQUIRED)
 find_package(Boost 1.70 REQUIRED)

@@ -1,4 +1,3 @@
-pkg_check_modules(NANOFLANN REQUIRED IMPORTED_TARGET nanoflann)
 add_library(qdfleet_emitters STATIC
   emitter.cc
   isoline.cc

@@ -6,4 +6,4 @@ add_library(qdfleet_learning STATIC
   td3.cc
   state_archive.cc
 )
-target_link_libraries(qdfleet_learning PUBLIC qdfleet_common)
+target_link_libraries(qdfleet_learning PUBLIC qdfleet_common PRIVATE PkgConfig::NANOFLANN)

@@ -3,15 +3,71 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <nanoflann.hpp>
 #include <stdexcept>
 #include <vector>
 
 namespace qdfleet {
 
+namespace {
+// Beyond this many dimensions a tree no longer beats a scan.
+constexpr int kMaxTreeDim = 8;
+}  // namespace
+
+struct StateArchive::Index {
+  // nanoflann's dataset interface over the held descriptors.
+  struct Dataset {
+    const Eigen::MatrixXf* points;
+    size_t kdtree_get_point_count() const { return static_cast<size_t>(points->cols()); }
+    float kdtree_get_pt(size_t i, size_t d) const {
+      return (*points)(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(i));
+    }
+    template <class Box>
+    bool kdtree_get_bbox(Box&) const { return false; }
+  };
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Dataset>, Dataset, -1, size_t>;
+  Dataset data;
+  Tree tree;
+  Index(const Eigen::MatrixXf* points, int dim)
+      : data{points}, tree(dim, data, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+    tree.buildIndex();
+  }
+};
+
 StateArchive::StateArchive(int dim, StateArchiveSettings settings) : dim_(dim), settings_(settings) {
   if (dim < 1 || settings.max_size < 1 || settings.neighbours < 1)
     throw std::invalid_argument("state archive: dimension, size and neighbours must be at least 1");
   data_.resize(dim, 0);
+}
+
+StateArchive::~StateArchive() = default;
+
+StateArchive::StateArchive(const StateArchive& o)
+    : dim_(o.dim_), settings_(o.settings_), size_(o.size_), kept_(o.kept_), data_(o.data_) {
+  rebuild_index();
+}
+
+StateArchive& StateArchive::operator=(const StateArchive& o) {
+  if (this == &o) return *this;
+  dim_ = o.dim_;
+  settings_ = o.settings_;
+  size_ = o.size_;
+  kept_ = o.kept_;
+  data_ = o.data_;
+  rebuild_index();
+  return *this;
+}
+
+void StateArchive::rebuild_index() {
+  index_.reset();
+  if (size_ > 0 && dim_ <= kMaxTreeDim) index_ = std::make_unique<Index>(&data_, dim_);
+}
+
+float StateArchive::nearest_held_squared(const float* x) const {
+  if (!index_) return nearest_squared(data_, size_, x);
+  size_t i = 0;
+  float d2 = 0;
+  return index_->tree.knnSearch(x, 1, &i, &d2) == 1 ? d2 : std::numeric_limits<float>::infinity();
 }
 
 float StateArchive::nearest_squared(const Eigen::MatrixXf& points, int64_t count, const float* x) const {
@@ -20,14 +76,20 @@ float StateArchive::nearest_squared(const Eigen::MatrixXf& points, int64_t count
   return (points.leftCols(count).colwise() - v).colwise().squaredNorm().minCoeff();
 }
 
-void StateArchive::insert(const Eigen::MatrixXf& states) {
+void StateArchive::insert(const Eigen::MatrixXf& states) { insert_with(states, true); }
+void StateArchive::insert_brute_force(const Eigen::MatrixXf& states) { insert_with(states, false); }
+
+void StateArchive::insert_with(const Eigen::MatrixXf& states, bool tree) {
   if (states.rows() != dim_) throw std::invalid_argument("state archive: descriptors of the wrong size");
   const int64_t n = states.cols();
   const float threshold = static_cast<float>(settings_.acceptance_threshold);
   const float t2 = threshold * threshold;
   // Both tests against the archive as it was before the batch, as QDax does.
   std::vector<uint8_t> far(static_cast<size_t>(n));
-  for (int64_t j = 0; j < n; ++j) far[j] = nearest_squared(data_, size_, states.col(j).data()) > t2;
+  for (int64_t j = 0; j < n; ++j) {
+    const float* x = states.col(j).data();
+    far[j] = (tree ? nearest_held_squared(x) : nearest_squared(data_, size_, x)) > t2;
+  }
   Eigen::MatrixXf batch(dim_, n);  // the batch's kept descriptors
   int64_t in_batch = 0;
   for (int64_t j = 0; j < n; ++j) {
@@ -41,9 +103,26 @@ void StateArchive::insert(const Eigen::MatrixXf& states) {
     data_.col(slot) = states.col(j);
     ++kept_;
   }
+  rebuild_index();
 }
 
 Eigen::VectorXf StateArchive::novelty(const Eigen::MatrixXf& states) const {
+  if (!index_) return novelty_brute_force(states);
+  if (states.rows() != dim_) throw std::invalid_argument("state archive: descriptors of the wrong size");
+  Eigen::VectorXf out(states.cols());
+  const size_t k = static_cast<size_t>(std::min<int64_t>(settings_.neighbours, size_));
+  std::vector<size_t> idx(k);
+  std::vector<float> d2(k);
+  for (Eigen::Index j = 0; j < states.cols(); ++j) {
+    const size_t found = index_->tree.knnSearch(states.col(j).data(), k, idx.data(), d2.data());
+    double sum = 0;
+    for (size_t i = 0; i < found; ++i) sum += d2[i];  // nearest first
+    out[j] = static_cast<float>(settings_.scaling_ratio * sum / static_cast<double>(found));
+  }
+  return out;
+}
+
+Eigen::VectorXf StateArchive::novelty_brute_force(const Eigen::MatrixXf& states) const {
   if (states.rows() != dim_) throw std::invalid_argument("state archive: descriptors of the wrong size");
   Eigen::VectorXf out = Eigen::VectorXf::Zero(states.cols());
   if (size_ == 0) return out;
@@ -52,9 +131,9 @@ Eigen::VectorXf StateArchive::novelty(const Eigen::MatrixXf& states) const {
   for (int64_t j = 0; j < states.cols(); ++j) {
     const Eigen::VectorXf v = states.col(j);
     Eigen::Map<Eigen::RowVectorXf>(d.data(), size_) = (data_.colwise() - v).colwise().squaredNorm();
-    std::nth_element(d.begin(), d.begin() + (k - 1), d.end());
+    std::partial_sort(d.begin(), d.begin() + k, d.end());
     double sum = 0;
-    for (int64_t i = 0; i < k; ++i) sum += d[i];  // the k smallest, in any order: summed in double
+    for (int64_t i = 0; i < k; ++i) sum += d[i];  // nearest first
     out[j] = static_cast<float>(settings_.scaling_ratio * sum / static_cast<double>(k));
   }
   return out;
@@ -89,6 +168,7 @@ void StateArchive::load(const std::string& bytes) {
   std::memcpy(data_.data(), bytes.data() + sizeof(kMagic) + sizeof(header), floats * sizeof(float));
   size_ = size;
   kept_ = kept;
+  rebuild_index();
 }
 
 }  // namespace qdfleet

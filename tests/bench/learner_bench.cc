@@ -5,7 +5,7 @@
 //   Ant (ant_uni, anttrap: 27 / 29 obs, 8 actions), Walker2d (17, 6), Humanoid (45, 17);
 //   policies 64-64 (MEMES, Lim et al.) and 256-256 (PBT-ME).
 // And QD-PG's state archive: the novelty rewards of one training batch (256 states) and one
-// generation's insertion (100 episodes of 250 steps), against an archive of QDax's 10,000
+// generation's insertion (100 walks of 250 steps), against an archive of QDax's 10,000
 // positions (the final-position tasks' (x, y) state descriptors; a feet-contact task holds
 // at most 2^feet distinct ones).
 #include <benchmark/benchmark.h>
@@ -84,9 +84,24 @@ void BM_StateNoveltyOfABatch(benchmark::State& state) {
 }
 BENCHMARK(BM_StateNoveltyOfABatch)->Unit(benchmark::kMillisecond);
 
+// One generation's root positions: 100 walks of 250 steps from random starts, a step of at
+// most 5 cm along each axis (an Ant at 1 m/s, 0.05 s a step).
+Eigen::MatrixXf walks(uint64_t key) {
+  Rng rng(key);
+  Eigen::MatrixXf xy(2, 100 * 250);
+  for (int e = 0; e < 100; ++e) {
+    Eigen::Vector2f at(static_cast<float>(20 * rng.uniform() - 10), static_cast<float>(20 * rng.uniform() - 10));
+    for (int t = 0; t < 250; ++t) {
+      at += Eigen::Vector2f(static_cast<float>(0.1 * rng.uniform() - 0.05), static_cast<float>(0.1 * rng.uniform() - 0.05));
+      xy.col(e * 250 + t) = at;
+    }
+  }
+  return xy;
+}
+
 void BM_StateArchiveInsertionOfAGeneration(benchmark::State& state) {
   const StateArchive full = full_state_archive();
-  const Eigen::MatrixXf generation = random_positions(100 * 250, 2);
+  const Eigen::MatrixXf generation = walks(2);
   for (auto _ : state) {
     StateArchive a = full;
     a.insert(generation);

@@ -6,6 +6,8 @@
 
 #include <stdexcept>
 
+#include "common/rng.h"
+
 namespace qdfleet {
 namespace {
 
@@ -69,12 +71,43 @@ TEST(StateArchive, NoveltyIsTheMeanSquaredDistanceToTheNearestNeighbours) {
   EXPECT_FLOAT_EQ(few.novelty(points({{1, 0}}))[0], 2.0f * (1 + 1) / 2.0f);
 }
 
+TEST(StateArchive, TheTreeKeepsAndScoresAsTheScanDoes) {
+  // Walks of 2-D positions (consecutive states close, as an episode's are) and 4-D contact
+  // patterns, in batches that overflow the archive: the same descriptors kept, in the same
+  // slots, and the same novelty to float rounding.
+  for (const int dim : {2, 4}) {
+    StateArchive tree(dim, settings(700, 5)), scan(dim, settings(700, 5));
+    Rng rng(static_cast<uint64_t>(dim));
+    for (int batch = 0; batch < 6; ++batch) {
+      Eigen::MatrixXf x(dim, 400);
+      Eigen::VectorXf at = Eigen::VectorXf::Zero(dim);
+      for (int j = 0; j < 400; ++j) {
+        for (int k = 0; k < dim; ++k)
+          at[k] = dim == 2 ? at[k] + static_cast<float>(0.2 * rng.uniform() - 0.1) * 3
+                           : static_cast<float>(rng.uniform() < 0.5);
+        x.col(j) = at;
+      }
+      tree.insert(x);
+      scan.insert_brute_force(x);
+      ASSERT_EQ(tree.kept(), scan.kept()) << dim;
+      ASSERT_EQ(tree.data(), scan.data()) << dim;
+      const Eigen::MatrixXf q = Eigen::MatrixXf::NullaryExpr(dim, 50, [&] { return static_cast<float>(4 * rng.uniform() - 2); });
+      const Eigen::VectorXf a = tree.novelty(q), b = scan.novelty_brute_force(q);
+      for (int j = 0; j < 50; ++j) EXPECT_NEAR(a[j], b[j], 1e-5f * (1 + b[j])) << dim;
+    }
+    if (dim == 2) EXPECT_GT(tree.kept(), 700) << "the walks should overflow the archive";
+    if (dim == 4) EXPECT_EQ(tree.size(), 16);  // every contact pattern, once
+  }
+}
+
 TEST(StateArchive, SavesAndLoadsExactlyAndRefusesAnotherShape) {
   StateArchive a(2, settings(3));
   a.insert(points({{0, 0}, {1, 0}, {2, 0}, {3, 0}}));
   StateArchive b(2, settings(3));
   b.load(a.save());
   EXPECT_EQ(b.save(), a.save());
+  const StateArchive copy = a;  // a copy scores with its own tree
+  EXPECT_EQ(copy.novelty(points({{0.5f, 0}})), a.novelty(points({{0.5f, 0}})));
   EXPECT_EQ(b.novelty(points({{1.5f, 0}})), a.novelty(points({{1.5f, 0}})));
   StateArchive other(2, settings(4));
   EXPECT_THROW(other.load(a.save()), std::runtime_error);
