@@ -76,6 +76,55 @@ inline void run_local(Experiment& e, uint64_t generations) {
   }
 }
 
+// `generations` generations of ask, evaluate here and tell, whatever the budget.
+inline void run_generations(Experiment& e, int generations) {
+  for (int k = 0; k < generations; ++k) {
+    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
+    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
+    e.generation += 1;
+    e.evaluations += static_cast<uint64_t>(c.size());
+  }
+}
+
+// An emitter's settings text ("name { ... }") with `extra` settings added inside it.
+inline std::string with_settings(const std::string& emitter, const std::string& extra) {
+  std::string s = emitter;
+  s.insert(s.size() - 1, extra + " ");
+  return s;
+}
+
+// The deep-RL emitter `name` (e.g. "pga_me") must refuse the arm and the open-loop hexapod
+// with a ConfigError that says why.
+inline void expect_refuses_tasks_that_are_not_mdps(const std::string& name) {
+  for (const std::string task : {"name: \"arm\" arm { dof: 10 } } archive { grid { shape: [4, 4] }",
+                                 "name: \"hexapod_omni\" robot { } } archive { grid { shape: [4, 4] }"}) {
+    try {
+      Experiment::create(parse_config_text("name: \"x\" task { " + task + " } emitter { " + name +
+                                               " { } } budget { max_evaluations: 10 }", "test"));
+      ADD_FAILURE() << name << " accepted " << task;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("emitter." + name + " needs a task that is a Markov decision process"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+// Each of `bad` (settings of the deep-RL emitter `name` on ant_uni) must be refused with a
+// ConfigError that names the emitter's settings.
+inline void expect_bad_settings_refused(const std::string& name, const std::vector<std::string>& bad) {
+  for (const std::string& b : bad) {
+    try {
+      Experiment::create(parse_config_text(
+          "name: \"b\" task { name: \"ant_uni\" robot { } } archive { grid { shape: [3, 3, 3, 3] } } "
+          "emitter { " + name + " { " + b + " } } budget { max_evaluations: 10 }", "test"));
+      ADD_FAILURE() << b << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("emitter." + name), std::string::npos) << e.what();
+    }
+  }
+}
+
 inline void expect_same_archive(const checkpoint::Archive& a, const checkpoint::Archive& b) {
   ASSERT_EQ(a.filled_cells_size(), b.filled_cells_size());
   for (int i = 0; i < a.filled_cells_size(); ++i) ASSERT_EQ(a.filled_cells(i), b.filled_cells(i));

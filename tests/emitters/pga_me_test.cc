@@ -14,46 +14,15 @@ using namespace fixture;
 
 // The fixture's ant_uni experiment (12-step episodes, 8-8 policies) with kPgaMe and `extra`.
 Experiment make_pga(const std::string& extra = "", uint64_t evals = 60) {
-  std::string emitter = kPgaMe;
-  emitter.insert(emitter.size() - 1, extra + " ");
-  return make(emitter, 10, evals);
+  return make(with_settings(kPgaMe, extra), 10, evals);
 }
 
-void run_generations(Experiment& e, int generations) {
-  for (int k = 0; k < generations; ++k) {
-    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
-    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
-    e.generation += 1;
-    e.evaluations += static_cast<uint64_t>(c.size());
-  }
-}
-
-TEST(PgaMe, RefusesTasksThatAreNotMarkovDecisionProcesses) {
-  for (const std::string task : {"name: \"arm\" arm { dof: 10 } } archive { grid { shape: [4, 4] }",
-                                 "name: \"hexapod_omni\" robot { } } archive { grid { shape: [4, 4] }"}) {
-    try {
-      Experiment::create(parse_config_text(
-          "name: \"x\" task { " + task + " } emitter { pga_me { } } budget { max_evaluations: 10 }", "test"));
-      ADD_FAILURE() << task << " accepted";
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("Markov decision process"), std::string::npos) << e.what();
-    }
-  }
-}
+TEST(PgaMe, RefusesTasksThatAreNotMarkovDecisionProcesses) { expect_refuses_tasks_that_are_not_mdps("pga_me"); }
 
 TEST(PgaMe, RejectsBadSettings) {
-  for (const std::string bad : {"batch_size: 1", "proportion_pg: 1.5", "soft_tau_update: 0",
-                                "discount: 1.2", "policy_delay: 0", "replay_buffer_size: 0",
-                                "critic_hidden: [0]", "pg_learning_rate: -1"}) {
-    try {
-      Experiment::create(parse_config_text(
-          "name: \"b\" task { name: \"ant_uni\" robot { } } archive { grid { shape: [3, 3, 3, 3] } } "
-          "emitter { pga_me { " + bad + " } } budget { max_evaluations: 10 }", "test"));
-      ADD_FAILURE() << bad << " accepted";
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("emitter.pga_me."), std::string::npos) << e.what();
-    }
-  }
+  expect_bad_settings_refused("pga_me", {"batch_size: 1", "proportion_pg: 1.5", "soft_tau_update: 0", "discount: 1.2",
+                                         "policy_delay: 0", "replay_buffer_size: 0", "critic_hidden: [0]",
+                                         "pg_learning_rate: -1"});
 }
 
 TEST(PgaMe, OffspringAreIsolineThenPolicyGradientThenTheGreedyActor) {

@@ -15,52 +15,20 @@ using namespace fixture;
 
 // The fixture's ant_uni experiment (12-step episodes, 8-8 policies) with kQdPg and `extra`.
 Experiment make_qd_pg(const std::string& extra = "", uint64_t evals = 50) {
-  std::string emitter = kQdPg;
-  emitter.insert(emitter.size() - 1, extra + " ");
-  return make(emitter, 10, evals);
-}
-
-void run_generations(Experiment& e, int generations) {
-  for (int k = 0; k < generations; ++k) {
-    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
-    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
-    e.generation += 1;
-    e.evaluations += static_cast<uint64_t>(c.size());
-  }
+  return make(with_settings(kQdPg, extra), 10, evals);
 }
 
 QdPgEmitter& qd_pg(Experiment& e) { return dynamic_cast<QdPgEmitter&>(*e.emitter); }
 
-TEST(QdPg, RefusesTasksThatAreNotMarkovDecisionProcesses) {
-  for (const std::string task : {"name: \"arm\" arm { dof: 10 } } archive { grid { shape: [4, 4] }",
-                                 "name: \"hexapod_omni\" robot { } } archive { grid { shape: [4, 4] }"}) {
-    try {
-      Experiment::create(parse_config_text(
-          "name: \"x\" task { " + task + " } emitter { qd_pg { } } budget { max_evaluations: 10 }", "test"));
-      ADD_FAILURE() << task << " accepted";
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("emitter.qd_pg needs a task that is a Markov decision process"),
-                std::string::npos)
-          << e.what();
-    }
-  }
-}
+TEST(QdPg, RefusesTasksThatAreNotMarkovDecisionProcesses) { expect_refuses_tasks_that_are_not_mdps("qd_pg"); }
 
 TEST(QdPg, RejectsBadSettings) {
-  for (const std::string bad :
-       {"quality_pg_batch_size: 0 diversity_pg_batch_size: 0 ga_batch_size: 0", "iso_sigma: -1",
-        "archive_max_size: 0", "num_nearest_neighb: 0", "novelty_scaling_ratio: 0",
-        "archive_acceptance_threshold: -0.5", "learner { soft_tau_update: 1 }", "learner { policy_delay: 0 }",
-        "learner { replay_buffer_size: 0 }", "learner { pg_learning_rate: 2 }"}) {
-    try {
-      Experiment::create(parse_config_text(
-          "name: \"b\" task { name: \"ant_uni\" robot { } } archive { grid { shape: [3, 3, 3, 3] } } "
-          "emitter { qd_pg { " + bad + " } } budget { max_evaluations: 10 }", "test"));
-      ADD_FAILURE() << bad << " accepted";
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("emitter.qd_pg"), std::string::npos) << e.what();
-    }
-  }
+  expect_bad_settings_refused(
+      "qd_pg", {"quality_pg_batch_size: 0 diversity_pg_batch_size: 0 ga_batch_size: 0", "iso_sigma: -1",
+                "archive_max_size: 0", "num_nearest_neighb: 0", "novelty_scaling_ratio: 0",
+                "archive_acceptance_threshold: -0.5", "learner { soft_tau_update: 1 }",
+                "learner { policy_delay: 0 }", "learner { replay_buffer_size: 0 }",
+                "learner { pg_learning_rate: 2 }"});
 }
 
 TEST(QdPg, OffspringAreQualityThenDiversityGradientsThenIsolineChildren) {
