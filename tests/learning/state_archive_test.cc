@@ -71,6 +71,22 @@ TEST(StateArchive, NoveltyIsTheMeanSquaredDistanceToTheNearestNeighbours) {
   EXPECT_FLOAT_EQ(few.novelty(points({{1, 0}}))[0], 2.0f * (1 + 1) / 2.0f);
 }
 
+TEST(StateArchive, EveryContactPatternScoresTheSameOnceAllAreHeld) {
+  // Feet contacts are hypercube corners: with five neighbours, each of Ant's 16 patterns
+  // scores (0 + 4 * 1) / 5 and each of Walker2d's 4 scores (0 + 1 + 1 + 2) / 4.
+  for (const auto& [dim, expected] : {std::pair<int, float>{4, 0.8f}, {2, 1.0f}}) {
+    const int corners = 1 << dim;
+    Eigen::MatrixXf all(dim, corners);
+    for (int c = 0; c < corners; ++c)
+      for (int k = 0; k < dim; ++k) all(k, c) = static_cast<float>((c >> k) & 1);
+    StateArchive a(dim, settings(100, 5));
+    a.insert(all);
+    ASSERT_EQ(a.size(), corners);
+    const Eigen::VectorXf n = a.novelty(all);
+    for (int c = 0; c < corners; ++c) EXPECT_FLOAT_EQ(n[c], expected) << dim;
+  }
+}
+
 TEST(StateArchive, TheTreeKeepsAndScoresAsTheScanDoes) {
   // Walks of 2-D positions (consecutive states close, as an episode's are) and 4-D contact
   // patterns, in batches that overflow the archive: the same descriptors kept, in the same
