@@ -90,10 +90,12 @@ Eigen::MatrixXf walks(uint64_t key) {
   Rng rng(key);
   Eigen::MatrixXf xy(2, 100 * 250);
   for (int e = 0; e < 100; ++e) {
-    Eigen::Vector2f at(static_cast<float>(20 * rng.uniform() - 10), static_cast<float>(20 * rng.uniform() - 10));
+    float x = static_cast<float>(20 * rng.uniform() - 10), y = static_cast<float>(20 * rng.uniform() - 10);
     for (int t = 0; t < 250; ++t) {
-      at += Eigen::Vector2f(static_cast<float>(0.1 * rng.uniform() - 0.05), static_cast<float>(0.1 * rng.uniform() - 0.05));
-      xy.col(e * 250 + t) = at;
+      x += static_cast<float>(0.1 * rng.uniform() - 0.05);
+      y += static_cast<float>(0.1 * rng.uniform() - 0.05);
+      xy(0, e * 250 + t) = x;
+      xy(1, e * 250 + t) = y;
     }
   }
   return xy;

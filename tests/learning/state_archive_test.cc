@@ -111,8 +111,11 @@ TEST(StateArchive, TheTreeKeepsAndScoresAsTheScanDoes) {
       const Eigen::VectorXf a = tree.novelty(q), b = scan.novelty_brute_force(q);
       for (int j = 0; j < 50; ++j) EXPECT_NEAR(a[j], b[j], 1e-5f * (1 + b[j])) << dim;
     }
-    if (dim == 2) EXPECT_GT(tree.kept(), 700) << "the walks should overflow the archive";
-    if (dim == 4) EXPECT_EQ(tree.size(), 16);  // every contact pattern, once
+    if (dim == 2) {
+      EXPECT_GT(tree.kept(), 700) << "the walks should overflow the archive";
+    } else {
+      EXPECT_EQ(tree.size(), 16);  // every contact pattern, once
+    }
   }
 }
 
