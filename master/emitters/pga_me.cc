@@ -80,16 +80,11 @@ PgaMeEmitter::PgaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t 
 CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive) {
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
   const int g = archive.genotype_dim();
-  if (archive.filled() == 0) {
-    const int n = generation == 0 && config_.initial_population() > 0
-                      ? static_cast<int>(config_.initial_population())
-                      : static_cast<int>(config_.batch_size());
-    Eigen::MatrixXf x(g, n);
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < g; ++k)
-        x(k, j) = spec_.init_lower[k] + (spec_.init_upper[k] - spec_.init_lower[k]) * static_cast<float>(rng.uniform());
-    return CandidateBatch::from_genotypes(x);
-  }
+  if (archive.filled() == 0)
+    return CandidateBatch::from_genotypes(random_policies(
+        spec_, generation == 0 && config_.initial_population() > 0 ? static_cast<int>(config_.initial_population())
+                                                                    : static_cast<int>(config_.batch_size()),
+        rng));
   const int n = static_cast<int>(config_.batch_size());
   // Without transitions (every earlier evaluation invalid) there is nothing to learn from:
   // isoline children take the places of the policy-gradient ones and the greedy actor.
@@ -97,14 +92,9 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
   const int n_iso = learning ? isoline_children_ : n;
   const int n_pg = learning ? n - n_iso - 1 : 0;
   Eigen::MatrixXf x(g, n);
-  auto parents = [&](const std::vector<int>& cells, int first, int count) {
-    Eigen::MatrixXf p(g, count);
-    for (int j = 0; j < count; ++j) p.col(j) = archive.genotypes().col(cells[first + j]);
-    return p;
-  };
   if (n_iso > 0) {
     const std::vector<int> cells = archive.sample_cells(2 * n_iso, rng);
-    x.leftCols(n_iso) = isoline_variation(parents(cells, 0, n_iso), parents(cells, n_iso, n_iso),
+    x.leftCols(n_iso) = isoline_variation(elites(archive, cells, 0, n_iso), elites(archive, cells, n_iso, n_iso),
                                           static_cast<float>(config_.iso_sigma()),
                                           static_cast<float>(config_.line_sigma()),
                                           spec_.genotype_lower, spec_.genotype_upper, rng);
@@ -115,7 +105,7 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
     for (int j = 0; j < n_pg; ++j)
       jobs[j] = {&td3_, j, derive_key(seed_, static_cast<uint64_t>(Stream::kLearner), kPolicyGradient, generation,
                                       static_cast<uint64_t>(j))};
-    x.middleCols(n_iso, n_pg) = policy_gradient_children(jobs, parents(cells, 0, n_pg), learner_, buffer_, spec_,
+    x.middleCols(n_iso, n_pg) = policy_gradient_children(jobs, elites(archive, cells, 0, n_pg), learner_, buffer_, spec_,
                                                          threads_, [this] { keepalive(); });
   }
   if (learning) x.col(n - 1) = td3_.greedy_policy().cwiseMax(spec_.genotype_lower).cwiseMin(spec_.genotype_upper);

@@ -9,7 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "common/rng.h"
 #include "common/tasks/task_spec.h"
+#include "master/archive/archive.h"
 #include "master/learning/replay_buffer.h"
 #include "master/learning/td3.h"
 #include "proto/emitters/td3_learner.pb.h"
@@ -25,6 +27,12 @@ Td3Settings td3_settings(const config::Td3Learner& learner, const TaskSpec& spec
 void require_mdp(const TaskSpec& spec, const std::string& emitter);
 // Threads for the children: `configured`, or one per core for 0.
 int learner_threads(uint32_t configured);
+
+// `count` random policies as the task initialises them (uniform in its initialisation box),
+// drawn from `rng` column by column.
+Eigen::MatrixXf random_policies(const TaskSpec& spec, int count, Rng& rng);
+// The genotypes of cells[first, first + count) of the archive, one column each.
+Eigen::MatrixXf elites(const Archive& archive, const std::vector<int>& cells, int first, int count);
 
 // One policy-gradient child: parent column `parent` improved against `critic`'s Q1
 // (Td3::improve_policy), its batches drawn by `key`.

@@ -97,15 +97,10 @@ CandidateBatch QdPgEmitter::do_ask(uint64_t generation, const Archive& archive) 
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
   const int g = archive.genotype_dim();
   const int n = batch_size();
-  if (archive.filled() == 0) {
-    const int count = generation == 0 && config_.initial_population() > 0
-                          ? static_cast<int>(config_.initial_population()) : n;
-    Eigen::MatrixXf x(g, count);
-    for (int j = 0; j < count; ++j)
-      for (int k = 0; k < g; ++k)
-        x(k, j) = spec_.init_lower[k] + (spec_.init_upper[k] - spec_.init_lower[k]) * static_cast<float>(rng.uniform());
-    return CandidateBatch::from_genotypes(x);
-  }
+  if (archive.filled() == 0)
+    return CandidateBatch::from_genotypes(random_policies(
+        spec_, generation == 0 && config_.initial_population() > 0 ? static_cast<int>(config_.initial_population()) : n,
+        rng));
   const bool learning = buffer_.size() > 0;
   const int nq = learning ? static_cast<int>(config_.quality_pg_batch_size()) : 0;
   const int nd = learning ? static_cast<int>(config_.diversity_pg_batch_size()) : 0;
@@ -113,11 +108,9 @@ CandidateBatch QdPgEmitter::do_ask(uint64_t generation, const Archive& archive) 
   const int q_pg = std::max(0, nq - 1), d_pg = std::max(0, nd - 1);
   Eigen::MatrixXf x(g, n);
   // Parents: the quality children's, the diversity children's, then the isoline pairs.
-  const std::vector<int> cells = archive.sample_cells(q_pg + d_pg, rng);
-  Eigen::MatrixXf parents(g, q_pg + d_pg);
+  const Eigen::MatrixXf parents = elites(archive, archive.sample_cells(q_pg + d_pg, rng), 0, q_pg + d_pg);
   std::vector<PolicyGradientJob> jobs;
   for (int j = 0; j < q_pg + d_pg; ++j) {
-    parents.col(j) = archive.genotypes().col(cells[j]);
     const bool quality = j < q_pg;
     const uint64_t child = static_cast<uint64_t>(quality ? j : j - q_pg);
     jobs.push_back({quality ? &quality_ : &diversity_, j,
@@ -137,12 +130,8 @@ CandidateBatch QdPgEmitter::do_ask(uint64_t generation, const Archive& archive) 
   if (nd > 0) x.col(nq + nd - 1) = clipped(diversity_.greedy_policy());
   if (n_iso > 0) {
     const std::vector<int> pairs = archive.sample_cells(2 * n_iso, rng);
-    Eigen::MatrixXf a(g, n_iso), b(g, n_iso);
-    for (int j = 0; j < n_iso; ++j) {
-      a.col(j) = archive.genotypes().col(pairs[j]);
-      b.col(j) = archive.genotypes().col(pairs[n_iso + j]);
-    }
-    x.rightCols(n_iso) = isoline_variation(a, b, static_cast<float>(config_.iso_sigma()),
+    x.rightCols(n_iso) = isoline_variation(elites(archive, pairs, 0, n_iso), elites(archive, pairs, n_iso, n_iso),
+                                           static_cast<float>(config_.iso_sigma()),
                                            static_cast<float>(config_.line_sigma()), spec_.genotype_lower,
                                            spec_.genotype_upper, rng);
   }
@@ -153,12 +142,23 @@ InsertStats QdPgEmitter::do_tell(uint64_t generation, const CandidateBatch& cand
                                  const Evaluations& evaluations, Archive& archive) {
   const InsertStats stats = archive.add(offers(candidates, evaluations));
   const TrainingTimer timer(*this);
+  // The generation's transitions' states enter the state archive as one batch, as QDax's
+  // do (and the tree is rebuilt once).
+  std::vector<const Trajectory*> valid;
+  Eigen::Index transitions = 0;
   for (int i = 0; i < evaluations.size(); ++i) {
     if (!evaluations.valid[i] || i >= static_cast<int>(evaluations.trajectories.size())) continue;
-    const Trajectory& t = evaluations.trajectories[i];
-    buffer_.add(t);
-    if (t.steps() > 0) states_.insert(t.states.leftCols(t.steps()));  // the transitions' states
+    valid.push_back(&evaluations.trajectories[i]);
+    buffer_.add(*valid.back());
+    transitions += valid.back()->steps();
   }
+  Eigen::MatrixXf states(spec_.mdp.state_dim, transitions);
+  Eigen::Index at = 0;
+  for (const Trajectory* t : valid) {
+    states.middleCols(at, t->steps()) = t->states.leftCols(t->steps());
+    at += t->steps();
+  }
+  if (transitions > 0) states_.insert(states);
   if (buffer_.size() == 0) return stats;
   const uint32_t steps = config_.learner().critic_training_steps();
   for (uint32_t step = 0; step < steps; ++step) {

@@ -10,7 +10,7 @@
 //     then the diversity greedy actor;
 //   * ga_batch_size isoline children of uniformly drawn elites.
 // tell() inserts the evaluations, appends the valid ones' transitions to the buffer and
-// their state descriptors to the state archive (candidate order, step order), then trains
+// their state descriptors to the state archive (one batch, candidate then step order), then trains
 // each learner critic_training_steps TD3 steps (the diversity learner's batches relabelled
 // with novelty rewards against the updated state archive). Without transitions yet, every
 // child is an isoline one.
