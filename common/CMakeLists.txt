@@ -1,5 +1,6 @@
 # What every program shares: the counter-based RNG and ES noise, the command line, progress
-# output, allocator tuning, the error types, durable files and SHA-256. Includes name the
+# output, allocator tuning, the error types, durable files, SHA-256 and the networks
+# (nn/: MLPs, Adam, TD3's losses and the policy-gradient variation workers compute too). Includes name the
 # path from the repository root ("common/rng.h"), for every target below it.
 add_library(qdfleet_common STATIC
   rng.cc
@@ -9,6 +10,7 @@ add_library(qdfleet_common STATIC
   memory_tuning.cc
   durable_file.cc
   sha256.cc
+  nn/policy_improvement.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)

@@ -3,7 +3,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "common/rng.h"
+#include "common/nn/policy_improvement.h"
 
 namespace qdfleet {
 
@@ -78,8 +78,8 @@ void ReplayBuffer::copy_to(int64_t slot, TransitionBatch& b, int j) const {
 TransitionBatch ReplayBuffer::sample(int n, uint64_t key) const {
   if (size_ == 0) throw std::logic_error("replay buffer: sampling an empty buffer");
   TransitionBatch b = batch(n);
-  Rng rng(key);
-  for (int j = 0; j < n; ++j) copy_to(static_cast<int64_t>(rng.index(static_cast<uint64_t>(size_))), b, j);
+  const std::vector<int64_t> slots = replay_slots(n, key, size_);
+  for (int j = 0; j < n; ++j) copy_to(slots[static_cast<size_t>(j)], b, j);
   return b;
 }
 

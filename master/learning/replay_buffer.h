@@ -41,6 +41,8 @@ class ReplayBuffer {
   // n transitions drawn uniformly with replacement by stream `key`. Throws std::logic_error
   // when the buffer is empty.
   TransitionBatch sample(int n, uint64_t key) const;
+  // The observation (obs_dim floats) of ring slot `slot` (< size()).
+  const float* observation(int64_t slot) const { return rows_.data() + slot * stride_; }
   // Transition i of the ring (i < size()), for tests.
   TransitionBatch at(int64_t i) const;
 

@@ -5,7 +5,7 @@
 
 #include "common/rng.h"
 #include "common/sha256.h"
-#include "master/learning/td3_losses.h"
+#include "common/nn/td3_losses.h"
 
 namespace qdfleet {
 
@@ -109,19 +109,12 @@ void Td3::train_step(const ReplayBuffer& buffer, uint64_t key, const Relabel& re
 
 Td3::Vector Td3::improve_policy(const Vector& policy, int steps, double learning_rate,
                                 const ReplayBuffer& buffer, uint64_t key) const {
-  if (policy.size() != policy_.parameter_count())
-    throw std::invalid_argument("TD3: policy of " + std::to_string(policy.size()) +
-                                " parameters, the network has " + std::to_string(policy_.parameter_count()));
-  Vector p = policy;
-  nn::Adam<float> adam(policy_.parameter_count(), static_cast<float>(learning_rate));
-  Vector g(policy_.parameter_count());
-  for (int i = 0; i < steps; ++i) {
-    const TransitionBatch b = buffer.sample(settings_.batch_size, derive_key(key, static_cast<uint64_t>(i)));
-    g.setZero();
-    policy_loss(policy_, critic_, p.data(), critic1_.data(), b.obs, g.data());
-    adam.step(p.data(), g.data());
-  }
-  return p;
+  return qdfleet::improve_policy(policy_improvement(steps, learning_rate, buffer), policy, key);
+}
+
+PolicyImprovement Td3::policy_improvement(int steps, double learning_rate, const ReplayBuffer& buffer) const {
+  return {&policy_, &critic_, critic1_.data(), steps, learning_rate, settings_.batch_size, buffer.size(),
+          [&buffer](int64_t slot) { return buffer.observation(slot); }};
 }
 
 namespace {

@@ -7,7 +7,7 @@
 #include "common/nn/adam.h"
 #include "common/rng.h"
 #include "common/tasks/policy_mlp.h"
-#include "master/learning/td3_losses.h"
+#include "common/nn/td3_losses.h"
 
 namespace qdfleet {
 namespace {
