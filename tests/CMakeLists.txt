@@ -67,6 +67,7 @@ qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
 qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
 qdfleet_add_test(learning/state_archive_test.cc qdfleet_learning)
 qdfleet_add_test(learning/td3_test.cc qdfleet_learning)
+qdfleet_add_test(worker/learner_replica_test.cc qdfleet_worker qdfleet_learning)
 qdfleet_add_test(evaluators/arm_evaluator_test.cc qdfleet_evaluators)
 qdfleet_add_test(evaluators/evaluator_registry_test.cc qdfleet_evaluators)
 

@@ -3,8 +3,8 @@
 add_subdirectory(physics)
 add_subdirectory(evaluators)
 
-add_library(qdfleet_worker STATIC worker.cc)
-target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire)
+add_library(qdfleet_worker STATIC worker.cc learner_replica.cc)
+target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks)
 
 add_executable(qd-worker qd_worker_main.cc)
 target_link_libraries(qd-worker PRIVATE qdfleet_worker)

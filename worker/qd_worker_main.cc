@@ -58,7 +58,12 @@ static int qd_worker(int argc, char** argv) {
   worker.stop();
   if (!wo.quiet)
     std::cerr << "qd-worker " << wo.id << ": " << worker.units_done() << " units, "
-              << worker.evaluations_done() << " evaluations, " << worker.units_rejected()
+              << worker.evaluations_done() << " evaluations, "
+              << (worker.children_computed() + worker.variation_stale() > 0
+                      ? std::to_string(worker.children_computed()) + " policy-gradient children (" +
+                            std::to_string(worker.variation_stale()) + " variation units stale), "
+                      : std::string())
+              << worker.units_rejected()
               << " malformed units rejected\n";
   return 0;
 }

@@ -8,10 +8,14 @@
 #include <stdexcept>
 
 #include "common/config_error.h"
+#include "common/nn/policy_improvement.h"
+#include "common/tasks/task_spec.h"
+#include "common/wire/variation_unit.h"
 #include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
+#include "qdwire/variation_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
@@ -48,6 +52,10 @@ void Worker::start() {
                  [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
   bus_.subscribe(channels_.status(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  bus_.subscribe(channels_.learner(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_learner(d, n); });
+  bus_.subscribe(channels_.variation(options_.id),
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_variation(d, n); });
   // Where the masters of other prefixes are, to say so when none is heard on its own (their
   // messages are not this fleet's: never read, never counted as HMAC rejects).
   bus_.subscribe_channel_names(".*/STATUS", [this](const std::string& channel) {
@@ -154,8 +162,16 @@ void Worker::thread_main() {
     qdwire::eval_batch_t unit;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      cv_.wait(lock, [this] { return stopping_ || !queue_.empty() || !variation_queue_.empty(); });
       if (stopping_) return;
+      if (!variation_queue_.empty()) {
+        // The master waits for children before it can evaluate anything: they go first.
+        const qdwire::variation_unit_t v = std::move(variation_queue_.front());
+        variation_queue_.pop_front();
+        lock.unlock();
+        vary_unit(v);
+        continue;
+      }
       unit = std::move(queue_.front());
       queue_.pop_front();
       ++running_units_;
@@ -260,6 +276,121 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
   // The chunks first: the master completes the unit when the result finds them there.
   for (const qdwire::trajectory_chunk_t& c : chunks) bus_.publish_message(channels_.trajectory(), c);
   bus_.publish_message(channels_.result(), result);
+}
+
+void Worker::log_warning(const std::string& key, const std::string& text) {
+  if (options_.quiet) return;
+  std::lock_guard<std::mutex> lock(log_mutex_);
+  log_.warn(key, "worker " + options_.id + ": " + text);
+}
+
+void Worker::on_learner(const uint8_t* data, size_t size) {
+  qdwire::learner_chunk_t chunk;
+  std::string refused = decode_exact(data, size, chunk) ? std::string() : "undecodable";
+  if (refused.empty()) {
+    std::unique_lock<std::shared_mutex> lock(replica_mutex_);
+    refused = replica_.add(chunk);
+  }
+  if (!refused.empty()) {
+    ++units_rejected_;
+    log_warning("learner", "rejected a learner chunk (" + refused + ")");
+  }
+}
+
+void Worker::on_variation(const uint8_t* data, size_t size) {
+  qdwire::variation_unit_t unit;
+  if (!decode_exact(data, size, unit) || !well_formed(unit)) {
+    ++units_rejected_;
+    log_warning("unit", "rejected a malformed variation unit");
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    variation_queue_.push_back(std::move(unit));
+  }
+  cv_.notify_one();
+}
+
+namespace {
+
+// An answer to `unit` from `worker_id` with no children yet.
+qdwire::variation_result_t answer_to(const qdwire::variation_unit_t& unit, const std::string& worker_id,
+                                     int32_t status) {
+  qdwire::variation_result_t r{};
+  r.run_id = unit.run_id;
+  r.epoch = unit.epoch;
+  r.unit_id = unit.unit_id;
+  r.worker_id = worker_id;
+  r.genotype_dim = unit.genotype_dim;
+  r.status = status;
+  return r;
+}
+
+}  // namespace
+
+void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
+  const auto t0 = std::chrono::steady_clock::now();
+  qdwire::variation_result_t r = answer_to(unit, options_.id, qdwire::variation_result_t::STATUS_OK);
+  try {
+    config::TaskConfig task;
+    if (!task.ParseFromArray(unit.task_config.data(), unit.task_config_size))
+      throw ConfigError("undecodable task config");
+    const TaskSpec spec = make_task_spec(task);
+    if (!spec.is_mdp() || spec.genotype_dim != unit.genotype_dim)
+      throw ConfigError("the unit's genotypes are not policies of task '" + spec.name + "'");
+    const TaskSpec::Mdp& mdp = spec.mdp;
+    std::vector<int> policy_sizes{mdp.obs_dim}, critic_sizes{mdp.obs_dim + mdp.action_dim};
+    policy_sizes.insert(policy_sizes.end(), mdp.policy_hidden.begin(), mdp.policy_hidden.end());
+    policy_sizes.push_back(mdp.action_dim);
+    critic_sizes.insert(critic_sizes.end(), unit.critic_hidden.begin(), unit.critic_hidden.end());
+    critic_sizes.push_back(1);
+    const nn::Mlp<float> policy_net(policy_sizes, nn::Output::kTanh);
+    const nn::Mlp<float> critic_net(critic_sizes, nn::Output::kLinear);
+    const std::vector<int> learners(unit.learner.begin(), unit.learner.end());
+    std::shared_lock<std::shared_mutex> lock(replica_mutex_);
+    const LearnerReplica::Missing missing =
+        replica_.missing(unit.run_id, unit.generation, learners, unit.buffer_added, unit.buffer_capacity,
+                         variation_unit::kMaxMissingRanges);
+    if (!missing.empty()) {
+      r.status = qdwire::variation_result_t::STATUS_STALE;
+      for (const auto& [first, count] : missing.observations) {
+        r.missing_first.push_back(first);
+        r.missing_count.push_back(count);
+      }
+      r.n_missing = static_cast<int32_t>(r.missing_first.size());
+      r.missing_critics.assign(missing.critics.begin(), missing.critics.end());
+      r.n_missing_critics = static_cast<int32_t>(r.missing_critics.size());
+      ++variation_stale_;
+    } else {
+      if (replica_.width() != mdp.obs_dim) throw ConfigError("the learners' observations are not the task's");
+      for (int l : learners)
+        if (replica_.critic_size(l) != critic_net.parameter_count())
+          throw ConfigError("the learners' critics are not of the unit's shape");
+      PolicyImprovement p{&policy_net, &critic_net, nullptr, unit.steps, unit.learning_rate, unit.batch_size,
+                          std::min(unit.buffer_added, unit.buffer_capacity),
+                          [this](int64_t slot) { return replica_.observation(slot); }};
+      const int g = unit.genotype_dim;
+      r.children.resize(static_cast<size_t>(unit.count) * g);
+      for (int i = 0; i < unit.count; ++i) {
+        p.critic = replica_.critic(unit.learner[i]);
+        const Eigen::VectorXf parent = Eigen::Map<const Eigen::VectorXf>(unit.parents.data() + static_cast<size_t>(i) * g, g);
+        const Eigen::VectorXf child = improve_policy(p, parent, static_cast<uint64_t>(unit.key[i]));
+        std::copy_n(child.data(), g, r.children.begin() + static_cast<std::ptrdiff_t>(i) * g);
+      }
+      r.count = unit.count;
+      r.n_child_values = static_cast<int32_t>(r.children.size());
+      children_computed_ += unit.count;
+    }
+  } catch (const std::exception& e) {
+    r = answer_to(unit, options_.id, qdwire::variation_result_t::STATUS_BAD_UNIT);
+    r.error = e.what();
+    log_warning("variation", "cannot vary unit " + std::to_string(unit.unit_id) + ": " + r.error);
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = seconds;
+  r.utime = utime_now();
+  busy_us_ += static_cast<int64_t>(seconds * 1e6);
+  bus_.publish_message(channels_.variation_result(), r);
 }
 
 void Worker::send_request() {

@@ -1,6 +1,9 @@
 // A stateless evaluation worker: announces itself with heartbeats, pulls work units by
 // reporting free slots, evaluates them on a pool of threads (one Evaluator per thread) and
 // publishes the results. It can join or leave a run at any time and serves any run.
+// For a run that computes its policy-gradient children on the workers it also keeps a
+// replica of the learners (LearnerReplica) and computes the children of the variation
+// units it is sent, ahead of its evaluations.
 #pragma once
 
 #include <atomic>
@@ -12,6 +15,7 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <shared_mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -19,6 +23,8 @@
 #include "common/progress.h"
 #include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
+#include "qdwire/variation_unit_t.hpp"
+#include "worker/learner_replica.h"
 
 namespace qdfleet {
 
@@ -51,11 +57,19 @@ class Worker {
   uint64_t evaluations_done() const { return evaluations_done_; }
   // Work units refused as malformed (never evaluated).
   int64_t units_rejected() const { return units_rejected_; }
+  // Policy-gradient children computed, and variation units answered as stale (the replica
+  // lacked what they needed).
+  int64_t children_computed() const { return children_computed_; }
+  int64_t variation_stale() const { return variation_stale_; }
 
  private:
   void on_work(const uint8_t* data, size_t size);
   void on_status(const uint8_t* data, size_t size);
+  void on_learner(const uint8_t* data, size_t size);
+  void on_variation(const uint8_t* data, size_t size);
   void thread_main();
+  void vary_unit(const qdwire::variation_unit_t& unit);
+  void log_warning(const std::string& key, const std::string& text);
   void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
                      std::unique_ptr<class Evaluator>& evaluator);
   void send_request();
@@ -80,6 +94,7 @@ class Worker {
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<qdwire::eval_batch_t> queue_;
+  std::deque<qdwire::variation_unit_t> variation_queue_;  // served first
   int running_units_ = 0;
   bool stopping_ = false;
   std::vector<std::thread> pool_;
@@ -89,6 +104,11 @@ class Worker {
   std::atomic<int64_t> evaluations_done_{0};
   std::atomic<int64_t> units_rejected_{0};
   std::atomic<int64_t> busy_us_{0};
+  std::atomic<int64_t> children_computed_{0};
+  std::atomic<int64_t> variation_stale_{0};
+  // Written by the io thread (chunks), read by the pool (variation units).
+  std::shared_mutex replica_mutex_;
+  LearnerReplica replica_;
   std::mutex log_mutex_;  // log_ is shared by the io thread and the pool
   RateLimitedLog log_;
   int64_t done_run_id_ = 0;

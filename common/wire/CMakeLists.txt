@@ -7,6 +7,7 @@ add_library(qdfleet_wire STATIC
   message_auth.cc
   fault_injection.cc
   work_unit.cc
+  variation_unit.cc
 )
 target_link_libraries(qdfleet_wire
   PUBLIC qdfleet_common qdfleet_lcm_types Boost::boost Threads::Threads

@@ -142,6 +142,11 @@ struct Channels {
   std::string trajectory() const { return prefix + "/TRAJECTORY"; }
   std::string status() const { return prefix + "/STATUS"; }
   std::string work(const std::string& worker_id) const { return prefix + "/WORK/" + worker_id; }
+  // Policy-gradient variation on the workers: the learners' broadcast, one worker's units,
+  // the results.
+  std::string learner() const { return prefix + "/LEARNER"; }
+  std::string variation(const std::string& worker_id) const { return prefix + "/VARIATION/" + worker_id; }
+  std::string variation_result() const { return prefix + "/VARIATION_RESULT"; }
   // The prefix of a STATUS, REQUEST, HEARTBEAT, RESULT or TRAJECTORY channel.
   static std::string prefix_of(const std::string& channel) { return channel.substr(0, channel.rfind('/')); }
 };

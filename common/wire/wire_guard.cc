@@ -26,6 +26,23 @@ const char* wire_layout(const std::string& type_name) {
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
        "int32_t chunk; int32_t obs_dim; int32_t action_dim; int32_t state_dim; int32_t n_values; "
        "float values[n_values];"},
+      {"learner_chunk_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t generation; int8_t kind; "
+       "int8_t learner; int64_t total; int64_t first; int32_t width; int32_t n_values; "
+       "float values[n_values];"},
+      {"variation_unit_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; int64_t generation; "
+       "int32_t task_config_size; byte task_config[task_config_size]; int32_t n_critic_hidden; "
+       "int32_t critic_hidden[n_critic_hidden]; int32_t steps; double learning_rate; "
+       "int32_t batch_size; int64_t buffer_added; int64_t buffer_capacity; "
+       "int32_t genotype_dim; int32_t count; int8_t learner[count]; int64_t key[count]; "
+       "int32_t n_parent_values; float parents[n_parent_values];"},
+      {"variation_result_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
+       "int32_t status; string error; int32_t genotype_dim; int32_t count; "
+       "int32_t n_child_values; float children[n_child_values]; int32_t n_missing; "
+       "int64_t missing_first[n_missing]; int64_t missing_count[n_missing]; "
+       "int32_t n_missing_critics; int8_t missing_critics[n_missing_critics]; double seconds;"},
       {"master_status_t",
        "int64_t utime; int64_t run_id; int32_t epoch; string experiment; int64_t generation; "
        "int64_t evaluations; int64_t max_evaluations; double eval_per_s; "

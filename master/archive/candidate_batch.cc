@@ -17,6 +17,11 @@ int CandidateBatch::add_base(const Eigen::Ref<const Eigen::VectorXf>& genotype) 
   return bases() - 1;
 }
 
+void CandidateBatch::set_base(int b, const Eigen::Ref<const Eigen::VectorXf>& genotype) {
+  if (b < 0 || b >= bases() || genotype.size() != dim_) throw std::invalid_argument("candidate batch: no such base");
+  std::copy_n(genotype.data(), dim_, bases_.begin() + static_cast<std::ptrdiff_t>(b) * dim_);
+}
+
 void CandidateBatch::add_candidate(int base, float scale, uint64_t noise_key) {
   if (base < 0 || base >= bases()) throw std::invalid_argument("CandidateBatch: unknown base");
   base_index_.push_back(base);

@@ -20,6 +20,8 @@ class CandidateBatch {
 
   // Adds a base genotype (genotype_dim values) and returns its index.
   int add_base(const Eigen::Ref<const Eigen::VectorXf>& genotype);
+  // Replaces base b (genotype_dim values).
+  void set_base(int b, const Eigen::Ref<const Eigen::VectorXf>& genotype);
   // Adds a candidate base + scale * eps(noise_key); scale 0 is the base itself.
   void add_candidate(int base, float scale = 0.0f, uint64_t noise_key = 0);
   // add_base + add_candidate: an explicit genotype.

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,8 @@
 #include "master/learning/trajectory.h"
 
 namespace qdfleet {
+
+class PolicyGradientWork;  // master/emitters/policy_gradient.h
 
 // The evaluations of a CandidateBatch, column i = candidate i.
 struct Evaluations {
@@ -72,6 +75,14 @@ class Emitter {
   // Throws ConfigError on a state it cannot read.
   virtual void load_state(const std::string& /*state*/) {}
 
+  // Policy-gradient children (PGA-ME, QD-PG): deferred, ask() leaves them to the caller
+  // (take_policy_gradient_work(); its batch holds each child's parent in the child's place
+  // until PolicyGradientWork::write_children() puts them in). The master defers them to
+  // spread them over the workers (scheduler.policy_gradients_on_workers).
+  void defer_policy_gradients(bool defer) { defer_policy_gradients_ = defer; }
+  // The work the last ask() left, if any (once).
+  std::shared_ptr<PolicyGradientWork> take_policy_gradient_work() { return std::move(policy_gradient_work_); }
+
   const EmitterTimes& times() const { return times_; }
   // Called now and then (at most once a second) during long ask() and tell() calls, on the
   // caller's thread: the master publishes its STATUS with it, so a fleet does not take a
@@ -105,12 +116,20 @@ class Emitter {
   // Calls the keepalive if a second has passed since the last call (the caller's thread).
   void keepalive();
 
+  // How an emitter hands its policy-gradient children over: null when it computes them itself.
+  std::function<void(std::shared_ptr<PolicyGradientWork>)> policy_gradient_deferral() {
+    if (!defer_policy_gradients_) return {};
+    return [this](std::shared_ptr<PolicyGradientWork> w) { policy_gradient_work_ = std::move(w); };
+  }
+
   struct TrainingTimer : PhaseTimer {
     explicit TrainingTimer(Emitter& emitter) : PhaseTimer(emitter, &EmitterTimes::training_s) {}
   };
 
  private:
   std::function<void()> keepalive_;
+  bool defer_policy_gradients_ = false;
+  std::shared_ptr<PolicyGradientWork> policy_gradient_work_;
   std::chrono::steady_clock::time_point last_keepalive_{};
   EmitterTimes times_;
   double phases_in_call_ = 0;  // PhaseTimer seconds inside the ask() or tell() running now

@@ -101,12 +101,15 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
   }
   if (n_pg > 0) {
     const std::vector<int> cells = archive.sample_cells(n_pg, rng);
-    std::vector<PolicyGradientJob> jobs(n_pg);
+    std::vector<PolicyGradientWork::Job> jobs(n_pg);
     for (int j = 0; j < n_pg; ++j)
-      jobs[j] = {&td3_, j, derive_key(seed_, static_cast<uint64_t>(Stream::kLearner), kPolicyGradient, generation,
-                                      static_cast<uint64_t>(j))};
-    x.middleCols(n_iso, n_pg) = policy_gradient_children(jobs, elites(archive, cells, 0, n_pg), learner_, buffer_, spec_,
-                                                         threads_, [this] { keepalive(); });
+      jobs[j] = {0, n_iso + j,
+                 derive_key(seed_, static_cast<uint64_t>(Stream::kLearner), kPolicyGradient, generation,
+                            static_cast<uint64_t>(j))};
+    vary_by_policy_gradients(std::make_shared<PolicyGradientWork>(std::vector<const Td3*>{&td3_}, std::move(jobs),
+                                                                  elites(archive, cells, 0, n_pg), learner_, buffer_,
+                                                                  spec_),
+                             x, threads_, [this] { keepalive(); }, policy_gradient_deferral());
   }
   if (learning) x.col(n - 1) = td3_.greedy_policy().cwiseMax(spec_.genotype_lower).cwiseMin(spec_.genotype_upper);
   return CandidateBatch::from_genotypes(x);

@@ -74,28 +74,72 @@ Eigen::MatrixXf elites(const Archive& archive, const std::vector<int>& cells, in
   return p;
 }
 
-Eigen::MatrixXf policy_gradient_children(const std::vector<PolicyGradientJob>& jobs,
-                                         const Eigen::MatrixXf& parents, const config::Td3Learner& learner,
-                                         const ReplayBuffer& buffer, const TaskSpec& spec, int threads,
-                                         const std::function<void()>& keepalive) {
-  const int n = static_cast<int>(jobs.size());
-  Eigen::MatrixXf out(parents.rows(), n);
+PolicyGradientWork::PolicyGradientWork(std::vector<const Td3*> learners, std::vector<Job> jobs, Eigen::MatrixXf parents,
+                                       const config::Td3Learner& settings, const ReplayBuffer& buffer,
+                                       const TaskSpec& spec)
+    : learners_(std::move(learners)),
+      jobs_(std::move(jobs)),
+      parents_(std::move(parents)),
+      children_(parents_.rows(), parents_.cols()),
+      settings_(settings),
+      buffer_(buffer),
+      lower_(spec.genotype_lower),
+      upper_(spec.genotype_upper),
+      has_(jobs_.size(), 0),
+      missing_(static_cast<int>(jobs_.size())) {}
+
+Eigen::VectorXf PolicyGradientWork::compute(int i) const {
+  const Job& j = job(i);
+  return learners_[static_cast<size_t>(j.learner)]->improve_policy(
+      parents_.col(i), static_cast<int>(settings_.pg_training_steps()), settings_.pg_learning_rate(), buffer_, j.key);
+}
+
+void PolicyGradientWork::set_child(int i, const Eigen::VectorXf& child) {
+  if (has_[static_cast<size_t>(i)]) return;
+  children_.col(i) = child;
+  has_[static_cast<size_t>(i)] = 1;
+  --missing_;
+}
+
+void PolicyGradientWork::compute_all(int threads, const std::function<void()>& keepalive) {
+  const int n = size();
+  // Each thread computes its own children into its own columns; the flags are set after.
   auto work = [&](int first) {
-    for (int j = first; j < n; j += threads) {
+    for (int i = first; i < n; i += threads) {
       if (first == 0 && keepalive) keepalive();  // the calling thread's
-      const PolicyGradientJob& job = jobs[j];
-      out.col(j) = job.critic
-                       ->improve_policy(parents.col(job.parent), static_cast<int>(learner.pg_training_steps()),
-                                        learner.pg_learning_rate(), buffer, job.key)
-                       .cwiseMax(spec.genotype_lower)
-                       .cwiseMin(spec.genotype_upper);
+      if (!has_child(i)) children_.col(i) = compute(i);
     }
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work, t);
   work(0);
   for (std::thread& t : pool) t.join();
-  return out;
+  std::fill(has_.begin(), has_.end(), 1);
+  missing_ = 0;
+}
+
+void PolicyGradientWork::write_children(Eigen::MatrixXf& x) const {
+  for (int i = 0; i < size(); ++i) x.col(job(i).candidate) = children_.col(i).cwiseMax(lower_).cwiseMin(upper_);
+}
+
+void PolicyGradientWork::write_children(CandidateBatch& batch) const {
+  for (int i = 0; i < size(); ++i) {
+    const int c = job(i).candidate;
+    if (c < batch.size()) batch.set_base(batch.base_of(c), children_.col(i).cwiseMax(lower_).cwiseMin(upper_));
+  }
+}
+
+void vary_by_policy_gradients(std::shared_ptr<PolicyGradientWork> work, Eigen::MatrixXf& x, int threads,
+                              const std::function<void()>& keepalive,
+                              const std::function<void(std::shared_ptr<PolicyGradientWork>)>& defer) {
+  if (work->size() == 0) return;
+  if (defer) {
+    for (int i = 0; i < work->size(); ++i) x.col(work->job(i).candidate) = work->parents().col(i);
+    defer(std::move(work));
+    return;
+  }
+  work->compute_all(threads, keepalive);
+  work->write_children(x);
 }
 
 }  // namespace qdfleet

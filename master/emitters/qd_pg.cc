@@ -109,20 +109,18 @@ CandidateBatch QdPgEmitter::do_ask(uint64_t generation, const Archive& archive) 
   Eigen::MatrixXf x(g, n);
   // Parents: the quality children's, the diversity children's, then the isoline pairs.
   const Eigen::MatrixXf parents = elites(archive, archive.sample_cells(q_pg + d_pg, rng), 0, q_pg + d_pg);
-  std::vector<PolicyGradientJob> jobs;
+  std::vector<PolicyGradientWork::Job> jobs;
   for (int j = 0; j < q_pg + d_pg; ++j) {
     const bool quality = j < q_pg;
     const uint64_t child = static_cast<uint64_t>(quality ? j : j - q_pg);
-    jobs.push_back({quality ? &quality_ : &diversity_, j,
+    jobs.push_back({quality ? 0 : 1, quality ? j : nq + (j - q_pg),
                     derive_key(seed_, static_cast<uint64_t>(Stream::kLearner), quality ? kQualityPg : kDiversityPg,
                                generation, child)});
   }
-  if (!jobs.empty()) {
-    const Eigen::MatrixXf children =
-        policy_gradient_children(jobs, parents, config_.learner(), buffer_, spec_, threads_, [this] { keepalive(); });
-    x.leftCols(q_pg) = children.leftCols(q_pg);
-    x.middleCols(nq, d_pg) = children.rightCols(d_pg);
-  }
+  vary_by_policy_gradients(std::make_shared<PolicyGradientWork>(std::vector<const Td3*>{&quality_, &diversity_},
+                                                                std::move(jobs), parents, config_.learner(), buffer_,
+                                                                spec_),
+                           x, threads_, [this] { keepalive(); }, policy_gradient_deferral());
   auto clipped = [&](const Eigen::VectorXf& p) {
     return Eigen::VectorXf(p.cwiseMax(spec_.genotype_lower).cwiseMin(spec_.genotype_upper));
   };

@@ -4,6 +4,7 @@ add_library(qdfleet_run STATIC
   checkpoint.cc
   scheduler.cc
   trajectory_assembly.cc
+  fleet_variation.cc
   master.cc
   run_reporter.cc
   json.cc

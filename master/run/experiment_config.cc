@@ -142,6 +142,9 @@ void validate_config(const config::ExperimentConfig& c) {
   require(s.worker_timeout_s() > 0 && std::isfinite(s.worker_timeout_s()),
           "config: scheduler.worker_timeout_s must be > 0");
   require(s.max_attempts() >= 1, "config: scheduler.max_attempts must be >= 1");
+  require(!s.policy_gradients_on_workers() || c.emitter().has_pga_me() || c.emitter().has_qd_pg(),
+          "config: scheduler.policy_gradients_on_workers: " + emitter.where +
+              " has no policy-gradient children (it is for pga_me and qd_pg)");
   require(c.output().progress_period_s() > 0, "config: output.progress_period_s must be > 0");
   require(c.output().status_period_s() > 0, "config: output.status_period_s must be > 0");
   require(!c.channel_prefix().empty() &&

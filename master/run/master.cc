@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "common/rng.h"
+#include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
@@ -34,6 +35,11 @@ std::string task_bytes(const Experiment& e) {
   std::string bytes;
   e.config.task().SerializeToString(&bytes);
   return bytes;
+}
+
+// The master's own threads for policy-gradient children: the emitter's setting.
+int policy_gradient_threads(const config::EmitterConfig& e) {
+  return learner_threads(e.has_qd_pg() ? e.qd_pg().threads() : e.pga_me().threads());
 }
 
 }  // namespace
@@ -68,6 +74,13 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
     trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
     writer_.set_trajectory_chunk_rows(rows);
   }
+  if (exp_.config.scheduler().policy_gradients_on_workers()) {
+    exp_.emitter->defer_policy_gradients(true);
+    variation_ = std::make_unique<FleetVariation>(
+        io, bus, channels_, run_id_, static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
+        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
+        exp_.config.scheduler().lease_floor_s(), exp_.config.scheduler().lease_factor(), reporter_);
+  }
 }
 
 Master::Unheard::~Unheard() {
@@ -98,6 +111,9 @@ void Master::start() {
                    [this](const std::string&, const uint8_t* d, size_t n) { on_trajectory(d, n); });
   bus_.subscribe(channels_.status(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  if (variation_)
+    bus_.subscribe(channels_.variation_result(),
+                   [this](const std::string&, const uint8_t* d, size_t n) { variation_->on_result(d, n); });
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
@@ -289,6 +305,20 @@ void Master::new_batch(uint64_t budget) {
     const Unheard unheard(*this);
     batch.candidates = exp_.emitter->ask(index, *exp_.archive);
   }
+  if (std::shared_ptr<PolicyGradientWork> work = exp_.emitter->take_policy_gradient_work()) {
+    // The io thread goes on serving the fleet meanwhile: nothing to excuse.
+    variation_->start(work, index, scheduler_.live_workers(), [this, index, budget, work] {
+      work->write_children(batches_.at(index).candidates);
+      issue_batch(index, budget);
+      dispatch();
+    });
+    return;
+  }
+  issue_batch(index, budget);
+}
+
+void Master::issue_batch(uint64_t index, uint64_t budget) {
+  Batch& batch = batches_.at(index);
   if (static_cast<uint64_t>(batch.candidates.size()) > budget)
     batch.candidates.truncate(static_cast<int>(budget));
   const int n = batch.candidates.size();
@@ -457,6 +487,7 @@ void Master::finish(int exit_code) {
   finish_time_ = now();
   finished_ = true;
   exp_.emitter->set_keepalive(nullptr);
+  if (variation_) variation_->stop();
   tick_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();
@@ -515,8 +546,10 @@ void Master::interrupt(int signal_number) {
 
 RunSummary Master::summary() {
   reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
-  return reporter_.summary(loop_seconds() - loop_base_,
-                           state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
+  RunSummary s = reporter_.summary(loop_seconds() - loop_base_,
+                                   state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
+  if (variation_) s.variation = variation_->counts();
+  return s;
 }
 
 }  // namespace qdfleet

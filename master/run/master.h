@@ -23,6 +23,7 @@
 #include "common/wire/transport.h"
 #include "common/wire/work_unit.h"
 #include "master/run/experiment.h"
+#include "master/run/fleet_variation.h"
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
 #include "master/run/trajectory_assembly.h"
@@ -68,6 +69,9 @@ class Master {
   // Asks for batches until the mode's number is in flight (1 when synchronous).
   void refill();
   void new_batch(uint64_t budget);
+  // The rest of new_batch once the batch's candidates are all known (its policy-gradient
+  // children computed over the fleet, when they are).
+  void issue_batch(uint64_t index, uint64_t budget);
   // `count` candidates of batch `index` are back (or given up on).
   void account(uint64_t index, int count);
   void complete_batch(uint64_t index);
@@ -115,6 +119,8 @@ class Master {
   RunReporter reporter_;
   WorkUnitWriter writer_;
   UnitCost unit_cost_;
+  // Policy-gradient children over the fleet (scheduler.policy_gradients_on_workers).
+  std::unique_ptr<FleetVariation> variation_;
   // Units' trajectories being put together, when the emitter wants them.
   std::unique_ptr<TrajectoryAssembly> trajectories_;
   boost::asio::steady_timer tick_timer_;

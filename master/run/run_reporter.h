@@ -34,6 +34,16 @@ struct MasterOptions {
   std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
 };
 
+// Policy-gradient children computed over the fleet (FleetVariation).
+struct VariationCounts {
+  uint64_t by_workers = 0;   // children taken from workers
+  uint64_t by_master = 0;    // children the master computed itself
+  uint64_t units = 0;        // variation units sent (resends included)
+  uint64_t stale = 0;        // answers from workers that lacked learner chunks
+  uint64_t republished = 0;  // learner chunks published again for them
+  double seconds = 0;        // wall time from publishing the learners to the last child in
+};
+
 struct RunSummary {
   uint64_t evaluations = 0;
   uint64_t paper_evaluations = 0;  // as the algorithm's paper counts them
@@ -53,6 +63,7 @@ struct RunSummary {
   double work_bytes_per_eval = 0;            // master -> workers, this epoch
   double result_bytes_per_eval = 0;          // workers -> master, this epoch
   EmitterTimes emitter_times;                // master time in the emitter, this process
+  VariationCounts variation;                 // policy-gradient children over the fleet
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 

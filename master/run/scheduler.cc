@@ -174,6 +174,12 @@ int Scheduler::total_threads() const {
   return n;
 }
 
+std::vector<std::pair<std::string, int>> Scheduler::live_workers() const {
+  std::vector<std::pair<std::string, int>> live;
+  for (const auto& [id, w] : workers_) live.emplace_back(id, std::max(1, w.threads));
+  return live;
+}
+
 double Scheduler::lease_seconds() const {
   return std::max(options_.lease_floor_s, options_.lease_factor * mean_unit_seconds_);
 }

@@ -11,6 +11,7 @@
 #include <map>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 namespace qdfleet {
@@ -80,6 +81,8 @@ class Scheduler {
   bool generation_done() const { return queue_.empty() && leases_.empty() && open_units_.empty(); }
   int workers_alive() const { return static_cast<int>(workers_.size()); }
   int total_threads() const;
+  // The live workers and their threads, in id order.
+  std::vector<std::pair<std::string, int>> live_workers() const;
   uint64_t reissued() const { return reissued_; }
   // Of those: units taken back from workers forgotten for silence, units whose lease ran out.
   uint64_t reissued_worker_lost() const { return reissued_worker_lost_; }

@@ -27,6 +27,9 @@ WireType identify_wire_type(const uint8_t* data, size_t size) {
   if (fp == qdwire::master_status_t::getHash()) return WireType::kMasterStatus;
   if (fp == qdwire::work_request_t::getHash()) return WireType::kWorkRequest;
   if (fp == qdwire::worker_heartbeat_t::getHash()) return WireType::kWorkerHeartbeat;
+  if (fp == qdwire::learner_chunk_t::getHash()) return WireType::kLearnerChunk;
+  if (fp == qdwire::variation_unit_t::getHash()) return WireType::kVariationUnit;
+  if (fp == qdwire::variation_result_t::getHash()) return WireType::kVariationResult;
   return WireType::kUnknown;
 }
 
@@ -38,6 +41,9 @@ const char* wire_type_name(WireType type) {
     case WireType::kMasterStatus: return "master_status_t";
     case WireType::kWorkRequest: return "work_request_t";
     case WireType::kWorkerHeartbeat: return "worker_heartbeat_t";
+    case WireType::kLearnerChunk: return "learner_chunk_t";
+    case WireType::kVariationUnit: return "variation_unit_t";
+    case WireType::kVariationResult: return "variation_result_t";
     case WireType::kUnknown: break;
   }
   return "?";
@@ -53,6 +59,9 @@ Decoded decode_any(const uint8_t* data, size_t size, WireType* type) {
     case WireType::kMasterStatus: return decode_as<qdwire::master_status_t>(data, size);
     case WireType::kWorkRequest: return decode_as<qdwire::work_request_t>(data, size);
     case WireType::kWorkerHeartbeat: return decode_as<qdwire::worker_heartbeat_t>(data, size);
+    case WireType::kLearnerChunk: return decode_as<qdwire::learner_chunk_t>(data, size);
+    case WireType::kVariationUnit: return decode_as<qdwire::variation_unit_t>(data, size);
+    case WireType::kVariationResult: return decode_as<qdwire::variation_result_t>(data, size);
     case WireType::kUnknown: break;
   }
   return Decoded::kNo;

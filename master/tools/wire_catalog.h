@@ -10,8 +10,11 @@
 
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
+#include "qdwire/variation_result_t.hpp"
+#include "qdwire/variation_unit_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 
@@ -24,7 +27,10 @@ enum class WireType {
   kTrajectoryChunk,
   kMasterStatus,
   kWorkRequest,
-  kWorkerHeartbeat
+  kWorkerHeartbeat,
+  kLearnerChunk,
+  kVariationUnit,
+  kVariationResult
 };
 
 // The type whose LCM fingerprint opens `data` (kUnknown when none, or fewer than 8 bytes).

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/config_error.h"
+#include "master/emitters/policy_gradient.h"
 #include "master/run/experiment.h"
 #include "master/run/experiment_config.h"
 #include "master/run/master.h"
@@ -84,6 +85,35 @@ inline void run_generations(Experiment& e, int generations) {
     e.generation += 1;
     e.evaluations += static_cast<uint64_t>(c.size());
   }
+}
+
+// The policy-gradient emitter `emitter`: with its children deferred (as the master spreads
+// them over the fleet) and computed in any order, each generation's candidates, and so the
+// archive and the learners, are those of the emitter that computes them itself.
+inline void expect_deferred_children_are_the_same(const std::string& emitter) {
+  Experiment own = make(emitter, 10, 4000), deferred = make(emitter, 10, 4000);
+  deferred.emitter->defer_policy_gradients(true);
+  for (int g = 0; g < 4; ++g) {
+    const CandidateBatch a = own.emitter->ask(own.generation, *own.archive);
+    CandidateBatch b = deferred.emitter->ask(deferred.generation, *deferred.archive);
+    std::shared_ptr<PolicyGradientWork> work = deferred.emitter->take_policy_gradient_work();
+    if (g < 1) {
+      EXPECT_EQ(work, nullptr) << "nothing to learn from yet";
+    } else {
+      ASSERT_NE(work, nullptr);
+      ASSERT_GT(work->size(), 0);
+      EXPECT_EQ(b.genotype(work->job(0).candidate), work->parents().col(0)) << "the parent holds the child's place";
+      for (int i = work->size() - 1; i >= 0; --i) work->set_child(i, work->compute(i));
+      ASSERT_TRUE(work->complete());
+      work->write_children(b);
+    }
+    ASSERT_EQ(a.genotypes(), b.genotypes()) << "generation " << g;
+    own.emitter->tell(own.generation, a, evaluate(own, a, own.generation), *own.archive);
+    deferred.emitter->tell(deferred.generation, b, evaluate(deferred, b, deferred.generation), *deferred.archive);
+    own.generation += 1;
+    deferred.generation += 1;
+  }
+  EXPECT_EQ(own.emitter->save_state(), deferred.emitter->save_state());
 }
 
 // An emitter's settings text ("name { ... }") with `extra` settings added inside it.

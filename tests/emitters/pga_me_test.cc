@@ -108,5 +108,7 @@ TEST(PgaMe, TheFleetDeliversTheTrajectoriesALocalRunSees) {
   EXPECT_TRUE(r.summary.rejected.empty());
 }
 
+TEST(PgaMe, ChildrenComputedElsewhereInAnyOrderGiveTheSameRun) { expect_deferred_children_are_the_same(kPgaMe); }
+
 }  // namespace
 }  // namespace qdfleet

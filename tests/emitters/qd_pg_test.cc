@@ -132,5 +132,7 @@ TEST(QdPg, TheFleetDeliversTheTrajectoriesALocalRunSees) {
   EXPECT_TRUE(r.summary.rejected.empty());
 }
 
+TEST(QdPg, ChildrenComputedElsewhereInAnyOrderGiveTheSameRun) { expect_deferred_children_are_the_same(kQdPg); }
+
 }  // namespace
 }  // namespace qdfleet

@@ -3,12 +3,19 @@
 # processes in a private network namespace. Every case must complete with the exact
 # evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: faults.sh [pga_me_|qd_pg_]CASE}
+case_name=${1:?usage: faults.sh [pga_me_|qd_pg_][workers_]CASE}
 enter_private_netns "$@"
 : "${QD_INJECT:?}"
 
 url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 cfg="$WORK/faults.pbtxt"
+# *_workers_*: the policy-gradient children are computed on the workers as well (the
+# reference computes them all on its master's threads: the archives must still be equal).
+fleet_set=()
+if [[ $case_name == *_workers_* ]]; then
+  fleet_set=(--set 'scheduler { policy_gradients_on_workers: true }')
+  case_name=${case_name/workers_/}
+fi
 if [[ $case_name == pga_me_* || $case_name == qd_pg_* ]]; then
   # The same case for the policy-gradient emitters: units that ask for trajectories, chunks
   # that get lost or come from a dead worker's unit, learners that must end as the
@@ -58,7 +65,7 @@ start_worker() {  # start_worker ID [QDFLEET_FAULTS]
 }
 
 start_master() {  # start_master [qd-master args...]
-  "$QD_MASTER" --lcm-url "$url" --out "$WORK/fleet" --quiet "${key[@]}" "$@" \
+  "$QD_MASTER" --lcm-url "$url" --out "$WORK/fleet" --quiet "${key[@]}" "$@" "${fleet_set[@]}" \
     >"$WORK/fleet.json" 2>"$WORK/master.err" &
   master_pid=$!
   PIDS+=("$master_pid")
@@ -97,6 +104,10 @@ check_result() {
   want=$(digest_of "$WORK/reference/checkpoint.pb")
   got=$(digest_of "$WORK/fleet/checkpoint.pb")
   [ "$want" = "$got" ] || fail "archive $got differs from the fault-free reference $want"
+  if [ ${#fleet_set[@]} -gt 0 ]; then
+    [ "$(json_field "$WORK/fleet.json" pg_children_by_workers)" -ge 1 ] || fail "no child came from a worker: $(cat "$WORK/fleet.json")"
+    echo "faults/$case_name: policy-gradient children $(json_field "$WORK/fleet.json" pg_children_by_workers) from workers, $(json_field "$WORK/fleet.json" pg_children_by_master) from the master, $(json_field "$WORK/fleet.json" pg_variation_stale) stale answers"
+  fi
   echo "faults/$case_name: ok, $(sed -n 's/.*"units_reissued":\([0-9]*\).*"results_duplicate":\([0-9]*\).*"rejected":\({[^}]*}\).*/reissued \1, duplicates \2, rejected \3/p' "$WORK/fleet.json")"
 }
 
@@ -148,7 +159,11 @@ case "$case_name" in
     # (No pipe into grep -q: with pipefail, grep closing early can fail the pipeline.)
     rules=$(nft list ruleset)
     [[ "$rules" == *"numgen random mod 100"* ]] || fail "loss rule vanished: $rules"
-    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "no unit was lost at $pct% loss?" ;;
+    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "no unit was lost at $pct% loss?"
+    if [ ${#fleet_set[@]} -gt 0 ]; then  # lost learner chunks were asked for again
+      [ "$(json_field "$WORK/fleet.json" pg_variation_stale)" -ge 1 ] || fail "no learner chunk was lost at $pct% loss? $(cat "$WORK/fleet.json")"
+      [ "$(json_field "$WORK/fleet.json" pg_chunks_republished)" -ge 1 ] || fail "no learner chunk was published again: $(cat "$WORK/fleet.json")"
+    fi ;;
   duplicate_reorder)  # every process duplicates and reorders 20% of what it sends
     start_worker w1 "duplicate=0.2,reorder=0.2,delay_ms=5,seed=1"
     start_worker w2 "duplicate=0.2,reorder=0.2,delay_ms=5,seed=2"

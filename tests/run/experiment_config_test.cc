@@ -93,6 +93,7 @@ TEST(Config, EveryValidationRuleRefusesItsBadValueByName) {
       {"channel_prefix: \"QD.*\"", "channel_prefix"},
       {"channel_prefix: \"my run\"", "channel_prefix"},
       {"scheduler { mode: ASYNCHRONOUS } emitter { memes { } }", "ASYNCHRONOUS"},
+      {"scheduler { policy_gradients_on_workers: true }", "scheduler.policy_gradients_on_workers"},
   };
   for (const Case& c : cases) {
     auto cfg = parse_config_text(kMinimal, "base");

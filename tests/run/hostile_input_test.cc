@@ -18,7 +18,10 @@
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
+#include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
+#include "qdwire/variation_result_t.hpp"
+#include "qdwire/variation_unit_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 #include "worker/worker.h"
@@ -47,6 +50,20 @@ emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 
                    transitions_batch_size: 16 replay_buffer_size: 500 } }
 budget { max_evaluations: 120 }
 scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
+output { checkpoint_every: 0 }
+)";
+
+// The same with the policy-gradient children computed on the worker too.
+const char* kPgaMeWorkersConfig = R"(
+name: "hostile_pga_me"
+seed: 8
+task { name: "ant_uni" robot { episode_length: 8 hidden_sizes: [8, 8] } }
+archive { grid { shape: [3, 3, 3, 3] } }
+emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
+                   transitions_batch_size: 16 replay_buffer_size: 500 threads: 1 } }
+budget { max_evaluations: 120 }
+scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000
+            policy_gradients_on_workers: true }
 output { checkpoint_every: 0 }
 )";
 
@@ -107,7 +124,62 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   c.values.assign(2 * 40, 0.5f);
   c.n_values = 2 * 40;
   t.emplace_back(ch.trajectory(), encode_message(c));
+  qdwire::learner_chunk_t l{};
+  l.run_id = 999;
+  l.kind = qdwire::learner_chunk_t::KIND_OBSERVATIONS;
+  l.total = 500;
+  l.first = 3;
+  l.width = 27;
+  l.values.assign(2 * 27, 0.5f);
+  l.n_values = 2 * 27;
+  t.emplace_back(ch.learner(), encode_message(l));
+  qdwire::variation_unit_t v{};
+  v.run_id = 999;
+  v.unit_id = 2;
+  v.task_config = u.task_config;
+  v.task_config_size = u.task_config_size;
+  v.steps = 2;
+  v.learning_rate = 0.001;
+  v.batch_size = 4;
+  v.buffer_added = 10;
+  v.buffer_capacity = 500;
+  v.genotype_dim = 10;
+  v.count = 1;
+  v.learner = {0};
+  v.key = {5};
+  v.parents.assign(10, 0.25f);
+  v.n_parent_values = 10;
+  t.emplace_back(ch.variation("w"), encode_message(v));
+  qdwire::variation_result_t vr{};
+  vr.run_id = 12345;
+  vr.unit_id = 3;
+  vr.worker_id = "w";
+  vr.genotype_dim = 10;
+  vr.count = 1;
+  vr.children.assign(10, 0.5f);
+  vr.n_child_values = 10;
+  t.emplace_back(ch.variation_result(), encode_message(vr));
   return t;
+}
+
+// Well-formed answers to a live variation unit that beat the worker's: a NaN child from its
+// worker, and finite children from a worker it was not sent to. Both must be refused.
+std::vector<std::vector<uint8_t>> forged_variation_results(const qdwire::variation_unit_t& unit) {
+  std::vector<std::vector<uint8_t>> out;
+  for (const char* worker : {"w", "intruder"}) {
+    qdwire::variation_result_t r{};
+    r.run_id = unit.run_id;
+    r.epoch = unit.epoch;
+    r.unit_id = unit.unit_id;
+    r.worker_id = worker;
+    r.genotype_dim = unit.genotype_dim;
+    r.count = unit.count;
+    r.children.assign(static_cast<size_t>(unit.count) * unit.genotype_dim, 0.125f);
+    if (r.worker_id == "w") r.children[r.children.size() / 2] = NAN;
+    r.n_child_values = static_cast<int32_t>(r.children.size());
+    out.push_back(encode_message(r));
+  }
+  return out;
 }
 
 // A well-formed chunk of the live run for a unit that may be in flight, with a NaN among
@@ -132,11 +204,13 @@ struct Outcome {
   checkpoint::Checkpoint checkpoint;
   RunSummary summary;
   uint64_t injected = 0;
+  int64_t worker_rejected = 0;  // messages the worker refused
 };
 
 Outcome run(int hostile_messages, const char* config = kConfig) {
   Experiment e = Experiment::create(parse_config_text(config, "test"));
   const bool trajectories = e.emitter->wants_trajectories();
+  const bool variation = e.config.scheduler().policy_gradients_on_workers();
   char tmpl[] = "/tmp/qdfleet-hostile-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
   boost::asio::io_context io;
@@ -202,6 +276,12 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
       stop_when_done();
     }
   };
+  if (variation && hostile_messages > 0)
+    bus.subscribe(ch.variation("w"), [&](const std::string&, const uint8_t* d, size_t n) {
+      qdwire::variation_unit_t unit;
+      if (!decode_exact(d, n, unit) || unit.run_id != master.run_id()) return;
+      for (const std::vector<uint8_t>& m : forged_variation_results(unit)) bus.publish(ch.variation_result(), m.data(), m.size());
+    });
   bus.start();
   worker.start();
   master.start();
@@ -209,6 +289,7 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
   else out_injected_all = true;
   io.run();
   worker.stop();
+  out.worker_rejected = worker.units_rejected();
   out.summary = master.summary();
   out.checkpoint = read_checkpoint(dir + "/checkpoint.pb");
   std::filesystem::remove_all(dir);
@@ -247,6 +328,23 @@ TEST(HostileInput, TrajectoriesSurviveHostileChunksAndTheLearnerIsUntouched) {
                                                 "trajectory with non-finite values"});
   EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())
       << "the learner or its buffer changed under hostile input";
+}
+
+TEST(HostileInput, PolicyGradientsOnTheWorkersSurviveHostileVariationTraffic) {
+  const Outcome clean = run(0, kPgaMeConfig);  // the children on the master's threads only
+  const Outcome hostile = run(4000, kPgaMeWorkersConfig);
+  EXPECT_EQ(hostile.summary.evaluations, 120u);
+  EXPECT_TRUE(hostile.summary.completed);
+  // Each forged answer to a live unit (one each per unit sent) was refused.
+  for (const char* reason : {"variation result with wrong sizes or non-finite values", "variation result from another worker"})
+    EXPECT_GE(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, hostile.summary.variation.units)
+        << reason;
+  expect_refused_and_unchanged(clean, hostile,
+                               {"malformed variation result", "variation result from another run or epoch"});
+  EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())
+      << "the learner or its buffer changed under hostile input";
+  EXPECT_GT(hostile.summary.variation.by_workers, 0u) << "the worker computed no child";
+  EXPECT_GT(hostile.worker_rejected, 10) << "the worker refused no hostile learner chunk or variation unit";
 }
 
 }  // namespace

@@ -13,7 +13,10 @@
 #include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
+#include "qdwire/variation_result_t.hpp"
+#include "qdwire/variation_unit_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
@@ -157,6 +160,58 @@ int main(int argc, char** argv) {
     st.state = qdwire::master_status_t::STATE_RUNNING;
     st.n_warnings = 0;
     write(log, st.utime, "QD/STATUS", qdfleet::encode_message(st));
+
+    // A run that computes policy-gradient children on the workers: a critic chunk, a
+    // variation unit and its result.
+    qdwire::learner_chunk_t lc;
+    lc.utime = kStart + 6000;
+    lc.run_id = 0x5eed;
+    lc.generation = 12;
+    lc.kind = qdwire::learner_chunk_t::KIND_CRITIC;
+    lc.learner = 0;
+    lc.total = 4;
+    lc.first = 0;
+    lc.width = 1;
+    lc.values = {0.125f, -0.125f, 0.5f, 1.5f};
+    lc.n_values = 4;
+    write(log, lc.utime, "QD/LEARNER", qdfleet::encode_message(lc));
+    qdwire::variation_unit_t vu;
+    vu.utime = kStart + 7000;
+    vu.run_id = 0x5eed;
+    vu.unit_id = 40;
+    vu.generation = 12;
+    vu.task_config = {0x0a, 0x03, 'a', 'n', 't'};
+    vu.task_config_size = 5;
+    vu.critic_hidden = {256, 256};
+    vu.n_critic_hidden = 2;
+    vu.steps = 100;
+    vu.learning_rate = 0.001;
+    vu.batch_size = 256;
+    vu.buffer_added = 5000;
+    vu.buffer_capacity = 1000000;
+    vu.genotype_dim = 2;
+    vu.count = 1;
+    vu.learner = {0};
+    vu.key = {77};
+    vu.parents = {0.25f, -0.75f};
+    vu.n_parent_values = 2;
+    write(log, vu.utime, "QD/VARIATION/w1", qdfleet::encode_message(vu));
+    qdwire::variation_result_t vr;
+    vr.utime = kStart + 8000;
+    vr.run_id = 0x5eed;
+    vr.unit_id = 40;
+    vr.worker_id = "w1";
+    vr.status = qdwire::variation_result_t::STATUS_STALE;
+    vr.genotype_dim = 2;
+    vr.count = 0;
+    vr.n_child_values = 0;
+    vr.missing_first = {4000};
+    vr.missing_count = {1000};
+    vr.n_missing = 1;
+    vr.missing_critics = {0};
+    vr.n_missing_critics = 1;
+    vr.seconds = 0.001;
+    write(log, vr.utime, "QD/VARIATION_RESULT", qdfleet::encode_message(vr));
 
     // A second round of heartbeats one second later (rates), and a signed STATUS.
     write(log, kStart + 1000000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart + 1000000, 2000, 2.5)));

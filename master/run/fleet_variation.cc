@@ -1,0 +1,285 @@
+#include "master/run/fleet_variation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <boost/asio/post.hpp>
+
+#include "common/wire/variation_unit.h"
+
+namespace qdfleet {
+
+namespace {
+// Most learner chunks one stale answer gets published again (about 4 MB): a worker that
+// joins late catches up over a few generations instead of flooding the network at once.
+constexpr int kMaxRepairChunks = 64;
+}  // namespace
+
+FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id,
+                               int32_t epoch, std::string task_config, int max_bytes, int threads,
+                               double lease_floor_s, double lease_factor, RunReporter& reporter)
+    : io_(io),
+      bus_(bus),
+      channels_(channels),
+      run_id_(run_id),
+      epoch_(epoch),
+      task_config_(std::move(task_config)),
+      max_bytes_(max_bytes),
+      threads_(std::max(1, threads)),
+      lease_floor_s_(lease_floor_s),
+      lease_factor_(lease_factor),
+      reporter_(reporter) {}
+
+FleetVariation::~FleetVariation() { stop(); }
+
+void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t generation,
+                           const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done) {
+  stop();
+  work_ = std::move(work);
+  generation_ = generation;
+  done_ = std::move(done);
+  started_ = std::chrono::steady_clock::now();
+  units_.clear();
+  repaired_.clear();
+  critics_repaired_.clear();
+  const int n = work_->size();
+  taken_.reset(new std::atomic<uint8_t>[static_cast<size_t>(std::max(n, 1))]);
+  for (int i = 0; i < n; ++i) taken_[static_cast<size_t>(i)] = 0;
+  const uint64_t phase = ++phase_;
+  publish_learners();
+  // The workers' share, from the front, in units that fit a datagram; the master's threads
+  // start from the back and go on into the workers' share if they are slow.
+  int worker_threads = 0;
+  for (const auto& w : workers) worker_threads += w.second;
+  const int n_workers = worker_threads == 0 ? 0 : (n * worker_threads + worker_threads + threads_ - 1) / (worker_threads + threads_);
+  if (n_workers > 0) {
+    const int g = static_cast<int>(work_->parents().rows());
+    const int fit = std::max(1, (max_bytes_ - variation_unit::overhead_bytes(task_config_.size())) /
+                                    (4 * g + variation_unit::kBytesPerChild));
+    const int per_unit = std::min({fit, variation_unit::kMaxCount, std::max(1, n_workers / worker_threads)});
+    // Each worker gets units in turn, as many at a time as it has threads.
+    std::vector<const std::string*> turns;
+    for (int t = 0, more = 1; more; ++t) {
+      more = 0;
+      for (const auto& w : workers)
+        if (t < w.second) {
+          turns.push_back(&w.first);
+          more = 1;
+        }
+    }
+    size_t turn = 0;
+    for (int first = 0; first < n_workers; first += per_unit, ++turn) {
+      Unit u;
+      u.worker = *turns[turn % turns.size()];
+      u.first = first;
+      u.count = std::min(per_unit, n_workers - first);
+      const int64_t id = next_unit_id_++;
+      units_[id] = u;
+      send(static_cast<size_t>(id));
+    }
+  }
+  workers_share_ = n_workers;
+  next_own_ = n - 1;
+  next_theirs_ = n_workers - 1;
+  // The longest a worker thread should take for its units: each computes about
+  // n_workers / worker_threads children, at the master's own pace.
+  const double expected = worker_threads == 0 ? 0 : child_seconds_ * std::ceil(double(n_workers) / worker_threads);
+  {
+    std::lock_guard<std::mutex> lock(wait_mutex_);
+    deadline_ = started_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(std::max(lease_floor_s_, lease_factor_ * expected)));
+  }
+  own_ns_ = 0;
+  own_children_ = 0;
+  stopping_ = false;
+  for (int t = 0; t < threads_; ++t) pool_.emplace_back([this, phase, w = work_] { compute_locally(phase, w); });
+}
+
+void FleetVariation::compute_locally(uint64_t phase, const std::shared_ptr<const PolicyGradientWork>& work) {
+  auto give = [&](int i) {
+    Eigen::VectorXf child = work->compute(i);
+    boost::asio::post(io_, [this, phase, i, child = std::move(child)] {
+      if (phase == phase_ && work_) take(i, child, false);
+    });
+  };
+  // The master's own share, from the back.
+  for (int i; !stopping_ && (i = next_own_.fetch_sub(1)) >= workers_share_;) {
+    const auto t0 = std::chrono::steady_clock::now();
+    give(i);
+    own_ns_ += std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
+    ++own_children_;
+  }
+  // The workers' share, once their lease has run out: what is not back by then.
+  if (workers_share_ > 0) {
+    std::unique_lock<std::mutex> lock(wait_mutex_);
+    wait_cv_.wait_until(lock, deadline_, [this] { return stopping_.load() || std::chrono::steady_clock::now() >= deadline_; });
+  }
+  for (int i; !stopping_ && (i = next_theirs_.fetch_sub(1)) >= 0;)
+    if (!taken_[static_cast<size_t>(i)]) give(i);
+}
+
+void FleetVariation::stop_waiting() {
+  {
+    std::lock_guard<std::mutex> lock(wait_mutex_);
+    deadline_ = std::chrono::steady_clock::now();
+  }
+  wait_cv_.notify_all();
+}
+
+void FleetVariation::take(int i, const Eigen::VectorXf& child, bool by_worker) {
+  if (taken_[static_cast<size_t>(i)]) return;  // the first copy counts; the others are equal
+  work_->set_child(i, child);
+  taken_[static_cast<size_t>(i)] = 1;
+  ++(by_worker ? counts_.by_workers : counts_.by_master);
+  if (!work_->complete()) return;
+  join();
+  if (own_children_ > 0) child_seconds_ = 1e-9 * static_cast<double>(own_ns_) / static_cast<double>(own_children_);
+  counts_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  work_.reset();
+  units_.clear();
+  std::function<void()> done = std::move(done_);
+  done_ = nullptr;
+  done();
+}
+
+void FleetVariation::join() {
+  {
+    std::lock_guard<std::mutex> lock(wait_mutex_);
+    stopping_ = true;
+  }
+  wait_cv_.notify_all();
+  for (std::thread& t : pool_) t.join();
+  pool_.clear();
+}
+
+void FleetVariation::stop() {
+  join();
+  ++phase_;
+  work_.reset();
+  units_.clear();
+  done_ = nullptr;
+}
+
+void FleetVariation::publish(const qdwire::learner_chunk_t& chunk) {
+  reporter_.sent_work(static_cast<size_t>(chunk.getEncodedSize()));
+  bus_.publish_message(channels_.learner(), chunk);
+}
+
+void FleetVariation::publish_learners() {
+  const std::vector<const Td3*>& learners = work_->learners();
+  const int64_t generation = static_cast<int64_t>(generation_);
+  for (size_t l = 0; l < learners.size(); ++l)
+    for (const qdwire::learner_chunk_t& c :
+         critic_chunks(run_id_, epoch_, generation, static_cast<int>(l), learners[l]->critic1().data(),
+                       learners[l]->critic1().size(), max_bytes_))
+      publish(c);
+  const ReplayBuffer& b = work_->buffer();
+  // A resumed master does not know what its workers hold: they say what they lack.
+  if (published_ < 0) published_ = epoch_ > 0 ? b.added() : 0;
+  const int64_t from = std::max(published_, b.added() - b.capacity());
+  for (const qdwire::learner_chunk_t& c :
+       observation_chunks(run_id_, epoch_, generation, b.capacity(), b.obs_dim(), from, b.added() - from,
+                          [&b](int64_t index) { return b.observation(index % b.capacity()); }, max_bytes_))
+    publish(c);
+  published_ = b.added();
+}
+
+void FleetVariation::send(size_t unit_id) {
+  Unit& u = units_.at(static_cast<int64_t>(unit_id));
+  const Td3Settings& s = work_->learners().front()->settings();
+  const ReplayBuffer& b = work_->buffer();
+  qdwire::variation_unit_t m{};
+  m.utime = utime_now();
+  m.run_id = run_id_;
+  m.epoch = epoch_;
+  m.unit_id = static_cast<int64_t>(unit_id);
+  m.generation = static_cast<int64_t>(generation_);
+  m.task_config.assign(task_config_.begin(), task_config_.end());
+  m.task_config_size = static_cast<int32_t>(m.task_config.size());
+  m.critic_hidden.assign(s.critic_hidden.begin(), s.critic_hidden.end());
+  m.n_critic_hidden = static_cast<int32_t>(m.critic_hidden.size());
+  m.steps = static_cast<int32_t>(work_->settings().pg_training_steps());
+  m.learning_rate = work_->settings().pg_learning_rate();
+  m.batch_size = s.batch_size;
+  m.buffer_added = b.added();
+  m.buffer_capacity = b.capacity();
+  const int g = static_cast<int>(work_->parents().rows());
+  m.genotype_dim = g;
+  m.count = u.count;
+  for (int i = u.first; i < u.first + u.count; ++i) {
+    m.learner.push_back(static_cast<int8_t>(work_->job(i).learner));
+    m.key.push_back(static_cast<int64_t>(work_->job(i).key));
+    m.parents.insert(m.parents.end(), work_->parents().col(i).data(), work_->parents().col(i).data() + g);
+  }
+  m.n_parent_values = static_cast<int32_t>(m.parents.size());
+  reporter_.sent_work(static_cast<size_t>(m.getEncodedSize()));
+  bus_.publish_message(channels_.variation(u.worker), m);
+  ++u.sends;
+  ++counts_.units;
+}
+
+void FleetVariation::on_result(const uint8_t* data, size_t size) {
+  qdwire::variation_result_t r;
+  if (!decode_exact(data, size, r)) return reporter_.reject("malformed variation result");
+  if (r.run_id != run_id_ || r.epoch != epoch_) return reporter_.reject("variation result from another run or epoch");
+  const auto unit = units_.find(r.unit_id);
+  if (unit == units_.end()) {
+    // Of an earlier generation (its children were in before it came), or never sent.
+    if (r.unit_id < 1 || r.unit_id >= next_unit_id_) reporter_.reject("variation result for an unknown unit");
+    return;
+  }
+  const Unit u = unit->second;
+  if (r.worker_id != u.worker) return reporter_.reject("variation result from another worker");
+  if (r.status == qdwire::variation_result_t::STATUS_BAD_UNIT) {
+    // The master computes them; the worker says why (an old build, a task it lacks).
+    reporter_.warn("variation:" + r.worker_id,
+                   "worker " + r.worker_id + " cannot compute policy-gradient children: " + r.error);
+    stop_waiting();
+    return;
+  }
+  if (!result_fits(r, u.count, static_cast<int>(work_->parents().rows())))
+    return reporter_.reject("variation result with wrong sizes or non-finite values");
+  reporter_.accepted_result(size);
+  if (r.status == qdwire::variation_result_t::STATUS_STALE) {
+    ++counts_.stale;
+    repair(r);
+    if (u.sends < 2) send(static_cast<size_t>(r.unit_id));
+    else stop_waiting();  // stale twice: the master computes them
+    return;
+  }
+  const int g = r.genotype_dim;
+  const uint64_t phase = phase_;  // the last child may end the generation and start the next
+  for (int k = 0; k < u.count && phase_ == phase; ++k)
+    take(u.first + k, Eigen::Map<const Eigen::VectorXf>(r.children.data() + static_cast<size_t>(k) * g, g), true);
+}
+
+void FleetVariation::repair(const qdwire::variation_result_t& stale) {
+  int budget = kMaxRepairChunks;
+  const std::vector<const Td3*>& learners = work_->learners();
+  for (int8_t l : stale.missing_critics) {
+    if (static_cast<size_t>(l) >= learners.size() || !critics_repaired_.insert(l).second) continue;
+    for (const qdwire::learner_chunk_t& c :
+         critic_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), l, learners[static_cast<size_t>(l)]->critic1().data(),
+                       learners[static_cast<size_t>(l)]->critic1().size(), max_bytes_)) {
+      publish(c);
+      ++counts_.republished;
+      --budget;
+    }
+  }
+  const ReplayBuffer& b = work_->buffer();
+  const int64_t oldest = std::max<int64_t>(0, b.added() - b.capacity());
+  for (int i = 0; i < stale.n_missing && budget > 0; ++i) {
+    const int64_t first = std::max(stale.missing_first[i], oldest);
+    const int64_t end = std::min({stale.missing_first[i] + stale.missing_count[i], b.added(),
+                                  first + budget * observation_chunk_rows(b.obs_dim(), max_bytes_)});
+    if (first >= end || !repaired_.emplace(first, end).second) continue;
+    std::vector<qdwire::learner_chunk_t> chunks =
+        observation_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), b.capacity(), b.obs_dim(), first,
+                           end - first, [&b](int64_t index) { return b.observation(index % b.capacity()); },
+                           max_bytes_);
+    for (const qdwire::learner_chunk_t& c : chunks) publish(c);
+    counts_.republished += chunks.size();
+    budget -= static_cast<int>(chunks.size());
+  }
+}
+
+}  // namespace qdfleet

@@ -1,0 +1,116 @@
+// Policy-gradient children over the fleet (scheduler.policy_gradients_on_workers). For one
+// generation's PolicyGradientWork it publishes what the workers need and have not been sent
+// (the critics; the replay buffer's observations since the last generation), sends each live
+// worker a share of the children in variation units (proto/lcm/variation_unit_t.lcm), and
+// meanwhile computes its own share on its own threads. The workers' children it computes
+// too once their lease has run out (max(lease_floor_s, lease_factor x the time they should
+// take), as for work units), or at once when a worker gives up on a unit. The first copy of
+// a child to arrive is taken: every copy is the same (common/nn/policy_improvement.h), so
+// the archive does not depend on who computed what, on lost messages or on dead workers. A
+// stale answer (the worker lacks chunks) makes the master publish those again and resend
+// the unit once.
+// Everything but the master's own children runs on the io thread.
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <boost/asio/io_context.hpp>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "common/wire/transport.h"
+#include "master/emitters/policy_gradient.h"
+#include "master/run/run_reporter.h"
+#include "qdwire/learner_chunk_t.hpp"
+#include "qdwire/variation_result_t.hpp"
+
+namespace qdfleet {
+
+class FleetVariation {
+ public:
+  // task_config: the serialized config::TaskConfig (the workers build the policy network
+  // from it); max_bytes: the most bytes a message may take (scheduler.max_unit_bytes);
+  // threads: the master's own; lease_floor_s, lease_factor: the scheduler's.
+  FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id, int32_t epoch,
+                 std::string task_config, int max_bytes, int threads, double lease_floor_s, double lease_factor,
+                 RunReporter& reporter);
+  ~FleetVariation();  // stop()
+  FleetVariation(const FleetVariation&) = delete;
+  FleetVariation& operator=(const FleetVariation&) = delete;
+
+  // Computes `work`'s children (generation `generation`) with `workers` (id, threads) and
+  // calls `done` on the io thread once all are in `work`.
+  void start(std::shared_ptr<PolicyGradientWork> work, uint64_t generation,
+             const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done);
+  // A message on <prefix>/VARIATION_RESULT (io thread).
+  void on_result(const uint8_t* data, size_t size);
+  // Abandons the generation in progress (the run is ending) and joins the master's threads.
+  void stop();
+  bool running() const { return work_ != nullptr; }
+
+  const VariationCounts& counts() const { return counts_; }
+
+ private:
+  void publish_learners();
+  void publish(const qdwire::learner_chunk_t& chunk);
+  void send(size_t unit);
+  // The child of job i, from a worker or from the master's threads.
+  void take(int i, const Eigen::VectorXf& child, bool by_worker);
+  void repair(const qdwire::variation_result_t& stale);
+  void join();
+  // The master's threads' loop.
+  void compute_locally(uint64_t phase, const std::shared_ptr<const PolicyGradientWork>& work);
+  // Ends the wait for the workers' share: the master's threads take it on now.
+  void stop_waiting();
+
+  boost::asio::io_context& io_;
+  LcmBus& bus_;
+  Channels channels_;
+  int64_t run_id_;
+  int32_t epoch_;
+  std::string task_config_;
+  int max_bytes_;
+  int threads_;
+  double lease_floor_s_, lease_factor_;
+  RunReporter& reporter_;
+
+  std::shared_ptr<PolicyGradientWork> work_;
+  uint64_t generation_ = 0;
+  std::function<void()> done_;
+  std::chrono::steady_clock::time_point started_;
+  struct Unit {
+    std::string worker;
+    int first = 0, count = 0;
+    int sends = 0;
+  };
+  std::map<int64_t, Unit> units_;  // by unit id, this generation's
+  int64_t next_unit_id_ = 1;
+  std::unique_ptr<std::atomic<uint8_t>[]> taken_;  // per job: its child is in
+  int workers_share_ = 0;                          // jobs [0, workers_share_) went to workers
+  std::atomic<int> next_own_{-1};                  // the next job of the master's own share
+  std::atomic<int> next_theirs_{-1};               // the next of the workers' share, after the wait
+  std::mutex wait_mutex_;
+  std::condition_variable wait_cv_;
+  std::chrono::steady_clock::time_point deadline_;  // the workers' lease (under wait_mutex_)
+  std::atomic<int64_t> own_ns_{0}, own_children_{0};  // the master's time per child, this generation
+  double child_seconds_ = 0;                          // ... and as last measured
+  std::atomic<uint64_t> phase_{0};                 // start() count: a late post of an older one is dropped
+  std::atomic<bool> stopping_{false};
+  std::vector<std::thread> pool_;
+  int64_t published_ = -1;                       // observations published up to this transition
+  std::set<std::pair<int64_t, int64_t>> repaired_;  // ranges published again this generation
+  std::set<int> critics_repaired_;
+  VariationCounts counts_;
+};
+
+}  // namespace qdfleet
