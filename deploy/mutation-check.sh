@@ -36,8 +36,9 @@ mutations=(
   "Gaussian mutation with twice its sigma@master/emitters/mutation.cc@s/Eigen::MatrixXf children = parents + sigma \* noise;/Eigen::MatrixXf children = parents + 2 * sigma * noise;/@golden_map_elites"
   "checkpoint checksum not checked@master/run/checkpoint.cc@s/  if (!whole)/  if (false)/@CheckpointFile"
   "TD3 bootstraps past termination@master/learning/td3.cc@s/(1.0f - b.dones.array()) \\* static_cast<float>(settings_.discount)/static_cast<float>(settings_.discount)/@Td3.TerminationEnds"
-  "policy gradient ascends the wrong way@master/learning/td3_losses.h@s/Matrix::Constant(1, obs.cols(), -T(1) \\/ n)/Matrix::Constant(1, obs.cols(), T(1) \\/ n)/@Td3Losses.PolicyLoss|Td3.Solves|Td3.PolicyImprovement"
+  "policy gradient ascends the wrong way@common/nn/td3_losses.h@s/Matrix::Constant(1, obs.cols(), -T(1) \\/ n)/Matrix::Constant(1, obs.cols(), T(1) \\/ n)/@Td3Losses.PolicyLoss|Td3.Solves|Td3.PolicyImprovement"
   "ReLU passes negative inputs@common/nn/mlp.h@s/(tape.pre\\[l\\].array() > T(0)).select(delta, T(0))/delta/@Mlp.Backward"
+  "a worker's replica lets a late chunk overwrite newer observations@worker/learner_replica.cc@s/if (held_\[static_cast<size_t>(slot)\] > index) continue;/(void)0;/@LearnerReplica"
   "trajectory chunks accepted with NaN values@master/run/trajectory_assembly.cc@s/if (!std::isfinite(v)) return \"trajectory with non-finite values\";/(void)v;/@TrajectoryAssembly|HostileInput.Trajectories"
 )
 
