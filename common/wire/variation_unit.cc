@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "common/wire/transport.h"
 
@@ -57,7 +58,8 @@ bool result_fits(const qdwire::variation_result_t& r, int count, int genotype_di
       r.missing_first.size() != static_cast<size_t>(r.n_missing) || r.missing_count.size() != r.missing_first.size())
     return false;
   for (int i = 0; i < r.n_missing; ++i)
-    if (r.missing_first[i] < 0 || r.missing_count[i] < 1) return false;
+    if (r.missing_first[i] < 0 || r.missing_count[i] < 1 || r.missing_count[i] > INT64_MAX - r.missing_first[i])
+      return false;
   for (int8_t l : r.missing_critics)
     if (l < 0 || l >= variation_unit::kMaxLearners) return false;
   return r.n_missing_critics >= 0 && r.missing_critics.size() == static_cast<size_t>(r.n_missing_critics);

@@ -46,8 +46,8 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
   for (int i = 0; i < n; ++i) taken_[static_cast<size_t>(i)] = 0;
   const uint64_t phase = ++phase_;
   publish_learners();
-  // The workers' share, from the front, in units that fit a datagram; the master's threads
-  // start from the back and go on into the workers' share if they are slow.
+  // The workers' share, from the front, in units that fit a datagram, about as much a
+  // thread as the master's threads take of the rest from the back.
   int worker_threads = 0;
   for (const auto& w : workers) worker_threads += w.second;
   const int n_workers = worker_threads == 0 ? 0 : (n * worker_threads + worker_threads + threads_ - 1) / (worker_threads + threads_);
@@ -74,7 +74,7 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
       u.count = std::min(per_unit, n_workers - first);
       const int64_t id = next_unit_id_++;
       units_[id] = u;
-      send(static_cast<size_t>(id));
+      send(id);
     }
   }
   workers_share_ = n_workers;
@@ -164,34 +164,42 @@ void FleetVariation::publish(const qdwire::learner_chunk_t& chunk) {
   bus_.publish_message(channels_.learner(), chunk);
 }
 
+int FleetVariation::publish_critic(int learner) {
+  const Eigen::VectorXf& q1 = work_->learners()[static_cast<size_t>(learner)]->critic1();
+  const std::vector<qdwire::learner_chunk_t> chunks =
+      critic_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), learner, q1.data(), q1.size(), max_bytes_);
+  for (const qdwire::learner_chunk_t& c : chunks) publish(c);
+  return static_cast<int>(chunks.size());
+}
+
+int FleetVariation::publish_observations(int64_t first, int64_t count) {
+  const ReplayBuffer& b = work_->buffer();
+  const std::vector<qdwire::learner_chunk_t> chunks =
+      observation_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), b.capacity(), b.obs_dim(), first, count,
+                         [&b](int64_t index) { return b.observation(index % b.capacity()); }, max_bytes_);
+  for (const qdwire::learner_chunk_t& c : chunks) publish(c);
+  return static_cast<int>(chunks.size());
+}
+
 void FleetVariation::publish_learners() {
-  const std::vector<const Td3*>& learners = work_->learners();
-  const int64_t generation = static_cast<int64_t>(generation_);
-  for (size_t l = 0; l < learners.size(); ++l)
-    for (const qdwire::learner_chunk_t& c :
-         critic_chunks(run_id_, epoch_, generation, static_cast<int>(l), learners[l]->critic1().data(),
-                       learners[l]->critic1().size(), max_bytes_))
-      publish(c);
+  for (size_t l = 0; l < work_->learners().size(); ++l) publish_critic(static_cast<int>(l));
   const ReplayBuffer& b = work_->buffer();
   // A resumed master does not know what its workers hold: they say what they lack.
   if (published_ < 0) published_ = epoch_ > 0 ? b.added() : 0;
   const int64_t from = std::max(published_, b.added() - b.capacity());
-  for (const qdwire::learner_chunk_t& c :
-       observation_chunks(run_id_, epoch_, generation, b.capacity(), b.obs_dim(), from, b.added() - from,
-                          [&b](int64_t index) { return b.observation(index % b.capacity()); }, max_bytes_))
-    publish(c);
+  publish_observations(from, b.added() - from);
   published_ = b.added();
 }
 
-void FleetVariation::send(size_t unit_id) {
-  Unit& u = units_.at(static_cast<int64_t>(unit_id));
+void FleetVariation::send(int64_t unit_id) {
+  Unit& u = units_.at(unit_id);
   const Td3Settings& s = work_->learners().front()->settings();
   const ReplayBuffer& b = work_->buffer();
   qdwire::variation_unit_t m{};
   m.utime = utime_now();
   m.run_id = run_id_;
   m.epoch = epoch_;
-  m.unit_id = static_cast<int64_t>(unit_id);
+  m.unit_id = unit_id;
   m.generation = static_cast<int64_t>(generation_);
   m.task_config.assign(task_config_.begin(), task_config_.end());
   m.task_config_size = static_cast<int32_t>(m.task_config.size());
@@ -242,7 +250,7 @@ void FleetVariation::on_result(const uint8_t* data, size_t size) {
   if (r.status == qdwire::variation_result_t::STATUS_STALE) {
     ++counts_.stale;
     repair(r);
-    if (u.sends < 2) send(static_cast<size_t>(r.unit_id));
+    if (u.sends < 2) send(r.unit_id);
     else stop_waiting();  // stale twice: the master computes them
     return;
   }
@@ -254,17 +262,12 @@ void FleetVariation::on_result(const uint8_t* data, size_t size) {
 
 void FleetVariation::repair(const qdwire::variation_result_t& stale) {
   int budget = kMaxRepairChunks;
-  const std::vector<const Td3*>& learners = work_->learners();
-  for (int8_t l : stale.missing_critics) {
-    if (static_cast<size_t>(l) >= learners.size() || !critics_repaired_.insert(l).second) continue;
-    for (const qdwire::learner_chunk_t& c :
-         critic_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), l, learners[static_cast<size_t>(l)]->critic1().data(),
-                       learners[static_cast<size_t>(l)]->critic1().size(), max_bytes_)) {
-      publish(c);
-      ++counts_.republished;
-      --budget;
+  for (int8_t l : stale.missing_critics)
+    if (static_cast<size_t>(l) < work_->learners().size() && critics_repaired_.insert(l).second) {
+      const int n = publish_critic(l);
+      counts_.republished += static_cast<uint64_t>(n);
+      budget -= n;
     }
-  }
   const ReplayBuffer& b = work_->buffer();
   const int64_t oldest = std::max<int64_t>(0, b.added() - b.capacity());
   for (int i = 0; i < stale.n_missing && budget > 0; ++i) {
@@ -272,13 +275,9 @@ void FleetVariation::repair(const qdwire::variation_result_t& stale) {
     const int64_t end = std::min({stale.missing_first[i] + stale.missing_count[i], b.added(),
                                   first + budget * observation_chunk_rows(b.obs_dim(), max_bytes_)});
     if (first >= end || !repaired_.emplace(first, end).second) continue;
-    std::vector<qdwire::learner_chunk_t> chunks =
-        observation_chunks(run_id_, epoch_, static_cast<int64_t>(generation_), b.capacity(), b.obs_dim(), first,
-                           end - first, [&b](int64_t index) { return b.observation(index % b.capacity()); },
-                           max_bytes_);
-    for (const qdwire::learner_chunk_t& c : chunks) publish(c);
-    counts_.republished += chunks.size();
-    budget -= static_cast<int>(chunks.size());
+    const int n = publish_observations(first, end - first);
+    counts_.republished += static_cast<uint64_t>(n);
+    budget -= n;
   }
 }
 

@@ -62,8 +62,12 @@ class FleetVariation {
 
  private:
   void publish_learners();
+  // Learner `learner`'s critic, and the observations of transitions [first, first + count):
+  // the chunks published.
+  int publish_critic(int learner);
+  int publish_observations(int64_t first, int64_t count);
   void publish(const qdwire::learner_chunk_t& chunk);
-  void send(size_t unit);
+  void send(int64_t unit_id);
   // The child of job i, from a worker or from the master's threads.
   void take(int i, const Eigen::VectorXf& child, bool by_worker);
   void repair(const qdwire::variation_result_t& stale);
