@@ -12,11 +12,18 @@ namespace {
 // Most learner chunks one stale answer gets published again (about 4 MB): a worker that
 // joins late catches up over a few generations instead of flooding the network at once.
 constexpr int kMaxRepairChunks = 64;
+// The workers' lease: children are compute alone, so their time is known from the master's
+// own (a worker's CPU may be slower, hence the factor); the floor covers the first
+// generation, before anything was measured. Not the scheduler's lease, which is sized for
+// episodes (30 s in the robot configs) and would make every lost unit that long: its floor
+// only when that is shorter than a second.
+constexpr double kLeaseFactor = 3.0;
+constexpr double kMaxLeaseFloorSeconds = 1.0;
 }  // namespace
 
 FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id,
                                int32_t epoch, std::string task_config, int max_bytes, int threads,
-                               double lease_floor_s, double lease_factor, RunReporter& reporter)
+                               double lease_floor_s, RunReporter& reporter)
     : io_(io),
       bus_(bus),
       channels_(channels),
@@ -25,8 +32,7 @@ FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus, const C
       task_config_(std::move(task_config)),
       max_bytes_(max_bytes),
       threads_(std::max(1, threads)),
-      lease_floor_s_(lease_floor_s),
-      lease_factor_(lease_factor),
+      lease_floor_s_(std::min(lease_floor_s, kMaxLeaseFloorSeconds)),
       reporter_(reporter) {}
 
 FleetVariation::~FleetVariation() { stop(); }
@@ -86,7 +92,7 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
   {
     std::lock_guard<std::mutex> lock(wait_mutex_);
     deadline_ = started_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                               std::chrono::duration<double>(std::max(lease_floor_s_, lease_factor_ * expected)));
+                               std::chrono::duration<double>(std::max(lease_floor_s_, kLeaseFactor * expected)));
   }
   own_ns_ = 0;
   own_children_ = 0;

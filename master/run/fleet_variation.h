@@ -3,8 +3,8 @@
 // (the critics; the replay buffer's observations since the last generation), sends each live
 // worker a share of the children in variation units (proto/lcm/variation_unit_t.lcm), and
 // meanwhile computes its own share on its own threads. The workers' children it computes
-// too once their lease has run out (max(lease_floor_s, lease_factor x the time they should
-// take), as for work units), or at once when a worker gives up on a unit. The first copy of
+// too once their lease has run out (3 x the time they should take at the master's own pace,
+// at least min(1 s, scheduler.lease_floor_s)), or at once when a worker gives up on a unit. The first copy of
 // a child to arrive is taken: every copy is the same (common/nn/policy_improvement.h), so
 // the archive does not depend on who computed what, on lost messages or on dead workers. A
 // stale answer (the worker lacks chunks) makes the master publish those again and resend
@@ -40,10 +40,9 @@ class FleetVariation {
  public:
   // task_config: the serialized config::TaskConfig (the workers build the policy network
   // from it); max_bytes: the most bytes a message may take (scheduler.max_unit_bytes);
-  // threads: the master's own; lease_floor_s, lease_factor: the scheduler's.
+  // threads: the master's own; lease_floor_s: the scheduler's.
   FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id, int32_t epoch,
-                 std::string task_config, int max_bytes, int threads, double lease_floor_s, double lease_factor,
-                 RunReporter& reporter);
+                 std::string task_config, int max_bytes, int threads, double lease_floor_s, RunReporter& reporter);
   ~FleetVariation();  // stop()
   FleetVariation(const FleetVariation&) = delete;
   FleetVariation& operator=(const FleetVariation&) = delete;
@@ -85,7 +84,7 @@ class FleetVariation {
   std::string task_config_;
   int max_bytes_;
   int threads_;
-  double lease_floor_s_, lease_factor_;
+  double lease_floor_s_;
   RunReporter& reporter_;
 
   std::shared_ptr<PolicyGradientWork> work_;

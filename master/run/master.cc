@@ -79,7 +79,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
     variation_ = std::make_unique<FleetVariation>(
         io, bus, channels_, run_id_, static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
         static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
-        exp_.config.scheduler().lease_floor_s(), exp_.config.scheduler().lease_factor(), reporter_);
+        exp_.config.scheduler().lease_floor_s(), reporter_);
   }
 }
 
