@@ -136,6 +136,7 @@ void FleetVariation::take(int i, const Eigen::VectorXf& child, bool by_worker) {
   work_->set_child(i, child);
   taken_[static_cast<size_t>(i)] = 1;
   ++(by_worker ? counts_.by_workers : counts_.by_master);
+  if (!by_worker && i < workers_share_) ++counts_.taken_over;
   if (!work_->complete()) return;
   join();
   if (own_children_ > 0) child_seconds_ = 1e-9 * static_cast<double>(own_ns_) / static_cast<double>(own_children_);

@@ -35,6 +35,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
      << ",\"pg_children_by_workers\":" << s.variation.by_workers
      << ",\"pg_children_by_master\":" << s.variation.by_master
+     << ",\"pg_children_taken_over\":" << s.variation.taken_over
      << ",\"pg_variation_units\":" << s.variation.units << ",\"pg_variation_stale\":" << s.variation.stale
      << ",\"pg_chunks_republished\":" << s.variation.republished
      << ",\"pg_variation_s\":" << json_number(s.variation.seconds)

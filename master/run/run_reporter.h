@@ -38,6 +38,7 @@ struct MasterOptions {
 struct VariationCounts {
   uint64_t by_workers = 0;   // children taken from workers
   uint64_t by_master = 0;    // children the master computed itself
+  uint64_t taken_over = 0;   // ... of them, of the workers' share (their lease ran out)
   uint64_t units = 0;        // variation units sent (resends included)
   uint64_t stale = 0;        // answers from workers that lacked learner chunks
   uint64_t republished = 0;  // learner chunks published again for them

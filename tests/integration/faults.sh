@@ -124,7 +124,11 @@ case "$case_name" in
     wait_master
     # The kill happened: one worker was forgotten for silence and its units went to others.
     [ "$(json_field "$WORK/fleet.json" workers_lost)" = 1 ] || fail "want exactly one worker lost: $(cat "$WORK/fleet.json")"
-    [ "$(json_field "$WORK/fleet.json" units_reissued_worker_lost)" -ge 1 ] || fail "the dead worker's units were not re-issued: $(cat "$WORK/fleet.json")" ;;
+    # Its evaluation units were re-issued, or (killed while the policy-gradient children were
+    # out) the master computed its share of them when their lease ran out.
+    taken=$(json_field "$WORK/fleet.json" pg_children_taken_over)
+    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + ${taken:-0} )) -ge 1 ] \
+      || fail "the dead worker's units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   kill_all_workers)  # all workers die, new ones take over
     start_worker w1; start_worker w2
     start_master "$cfg"
