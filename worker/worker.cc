@@ -346,6 +346,10 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
     critic_sizes.push_back(1);
     const nn::Mlp<float> policy_net(policy_sizes, nn::Output::kTanh);
     const nn::Mlp<float> critic_net(critic_sizes, nn::Output::kLinear);
+    if (unit.buffer_capacity > LearnerReplica::kMaxObservationFloats / mdp.obs_dim)
+      throw ConfigError("a replay buffer of " + std::to_string(unit.buffer_capacity) +
+                        " transitions is more than a worker replicates (" +
+                        std::to_string(LearnerReplica::kMaxObservationFloats) + " floats of observations)");
     const std::vector<int> learners(unit.learner.begin(), unit.learner.end());
     std::shared_lock<std::shared_mutex> lock(replica_mutex_);
     const LearnerReplica::Missing missing =
