@@ -1,18 +1,24 @@
 // A worker's replica of the learners (worker/learner_replica.h), filled from the chunks the
 // master publishes (common/wire/variation_unit.h): it must hold what the master's replay
 // buffer holds, say exactly what it lacks, and give the policy-gradient children of the
-// master's Td3 bit for bit.
+// master's Td3 bit for bit; the checks of variation units and results; a worker declining
+// what it cannot replicate.
 #include "worker/learner_replica.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <boost/asio/steady_timer.hpp>
 
 #include "common/nn/policy_improvement.h"
 #include "common/rng.h"
+#include "common/tasks/task_spec.h"
+#include "common/wire/transport.h"
 #include "common/wire/variation_unit.h"
 #include "master/learning/replay_buffer.h"
 #include "master/learning/td3.h"
+#include "proto/config.pb.h"
+#include "worker/worker.h"
 
 namespace qdfleet {
 namespace {
@@ -192,6 +198,47 @@ TEST(VariationUnit, WellFormedUnitsAndResultsOnly) {
   EXPECT_TRUE(result_fits(stale, 2, 3));
   stale.missing_count = {0};
   EXPECT_FALSE(result_fits(stale, 2, 3));
+}
+
+// A worker asked to replicate more than it can declines the unit (the master computes it)
+// and says why, instead of answering "stale" every generation.
+TEST(WorkerVariation, DeclinesUnitsOfABufferTooLargeToReplicate) {
+  boost::asio::io_context io;
+  LcmBus bus(io, "memq://");
+  WorkerOptions wo;
+  wo.id = "w";
+  wo.quiet = true;
+  Worker worker(io, bus, wo);
+  const Channels ch("QD");
+  qdwire::variation_result_t answer{};
+  bool answered = false;
+  bus.subscribe(ch.variation_result(), [&](const std::string&, const uint8_t* d, size_t n) {
+    answered = decode_exact(d, n, answer);
+    io.stop();
+  });
+  config::TaskConfig task;
+  task.set_name("ant_uni");
+  task.mutable_robot()->set_episode_length(10);
+  const TaskSpec spec = make_task_spec(task);
+  qdwire::variation_unit_t u = unit();
+  std::string bytes;
+  task.SerializeToString(&bytes);
+  u.task_config.assign(bytes.begin(), bytes.end());
+  u.task_config_size = static_cast<int32_t>(bytes.size());
+  u.genotype_dim = spec.genotype_dim;
+  u.parents.assign(2 * static_cast<size_t>(spec.genotype_dim), 0.1f);
+  u.n_parent_values = static_cast<int32_t>(u.parents.size());
+  u.buffer_capacity = 100000000;  // x 27 observations: more than 2^28 floats
+  bus.start();
+  worker.start();
+  boost::asio::steady_timer give_up(io, std::chrono::seconds(10));
+  give_up.async_wait([&](const boost::system::error_code& ec) { if (!ec) io.stop(); });
+  bus.publish_message(ch.variation("w"), u);
+  io.run();
+  worker.stop();
+  ASSERT_TRUE(answered);
+  EXPECT_EQ(answer.status, qdwire::variation_result_t::STATUS_BAD_UNIT);
+  EXPECT_NE(answer.error.find("more than a worker replicates"), std::string::npos) << answer.error;
 }
 
 }  // namespace
