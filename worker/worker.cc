@@ -96,10 +96,7 @@ void Worker::on_work(const uint8_t* data, size_t size) {
   qdwire::eval_batch_t unit;
   if (!decode_exact(data, size, unit) || !well_formed(unit)) {
     ++units_rejected_;
-    if (!options_.quiet) {
-      std::lock_guard<std::mutex> lock(log_mutex_);
-      log_.warn("unit", "worker " + options_.id + ": rejected a malformed work unit");
-    }
+    log_warning("unit", "rejected a malformed work unit");
     return;
   }
   {
@@ -263,11 +260,8 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());
     chunks.clear();
   }
-  if (result.status != qdwire::eval_result_t::STATUS_OK && !options_.quiet) {
-    std::lock_guard<std::mutex> lock(log_mutex_);
-    log_.warn("eval", "worker " + options_.id + ": cannot evaluate unit " +
-                          std::to_string(unit.unit_id) + ": " + result.error);
-  }
+  if (result.status != qdwire::eval_result_t::STATUS_OK)
+    log_warning("eval", "cannot evaluate unit " + std::to_string(unit.unit_id) + ": " + result.error);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   result.eval_seconds = seconds;
@@ -339,13 +333,9 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
     if (!spec.is_mdp() || spec.genotype_dim != unit.genotype_dim)
       throw ConfigError("the unit's genotypes are not policies of task '" + spec.name + "'");
     const TaskSpec::Mdp& mdp = spec.mdp;
-    std::vector<int> policy_sizes{mdp.obs_dim}, critic_sizes{mdp.obs_dim + mdp.action_dim};
-    policy_sizes.insert(policy_sizes.end(), mdp.policy_hidden.begin(), mdp.policy_hidden.end());
-    policy_sizes.push_back(mdp.action_dim);
-    critic_sizes.insert(critic_sizes.end(), unit.critic_hidden.begin(), unit.critic_hidden.end());
-    critic_sizes.push_back(1);
-    const nn::Mlp<float> policy_net(policy_sizes, nn::Output::kTanh);
-    const nn::Mlp<float> critic_net(critic_sizes, nn::Output::kLinear);
+    const nn::Mlp<float> policy_net = policy_network(mdp.obs_dim, mdp.policy_hidden, mdp.action_dim);
+    const nn::Mlp<float> critic_net = critic_network(
+        mdp.obs_dim, mdp.action_dim, std::vector<int>(unit.critic_hidden.begin(), unit.critic_hidden.end()));
     if (unit.buffer_capacity > LearnerReplica::kMaxObservationFloats / mdp.obs_dim)
       throw ConfigError("a replay buffer of " + std::to_string(unit.buffer_capacity) +
                         " transitions is more than a worker replicates (" +

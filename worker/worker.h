@@ -69,6 +69,7 @@ class Worker {
   void on_variation(const uint8_t* data, size_t size);
   void thread_main();
   void vary_unit(const qdwire::variation_unit_t& unit);
+  // A rate-limited warning on stderr (unless quiet), "worker ID: text"; any thread.
   void log_warning(const std::string& key, const std::string& text);
   void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
                      std::unique_ptr<class Evaluator>& evaluator);

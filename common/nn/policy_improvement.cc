@@ -10,6 +10,23 @@
 
 namespace qdfleet {
 
+namespace {
+std::vector<int> layer_sizes(int in, const std::vector<int>& hidden, int out) {
+  std::vector<int> sizes{in};
+  sizes.insert(sizes.end(), hidden.begin(), hidden.end());
+  sizes.push_back(out);
+  return sizes;
+}
+}  // namespace
+
+nn::Mlp<float> policy_network(int obs_dim, const std::vector<int>& hidden, int action_dim) {
+  return nn::Mlp<float>(layer_sizes(obs_dim, hidden, action_dim), nn::Output::kTanh);
+}
+
+nn::Mlp<float> critic_network(int obs_dim, int action_dim, const std::vector<int>& hidden) {
+  return nn::Mlp<float>(layer_sizes(obs_dim + action_dim, hidden, 1), nn::Output::kLinear);
+}
+
 std::vector<int64_t> replay_slots(int n, uint64_t key, int64_t size) {
   std::vector<int64_t> slots(static_cast<size_t>(n));
   Rng rng(key);

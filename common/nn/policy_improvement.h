@@ -15,6 +15,12 @@
 
 namespace qdfleet {
 
+// TD3's networks for a task: the policy obs -> hidden... -> actions (tanh) and a critic
+// [obs; action] -> hidden... -> Q (linear). The master's learners and the workers build them
+// alike.
+nn::Mlp<float> policy_network(int obs_dim, const std::vector<int>& hidden, int action_dim);
+nn::Mlp<float> critic_network(int obs_dim, int action_dim, const std::vector<int>& hidden);
+
 // The ring slots of a uniform draw with replacement of n transitions from a replay buffer of
 // `size` transitions, by stream `key`: the replay buffer's sample() and its replicas use it.
 std::vector<int64_t> replay_slots(int n, uint64_t key, int64_t size);

@@ -11,13 +11,6 @@ namespace qdfleet {
 
 namespace {
 
-std::vector<int> layer_sizes(int in, const std::vector<int>& hidden, int out) {
-  std::vector<int> sizes{in};
-  sizes.insert(sizes.end(), hidden.begin(), hidden.end());
-  sizes.push_back(out);
-  return sizes;
-}
-
 void soft_update(Eigen::VectorXf& target, const Eigen::VectorXf& online, float tau) {
   target = tau * online + (1.0f - tau) * target;
 }
@@ -38,8 +31,8 @@ Td3::Td3(int obs_dim, int action_dim, Td3Settings settings, uint64_t init_key)
     : obs_dim_(obs_dim),
       action_dim_(action_dim),
       settings_(std::move(settings)),
-      policy_(layer_sizes(obs_dim, settings_.policy_hidden, action_dim), nn::Output::kTanh),
-      critic_(layer_sizes(obs_dim + action_dim, settings_.critic_hidden, 1), nn::Output::kLinear) {
+      policy_(policy_network(obs_dim, settings_.policy_hidden, action_dim)),
+      critic_(critic_network(obs_dim, action_dim, settings_.critic_hidden)) {
   if (settings_.policy_delay < 1 || settings_.batch_size < 1)
     throw std::invalid_argument("TD3: policy_delay and batch_size must be at least 1");
   auto init = [](const nn::Mlp<float>& net, uint64_t key) {
@@ -60,10 +53,8 @@ Td3::Td3(int obs_dim, int action_dim, Td3Settings settings, uint64_t init_key)
 }
 
 uint64_t Td3::state_bytes(int obs_dim, int action_dim, const Td3Settings& s) {
-  const uint64_t policy = nn::Mlp<float>(layer_sizes(obs_dim, s.policy_hidden, action_dim),
-                                         nn::Output::kTanh).parameter_count();
-  const uint64_t critic = nn::Mlp<float>(layer_sizes(obs_dim + action_dim, s.critic_hidden, 1),
-                                         nn::Output::kLinear).parameter_count();
+  const uint64_t policy = policy_network(obs_dim, s.policy_hidden, action_dim).parameter_count();
+  const uint64_t critic = critic_network(obs_dim, action_dim, s.critic_hidden).parameter_count();
   return 4 * (4 * policy + 8 * critic);  // online, target and two moments each
 }
 
