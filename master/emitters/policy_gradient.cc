@@ -85,8 +85,10 @@ PolicyGradientWork::PolicyGradientWork(std::vector<const Td3*> learners, std::ve
       buffer_(buffer),
       lower_(spec.genotype_lower),
       upper_(spec.genotype_upper),
-      has_(jobs_.size(), 0),
-      missing_(static_cast<int>(jobs_.size())) {}
+      has_(new std::atomic<uint8_t>[std::max<size_t>(jobs_.size(), 1)]),
+      missing_(static_cast<int>(jobs_.size())) {
+  for (size_t i = 0; i < jobs_.size(); ++i) has_[i] = 0;
+}
 
 Eigen::VectorXf PolicyGradientWork::compute(int i) const {
   const Job& j = job(i);
@@ -95,7 +97,7 @@ Eigen::VectorXf PolicyGradientWork::compute(int i) const {
 }
 
 void PolicyGradientWork::set_child(int i, const Eigen::VectorXf& child) {
-  if (has_[static_cast<size_t>(i)]) return;
+  if (has_child(i)) return;
   children_.col(i) = child;
   has_[static_cast<size_t>(i)] = 1;
   --missing_;
@@ -114,7 +116,7 @@ void PolicyGradientWork::compute_all(int threads, const std::function<void()>& k
   for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work, t);
   work(0);
   for (std::thread& t : pool) t.join();
-  std::fill(has_.begin(), has_.end(), 1);
+  for (int i = 0; i < n; ++i) has_[static_cast<size_t>(i)] = 1;
   missing_ = 0;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -62,9 +63,10 @@ class PolicyGradientWork {
 
   // Child i before clipping, as a worker computes it. Thread-safe.
   Eigen::VectorXf compute(int i) const;
-  // Takes child i (unclipped); the first one given counts.
+  // Takes child i (unclipped); the first one given counts. One thread at a time.
   void set_child(int i, const Eigen::VectorXf& child);
-  bool has_child(int i) const { return has_[static_cast<size_t>(i)] != 0; }
+  // Whether child i is in; safe to ask from any thread while set_child() runs.
+  bool has_child(int i) const { return has_[static_cast<size_t>(i)].load() != 0; }
   bool complete() const { return missing_ == 0; }
   // Computes the children not given yet, on `threads` threads; `keepalive` is called on the
   // calling thread between children.
@@ -81,7 +83,7 @@ class PolicyGradientWork {
   config::Td3Learner settings_;
   const ReplayBuffer& buffer_;
   Eigen::VectorXf lower_, upper_;
-  std::vector<uint8_t> has_;
+  std::unique_ptr<std::atomic<uint8_t>[]> has_;
   int missing_;
 };
 

@@ -48,8 +48,6 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
   repaired_.clear();
   critics_repaired_.clear();
   const int n = work_->size();
-  taken_.reset(new std::atomic<uint8_t>[static_cast<size_t>(std::max(n, 1))]);
-  for (int i = 0; i < n; ++i) taken_[static_cast<size_t>(i)] = 0;
   const uint64_t phase = ++phase_;
   publish_learners();
   // The workers' share, from the front, in units that fit a datagram, about as much a
@@ -120,7 +118,7 @@ void FleetVariation::compute_locally(uint64_t phase, const std::shared_ptr<const
     wait_cv_.wait_until(lock, deadline_, [this] { return stopping_.load() || std::chrono::steady_clock::now() >= deadline_; });
   }
   for (int i; !stopping_ && (i = next_theirs_.fetch_sub(1)) >= 0;)
-    if (!taken_[static_cast<size_t>(i)]) give(i);
+    if (!work->has_child(i)) give(i);
 }
 
 void FleetVariation::stop_waiting() {
@@ -132,9 +130,8 @@ void FleetVariation::stop_waiting() {
 }
 
 void FleetVariation::take(int i, const Eigen::VectorXf& child, bool by_worker) {
-  if (taken_[static_cast<size_t>(i)]) return;  // the first copy counts; the others are equal
+  if (work_->has_child(i)) return;  // the first copy counts; the others are equal
   work_->set_child(i, child);
-  taken_[static_cast<size_t>(i)] = 1;
   ++(by_worker ? counts_.by_workers : counts_.by_master);
   if (!by_worker && i < workers_share_) ++counts_.taken_over;
   if (!work_->complete()) return;

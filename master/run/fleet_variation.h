@@ -98,7 +98,6 @@ class FleetVariation {
   };
   std::map<int64_t, Unit> units_;  // by unit id, this generation's
   int64_t next_unit_id_ = 1;
-  std::unique_ptr<std::atomic<uint8_t>[]> taken_;  // per job: its child is in
   int workers_share_ = 0;                          // jobs [0, workers_share_) went to workers
   std::atomic<int> next_own_{-1};                  // the next job of the master's own share
   std::atomic<int> next_theirs_{-1};               // the next of the workers' share, after the wait
