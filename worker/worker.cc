@@ -212,7 +212,9 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
                         "' is not a Markov decision process");
     }
     std::vector<float> rows;
-    std::vector<int32_t> steps(record ? n : 0);
+    // Step counts go back for every unit of a task with episodes (the master's budget).
+    const bool counted = record || evaluator->runs_episodes();
+    std::vector<int32_t> steps(counted ? n : 0);
     std::vector<uint8_t> terminated(record ? n : 0);
     // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
     // samples of a large policy never needs all of them in memory at once.
@@ -232,7 +234,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
                                       terminated.data() + first);
       else
         evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
-                            descriptors, valid);
+                            descriptors, valid, counted ? steps.data() + first : nullptr);
     }
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).
@@ -244,10 +246,10 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
         result.valid[i] = 0;
         result.fitness[i] = 0;
         for (int k = 0; k < dd; ++k) result.descriptors[i * dd + k] = 0;
+        if (counted) steps[i] = 0;
         if (record) {  // and its trajectory goes too
           rows.erase(rows.begin() + static_cast<std::ptrdiff_t>(row),
                      rows.begin() + static_cast<std::ptrdiff_t>(row + own));
-          steps[i] = 0;
           terminated[i] = 0;
           continue;
         }
@@ -256,6 +258,8 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     }
     if (record)
       chunks = make_trajectory_chunks(result, steps, terminated, shape, rows, unit.trajectory_chunk_rows);
+    else if (counted)
+      set_steps(result, steps);
     evaluations_done_ += n;
   } catch (const std::exception& e) {
     answer.fail(dynamic_cast<const ConfigError*>(&e) != nullptr, e.what());

@@ -218,6 +218,7 @@ TaskSpec robot_task_spec(const config::TaskConfig& config) {
   spec.descriptor_upper =
       Eigen::Map<const Eigen::VectorXd>(info->descriptor_upper.data(), spec.descriptor_dim);
   spec.qd_offset = info->offset_per_step * p.episode_length + info->offset_total;
+  spec.episode_length = p.episode_length;
   if (robot_task_is_mdp(*info))
     spec.mdp = {info->obs_dim, info->action_dim, p.episode_length, p.hidden, spec.descriptor_dim,
                 p.head == PolicyHead::kTanhGaussian};

@@ -22,6 +22,9 @@ struct TaskSpec {
   Eigen::VectorXd descriptor_lower;
   Eigen::VectorXd descriptor_upper;
   double qd_offset = 0;  // makes every fitness non-negative in the QD score
+  // The most control steps an episode runs (robot tasks; workers report each episode's
+  // count, budget.max_environment_steps spends them); 0 for a task without episodes.
+  int episode_length = 0;
   // A Markov decision process for the deep-RL learners (robot_task_is_mdp): the genotype
   // is an MLP policy obs_dim -> policy_hidden... -> action_dim (common/tasks/policy_mlp.h)
   // and an episode lasts at most episode_length steps; a state descriptor (one per step,

@@ -139,6 +139,12 @@ int64_t trajectory_rows(const qdwire::eval_result_t& r) {
   return rows;
 }
 
+void set_steps(qdwire::eval_result_t& result, const std::vector<int32_t>& steps) {
+  result.n_steps = static_cast<int32_t>(steps.size());
+  result.steps = steps;
+  result.terminated.assign(steps.size(), false);
+}
+
 std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
     qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
     const std::vector<uint8_t>& terminated, const TrajectoryShape& shape,
@@ -169,14 +175,19 @@ std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
   return chunks;
 }
 
-bool trajectories_fit(const qdwire::eval_result_t& r, int max_steps, int rows_per_chunk) {
+bool steps_fit(const qdwire::eval_result_t& r, int max_steps) {
   if (r.n_steps != r.count || static_cast<int>(r.steps.size()) != r.count ||
-      static_cast<int>(r.terminated.size()) != r.count || rows_per_chunk < 1)
+      static_cast<int>(r.terminated.size()) != r.count)
     return false;
   for (int i = 0; i < r.count; ++i) {
     const int32_t s = r.steps[i];
     if (r.valid[i] ? (s < 1 || s > max_steps) : (s != 0 || r.terminated[i])) return false;
   }
+  return true;
+}
+
+bool trajectories_fit(const qdwire::eval_result_t& r, int max_steps, int rows_per_chunk) {
+  if (rows_per_chunk < 1 || !steps_fit(r, max_steps)) return false;
   const int64_t rows = trajectory_rows(r);
   return r.trajectory_chunks == (rows + rows_per_chunk - 1) / rows_per_chunk;
 }

@@ -96,16 +96,21 @@ class WorkResult {
 int trajectory_chunk_rows(const TrajectoryShape& shape, int max_bytes);
 // Rows of a result's trajectory stream: steps + 1 for each candidate that ran.
 int64_t trajectory_rows(const qdwire::eval_result_t& result);
+// Sets a result's step counts (steps, terminated) for a unit that asked for no trajectories.
+void set_steps(qdwire::eval_result_t& result, const std::vector<int32_t>& steps);
 // Sets a result's trajectory fields (steps, terminated, trajectory_chunks) and returns its
 // chunks, cut from `rows` (the stream) every `rows_per_chunk` rows.
 std::vector<qdwire::trajectory_chunk_t> make_trajectory_chunks(
     qdwire::eval_result_t& result, const std::vector<int32_t>& steps,
     const std::vector<uint8_t>& terminated, const TrajectoryShape& shape,
     const std::vector<float>& rows, int rows_per_chunk);
-// Whether the trajectory fields of a fitting OK result (result_fits) are consistent with a
-// unit that asked for chunks of rows_per_chunk rows of episodes of at most max_steps steps:
-// a step count per candidate, in [1, max_steps] for a valid one and 0 for an invalid one,
-// and as many chunks as the stream needs.
+// Whether a fitting OK result (result_fits) of a task whose episodes run at most max_steps
+// steps has a step count per candidate, in [1, max_steps] for a valid one and 0 for an
+// invalid one (never terminated).
+bool steps_fit(const qdwire::eval_result_t& result, int max_steps);
+// Whether the trajectory fields of a fitting OK result are consistent with a unit that asked
+// for chunks of rows_per_chunk rows of episodes of at most max_steps steps: steps_fit, and as
+// many chunks as the stream needs.
 bool trajectories_fit(const qdwire::eval_result_t& result, int max_steps, int rows_per_chunk);
 // Whether `chunk` can be chunk chunk.chunk of such a result's stream of `rows` rows: the
 // shape, its number of values and finite values.

@@ -76,6 +76,7 @@ void CandidateBatch::truncate(int n) {
 
 CandidateBatch CandidateBatch::slice(int first, int count) const {
   CandidateBatch out(dim_);
+  out.trajectories_wanted_ = trajectories_wanted_;
   std::vector<int> slot(static_cast<size_t>(bases()), -1);
   for (int i = first; i < first + count; ++i) {
     int& s = slot[base_index_[i]];

@@ -40,6 +40,11 @@ class CandidateBatch {
   // rollouts: proto/lcm/eval_batch_t.lcm); 0, the default, evaluates it as it is.
   void set_exploration(int i, float scale);
   float exploration_of(int i) const { return exploration_.empty() ? 0.0f : exploration_[i]; }
+  // Whether the emitter, when it wants trajectories at all (Emitter::wants_trajectories),
+  // needs this batch's: a batch whose trajectories it would discard (PBT-ME's evaluations)
+  // says no, so the workers send none.
+  void set_trajectories_wanted(bool wanted) { trajectories_wanted_ = wanted; }
+  bool trajectories_wanted() const { return trajectories_wanted_; }
 
   // The genotype of candidate i, rebuilt exactly as a worker rebuilds it.
   Eigen::VectorXf genotype(int i) const;
@@ -59,6 +64,7 @@ class CandidateBatch {
   std::vector<float> scale_;
   std::vector<uint64_t> noise_key_;
   std::vector<float> exploration_;  // empty while no candidate explores
+  bool trajectories_wanted_ = true;
 };
 
 // What a unit of candidates costs in the format that carries it (common/wire/work_unit.h).

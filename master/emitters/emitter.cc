@@ -42,7 +42,14 @@ Evaluations Evaluations::slice(int first, int count) const {
   e.valid.assign(valid.begin() + first, valid.begin() + first + count);
   if (!trajectories.empty())
     e.trajectories.assign(trajectories.begin() + first, trajectories.begin() + first + count);
+  if (!steps.empty()) e.steps.assign(steps.begin() + first, steps.begin() + first + count);
   return e;
+}
+
+uint64_t Emitter::counted_environment_steps(const CandidateBatch& /*candidates*/, const Evaluations& evaluations) const {
+  uint64_t total = 0;
+  for (int32_t s : evaluations.steps) total += static_cast<uint64_t>(s);
+  return total;
 }
 
 EvaluatedBatch offers(const CandidateBatch& candidates, const Evaluations& evaluations,

@@ -23,9 +23,12 @@ struct Evaluations {
   Eigen::VectorXd fitness;      // n
   Eigen::MatrixXd descriptors;  // descriptor_dim x n
   std::vector<uint8_t> valid;   // n; 0 = invalid (dead, failed, quarantined, ...)
-  // n when the emitter wants trajectories (Emitter::wants_trajectories), else empty; an
-  // invalid candidate's has no steps.
+  // n when the batch asked for trajectories (Emitter::wants_trajectories and
+  // CandidateBatch::trajectories_wanted), else empty; an invalid candidate's has no steps.
   std::vector<Trajectory> trajectories;
+  // n for a task with episodes (TaskSpec::episode_length > 0), else empty: the control steps
+  // each candidate's episode ran, 0 for an invalid one.
+  std::vector<int32_t> steps;
   int size() const { return static_cast<int>(fitness.size()); }
   Evaluations slice(int first, int count) const;
 };
@@ -76,8 +79,12 @@ class Emitter {
   // the algorithm's paper counts as evaluations: MEMES and the ES family count the samples
   // of their steps, not the evaluations of the means they offer. Default: all of them.
   virtual int counted_evaluations(const CandidateBatch& candidates) const { return candidates.size(); }
-  // Whether tell() needs each evaluation's trajectory (the deep-RL emitters): the master
-  // then asks the workers for them.
+  // The environment steps of `evaluations` (of ask()'s batch, as for counted_evaluations)
+  // that the algorithm spends (budget.max_environment_steps): by default every step every
+  // episode ran; PBT does not count the evaluations of its passive archive.
+  virtual uint64_t counted_environment_steps(const CandidateBatch& candidates, const Evaluations& evaluations) const;
+  // Whether tell() needs evaluations' trajectories (the deep-RL emitters): the master then
+  // asks the workers for those of every batch that wants them (trajectories_wanted).
   virtual bool wants_trajectories() const { return false; }
   // Opaque state for checkpoints; empty when the emitter is stateless.
   virtual std::string save_state() const { return {}; }

@@ -155,6 +155,12 @@ int PopulationEmitter::counted_evaluations(const CandidateBatch& candidates) con
   return settings_.passive_archive && asked_ == Phase::kEvaluate ? 0 : candidates.size();
 }
 
+uint64_t PopulationEmitter::counted_environment_steps(const CandidateBatch& candidates,
+                                                      const Evaluations& evaluations) const {
+  if (settings_.passive_archive && asked_ == Phase::kEvaluate) return 0;
+  return Emitter::counted_environment_steps(candidates, evaluations);
+}
+
 CandidateBatch PopulationEmitter::do_ask(uint64_t generation, const Archive& archive) {
   CandidateBatch batch(spec_.genotype_dim);
   pending_.clear();
@@ -171,6 +177,8 @@ CandidateBatch PopulationEmitter::do_ask(uint64_t generation, const Archive& arc
     return batch;
   }
   for (const Agent& a : agents_) batch.add_genotype(a.policy());
+  // Only exploring episodes (and the first evaluations) fill the buffers.
+  batch.set_trajectories_wanted(phase_ == Phase::kInit);
   if (phase_ == Phase::kInit) {
     // Alg. 1: P + M random agents; the M beyond the population only enter the archive.
     for (int j = 0; j < settings_.offspring; ++j) {
@@ -229,19 +237,16 @@ InsertStats PopulationEmitter::offer(const CandidateBatch& candidates, const Eva
 InsertStats PopulationEmitter::do_tell(uint64_t generation, const CandidateBatch& candidates,
                                        const Evaluations& evaluations, Archive& archive) {
   const int n = evaluations.size();
-  auto steps_of = [&](int i) {
-    return evaluations.valid[i] && i < static_cast<int>(evaluations.trajectories.size())
-               ? static_cast<uint64_t>(evaluations.trajectories[i].steps())
-               : 0;
+  auto recorded = [&](int i) {
+    return evaluations.valid[i] && i < static_cast<int>(evaluations.trajectories.size()) &&
+           evaluations.trajectories[i].steps() > 0;
   };
   if (asked_ == Phase::kExplore) {
     const int episodes = static_cast<int>(settings_.agents.exploration_episodes());
     {
       const TrainingTimer timer(*this);
       for (int i = 0; i < n; ++i) {
-        if (steps_of(i) == 0) continue;
-        agents_[static_cast<size_t>(i / episodes)].buffer().add(evaluations.trajectories[i]);
-        environment_steps_ += steps_of(i);
+        if (recorded(i)) agents_[static_cast<size_t>(i / episodes)].buffer().add(evaluations.trajectories[i]);
       }
       train_all(generation);
     }
@@ -252,12 +257,9 @@ InsertStats PopulationEmitter::do_tell(uint64_t generation, const CandidateBatch
   last_fitness_.assign(population(), -HUGE_VAL);
   for (int i = 0; i < std::min(n, population()); ++i)
     if (evaluations.valid[i]) last_fitness_[i] = evaluations.fitness[i];
-  // PBT's evaluations are only for its passive archive; the first ones fill the buffers.
-  for (int i = 0; i < n; ++i)
-    if (asked_ == Phase::kInit || !settings_.passive_archive) environment_steps_ += steps_of(i);
-  if (asked_ == Phase::kInit) {
+  if (asked_ == Phase::kInit) {  // the first evaluations fill the buffers
     for (int i = 0; i < std::min(n, population()); ++i)
-      if (steps_of(i) > 0) agents_[i].buffer().add(evaluations.trajectories[i]);
+      if (recorded(i)) agents_[i].buffer().add(evaluations.trajectories[i]);
   } else {
     ++iterations_;
   }
@@ -322,7 +324,6 @@ std::string PopulationEmitter::save_state() const {
     for (double v : genes.hyperparameters.values()) e->add_hyperparameters(v);
   }
   state.set_iterations(iterations_);
-  state.set_environment_steps(environment_steps_);
   state.set_buffers_omitted(!save_buffers_);
   return state.SerializeAsString();
 }
@@ -359,7 +360,6 @@ void PopulationEmitter::load_state(const std::string& bytes) {
   last_fitness_.assign(state.last_fitness().begin(), state.last_fitness().end());
   phase_ = static_cast<Phase>(state.phase());
   iterations_ = state.iterations();
-  environment_steps_ = state.environment_steps();
 }
 
 // --- PBT-ME and PBT ---------------------------------------------------------------------

@@ -57,13 +57,12 @@ class PopulationEmitter : public Emitter {
 
   bool wants_trajectories() const override { return true; }
   int counted_evaluations(const CandidateBatch& candidates) const override;
+  uint64_t counted_environment_steps(const CandidateBatch& candidates, const Evaluations& evaluations) const override;
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 
   const std::vector<Agent>& agents() const { return agents_; }
   uint64_t iterations() const { return iterations_; }
-  // Steps of the exploring episodes (and of the first evaluations, which fill the buffers).
-  uint64_t environment_steps() const { return environment_steps_; }
   // The agent genes of an archive cell's elite; null when the cell holds none.
   const AgentGenes* elite_genes(int cell) const;
 
@@ -109,7 +108,6 @@ class PopulationEmitter : public Emitter {
   Phase phase_ = Phase::kInit;
   Phase asked_ = Phase::kInit;
   uint64_t iterations_ = 0;
-  uint64_t environment_steps_ = 0;
 };
 
 class PbtMeEmitter final : public PopulationEmitter {

@@ -14,6 +14,17 @@
 
 namespace qdfleet {
 
+namespace {
+
+// budget.max_environment_steps needs episodes to count.
+void check_budget(const config::ExperimentConfig& config, const TaskSpec& spec) {
+  if (config.budget().max_environment_steps() > 0 && spec.episode_length == 0)
+    throw ConfigError("config: budget.max_environment_steps: task '" + spec.name +
+                      "' runs no episodes (the robot tasks do); use budget.max_evaluations");
+}
+
+}  // namespace
+
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
                                                 const TaskSpec& spec,
                                                 const CvtLocator::Progress& progress) {
@@ -42,6 +53,7 @@ Experiment Experiment::create(const config::ExperimentConfig& config, const Setu
   Experiment e;
   e.config = config;
   e.spec = make_task_spec(config.task());
+  check_budget(config, e.spec);
   check_memory(estimate_memory(config, e.spec), setup.memory_limit);
   e.archive = std::make_unique<Archive>(make_locator(config, e.spec, setup.progress), e.spec.genotype_dim);
   e.emitter = make_emitter(config.emitter(), e.spec, config.seed());
@@ -71,6 +83,7 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   Experiment e;
   e.config = merged;
   e.spec = make_task_spec(merged.task());
+  check_budget(merged, e.spec);
   check_memory(estimate_memory(merged, e.spec), setup.memory_limit);
   const checkpoint::Archive& ca = cp.archive();
   const int d = e.spec.descriptor_dim, g = e.spec.genotype_dim;
@@ -106,6 +119,7 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   e.generation = cp.generation();
   e.evaluations = cp.evaluations();
   e.paper_evaluations = cp.paper_evaluations();
+  e.environment_steps = cp.environment_steps();
   e.loop_seconds = cp.loop_seconds();
   e.setup_seconds = seconds_since(t0);
   return e;
@@ -115,6 +129,8 @@ uint64_t Experiment::remaining_evaluations() const {
   const uint64_t max_e = config.budget().max_evaluations();
   const uint64_t max_g = config.budget().max_generations();
   if (max_g > 0 && generation >= max_g) return 0;
+  const uint64_t max_s = config.budget().max_environment_steps();
+  if (max_s > 0 && environment_steps >= max_s) return 0;
   if (max_e == 0) return UINT64_MAX;
   return evaluations >= max_e ? 0 : max_e - evaluations;
 }
@@ -131,6 +147,7 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   cp.set_generation(generation);
   cp.set_evaluations(evaluations);
   cp.set_paper_evaluations(paper_evaluations);
+  cp.set_environment_steps(environment_steps);
   cp.set_loop_seconds(loop_seconds);
   cp.set_emitter_state(emitter->save_state());
   checkpoint::Archive* a = cp.mutable_archive();

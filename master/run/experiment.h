@@ -34,6 +34,7 @@ struct Experiment {
   uint64_t generation = 0;     // generations completed
   uint64_t evaluations = 0;    // evaluations completed (every candidate evaluated)
   uint64_t paper_evaluations = 0;  // the same, counted as the algorithm's paper counts them
+  uint64_t environment_steps = 0;  // control steps of the episodes counted (budget.max_environment_steps)
   double loop_seconds = 0;     // optimisation-loop time of all epochs so far
   double setup_seconds = 0;    // this process's start-up (CVT centroids, checkpoint load)
 
@@ -46,7 +47,8 @@ struct Experiment {
   static Experiment resume(const checkpoint::Checkpoint& checkpoint,
                            const config::ExperimentConfig& overlay, const SetupOptions& setup = {});
 
-  // Evaluations the next generation may still spend (0 when the budget is exhausted).
+  // Evaluations the next generation may still spend (0 when the budget is exhausted, by
+  // evaluations, generations or environment steps).
   uint64_t remaining_evaluations() const;
   bool finished() const;
   checkpoint::Checkpoint to_checkpoint() const;

@@ -131,8 +131,9 @@ void validate_config(const config::ExperimentConfig& c) {
   require(c.scheduler().mode() == config::SchedulerConfig::SYNCHRONOUS || emitter.row->asynchronous,
           "config: scheduler.mode ASYNCHRONOUS: " + emitter.where +
               " needs each generation whole (run it SYNCHRONOUS)");
-  require(c.budget().max_evaluations() > 0 || c.budget().max_generations() > 0,
-          "config: set budget.max_evaluations or budget.max_generations");
+  require(c.budget().max_evaluations() > 0 || c.budget().max_generations() > 0 ||
+              c.budget().max_environment_steps() > 0,
+          "config: set budget.max_evaluations, budget.max_generations or budget.max_environment_steps");
   const auto& s = c.scheduler();
   require(s.max_unit_bytes() >= 1024, "config: scheduler.max_unit_bytes must be >= 1024");
   require(s.lease_floor_s() > 0 && std::isfinite(s.lease_floor_s()),

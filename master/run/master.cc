@@ -72,7 +72,6 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
     const TaskSpec::Mdp& mdp = exp_.spec.mdp;
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
     trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
-    writer_.set_trajectory_chunk_rows(rows);
   }
   if (exp_.config.scheduler().policy_gradients_on_workers()) {
     exp_.emitter->defer_policy_gradients(true);
@@ -200,13 +199,17 @@ void Master::on_result(const uint8_t* data, size_t size) {
     return;
   }
   const int d = exp_.spec.descriptor_dim;
-  if (!result_fits(r, unit->second.span.count, d) ||
-      (!trajectories_ && (r.n_steps != 0 || r.trajectory_chunks != 0)))
+  const bool recorded = records_trajectories(unit->second.batch);
+  if (!result_fits(r, unit->second.span.count, d) || (!recorded && r.trajectory_chunks != 0))
     return reporter_.reject("result with wrong sizes");
+  // A task with episodes: every result says how many steps each ran (the budget counts them).
+  const int episode_length = exp_.spec.episode_length;
+  if (episode_length > 0 ? !steps_fit(r, episode_length) : r.n_steps != 0)
+    return reporter_.reject("result with wrong step counts");
   // Workers send invalid candidates as invalid: a valid NaN or infinity is not theirs, and
   // the genuine result must still win the unit.
   if (!valid_values_finite(r)) return reporter_.reject("result with non-finite values");
-  if (!trajectories_) return accept_result(r, size, {});
+  if (!recorded) return accept_result(r, size, {});
   if (!scheduler_.is_open(r.unit_id)) {
     scheduler_.on_result(r.unit_id, r.worker_id, -1, t);  // a duplicate: counted there
     return;
@@ -237,6 +240,10 @@ void Master::accept_if_whole(int64_t unit_id) {
   accept_result(whole.result, whole.encoded_bytes, std::move(whole.trajectories));
 }
 
+bool Master::records_trajectories(uint64_t index) const {
+  return trajectories_ != nullptr && batches_.at(index).candidates.trajectories_wanted();
+}
+
 void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
                            std::vector<Trajectory> trajectories) {
   const auto unit = units_.find(r.unit_id);
@@ -254,14 +261,16 @@ void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
     for (int k = 0; k < d; ++k) batch.results.descriptors(k, j) = r.descriptors[i * d + k];
     batch.results.valid[j] = r.valid[i] ? 1 : 0;
     if (!trajectories.empty()) batch.results.trajectories[j] = std::move(trajectories[i]);
+    if (!batch.results.steps.empty()) batch.results.steps[j] = r.steps[i];
   }
   if (async_) {
     // Steady state: this unit's candidates go into the archive now.
     const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
+    const Evaluations unit_results = batch.results.slice(span.first, span.count);
     exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(unit_candidates));
+    exp_.environment_steps += exp_.emitter->counted_environment_steps(unit_candidates, unit_results);
     const Unheard unheard(*this);
-    exp_.emitter->tell(index, unit_candidates, batch.results.slice(span.first, span.count),
-                       *exp_.archive);
+    exp_.emitter->tell(index, unit_candidates, unit_results, *exp_.archive);
   }
   account(index, span.count);
   dispatch();
@@ -327,7 +336,8 @@ void Master::issue_batch(uint64_t index, uint64_t budget) {
   batch.results.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
   batch.results.descriptors.setZero(exp_.spec.descriptor_dim, n);
   batch.results.valid.assign(n, 0);
-  if (trajectories_) batch.results.trajectories.assign(n, Trajectory());
+  if (records_trajectories(index)) batch.results.trajectories.assign(n, Trajectory());
+  if (exp_.spec.episode_length > 0) batch.results.steps.assign(n, 0);
   batch.remaining = n;
   outstanding_ += static_cast<uint64_t>(n);
   std::vector<UnitSpan> spans;
@@ -358,6 +368,7 @@ void Master::dispatch() {
     const UnitRef& ref = units_.at(a.unit.unit_id);
     const Batch& batch = batches_.at(ref.batch);
     const CandidateBatch& c = batch.candidates;
+    writer_.set_trajectory_chunk_rows(records_trajectories(ref.batch) ? trajectories_->rows_per_chunk() : 0);
     writer_.begin(a.unit.unit_id, static_cast<int64_t>(ref.batch), a.unit.first, a.worker_seq);
     for (int i = a.unit.first; i < a.unit.first + a.unit.count; ++i)
       writer_.add(c.base_of(i), c.base(c.base_of(i)), c.scale_of(i), c.noise_key_of(i), batch.seeds[i],
@@ -394,6 +405,7 @@ void Master::complete_batch(uint64_t index) {
   }
   if (!async_) {
     exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(batch.candidates));
+    exp_.environment_steps += exp_.emitter->counted_environment_steps(batch.candidates, batch.results);
     const Unheard unheard(*this);
     exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());

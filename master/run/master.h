@@ -64,6 +64,8 @@ class Master {
   void accept_result(const qdwire::eval_result_t& r, size_t bytes, std::vector<Trajectory> trajectories);
   // accept_result() for a unit whose result and trajectory chunks are all in, if they are.
   void accept_if_whole(int64_t unit_id);
+  // Whether the units of batch `index` ask the workers for trajectories.
+  bool records_trajectories(uint64_t index) const;
   // Another master's STATUS on this prefix.
   void on_status(const uint8_t* data, size_t size);
   // Asks for batches until the mode's number is in flight (1 when synchronous).

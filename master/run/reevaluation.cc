@@ -151,6 +151,7 @@ Reevaluation make_reevaluation(std::string checkpoint_path, checkpoint::Checkpoi
   e.config.mutable_budget()->set_max_evaluations(static_cast<uint64_t>(elites) *
                                                  static_cast<uint64_t>(repeats));
   e.config.mutable_budget()->set_max_generations(emitter->generations());
+  e.config.mutable_budget()->set_max_environment_steps(0);  // every re-evaluation runs
   e.emitter = std::move(emitter);
   // The same cells: the original's locator (grid or stored CVT centroids), shared.
   e.archive = std::make_unique<Archive>(r.original.archive->locator_ptr(), e.spec.genotype_dim);

@@ -15,6 +15,7 @@ namespace qdfleet {
 std::string summary_json(const RunSummary& s) {
   std::ostringstream os;
   os << "{\"evaluations\":" << s.evaluations << ",\"paper_evaluations\":" << s.paper_evaluations
+     << ",\"environment_steps\":" << s.environment_steps
      << ",\"generations\":" << s.generations
      << ",\"wall_s\":" << json_number(s.wall_s) << ",\"setup_s\":" << json_number(s.setup_s)
      << ",\"eval_per_s\":" << json_number(s.eval_per_s)
@@ -56,11 +57,12 @@ void RunReporter::start(double now) {
   evaluations_at_start_ = exp_.evaluations;
   last_progress_time_ = now;
   last_progress_evals_ = exp_.evaluations;
+  last_progress_steps_ = exp_.environment_steps;
   if (options_.out_dir.empty()) return;
   const std::string path = options_.out_dir + "/metrics.csv";
   const std::string header =
       "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
-      "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations\n";
+      "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations,environment_steps\n";
   std::string content = header;
   if (exp_.epoch > 0) {
     // Whole rows up to the checkpoint (a row cut by a crash has fewer fields).
@@ -109,13 +111,14 @@ void RunReporter::generation_done(double loop_s) {
   metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
   if (!metrics_csv_.is_open()) return;
   char buf[320];
-  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f,%llu\n",
+  std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f,%llu,%llu\n",
                 static_cast<unsigned long long>(exp_.generation),
                 static_cast<unsigned long long>(exp_.evaluations), wall_seconds(), loop_s,
                 loop_s > 0 ? static_cast<double>(exp_.evaluations) / loop_s : 0.0, metrics_.coverage,
                 metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
                 per_evaluation(result_bytes_),
-                static_cast<unsigned long long>(exp_.paper_evaluations));
+                static_cast<unsigned long long>(exp_.paper_evaluations),
+                static_cast<unsigned long long>(exp_.environment_steps));
   metrics_csv_.append(buf);
 }
 
@@ -123,17 +126,30 @@ bool RunReporter::write_metrics() { return !metrics_csv_.is_open() || metrics_cs
 
 void RunReporter::progress(double now) {
   const double dt = now - last_progress_time_;
-  if (dt > 0) recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
+  if (dt > 0) {
+    recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
+    recent_step_rate_ = static_cast<double>(exp_.environment_steps - last_progress_steps_) / dt;
+  }
   last_progress_time_ = now;
   last_progress_evals_ = exp_.evaluations;
+  last_progress_steps_ = exp_.environment_steps;
   if (options_.quiet) return;
   const uint64_t max_e = exp_.config.budget().max_evaluations();
+  const uint64_t max_s = exp_.config.budget().max_environment_steps();
   char buf[320];
   std::string evals = format_count(static_cast<double>(exp_.evaluations));
   if (max_e > 0) evals += "/" + format_count(static_cast<double>(max_e));
-  std::string eta = "?";
+  if (max_s > 0)
+    evals += " | steps " + format_count(static_cast<double>(exp_.environment_steps)) + "/" +
+             format_count(static_cast<double>(max_s));
+  // The sooner of the two bounds.
+  double left_s = HUGE_VAL;
   if (max_e > 0 && recent_rate_ > 0)
-    eta = format_duration(static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_);
+    left_s = static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_;
+  if (max_s > 0 && recent_step_rate_ > 0)
+    left_s = std::min(left_s, static_cast<double>(max_s - std::min(max_s, exp_.environment_steps)) /
+                                  recent_step_rate_);
+  const std::string eta = std::isfinite(left_s) ? format_duration(left_s) : "?";
   std::snprintf(buf, sizeof buf,
                 "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
                 "workers %d (%d threads) | ETA %s",
@@ -188,6 +204,7 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
   RunSummary s;
   s.evaluations = exp_.evaluations;
   s.paper_evaluations = exp_.paper_evaluations;
+  s.environment_steps = exp_.environment_steps;
   s.generations = exp_.generation;
   s.wall_s = wall_seconds();
   s.setup_s = exp_.setup_seconds;

@@ -48,6 +48,7 @@ struct VariationCounts {
 struct RunSummary {
   uint64_t evaluations = 0;
   uint64_t paper_evaluations = 0;  // as the algorithm's paper counts them
+  uint64_t environment_steps = 0;  // control steps of the episodes counted
   uint64_t generations = 0;
   double wall_s = 0;
   double setup_s = 0;
@@ -133,7 +134,9 @@ class RunReporter {
   uint64_t result_bytes_ = 0;  // this epoch
   double last_progress_time_ = 0;
   uint64_t last_progress_evals_ = 0;
+  uint64_t last_progress_steps_ = 0;
   double recent_rate_ = 0;
+  double recent_step_rate_ = 0;
 };
 
 }  // namespace qdfleet

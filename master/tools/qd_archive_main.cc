@@ -40,6 +40,7 @@ int info(const std::string& path) {
   state.set_generation(cp.generation());
   state.set_evaluations(cp.evaluations());
   state.set_paper_evaluations(cp.paper_evaluations());
+  state.set_environment_steps(cp.environment_steps());
   const std::string state_digest = hex(sha256(state.SerializeAsString()), 8);
   std::printf("experiment: %s\n", cp.config().name().c_str());
   std::printf("task: %s (genotype %d, descriptor %d)\n", e.spec.name.c_str(), e.spec.genotype_dim,
@@ -49,6 +50,8 @@ int info(const std::string& path) {
   std::printf("epoch: %u\ngeneration: %llu\nevaluations: %llu\n", cp.epoch(),
               static_cast<unsigned long long>(cp.generation()),
               static_cast<unsigned long long>(cp.evaluations()));
+  if (e.spec.episode_length > 0)
+    std::printf("environment steps: %llu\n", static_cast<unsigned long long>(cp.environment_steps()));
   std::printf("filled: %d\ncoverage: %.4f\nqd_score: %.10g\nmax_fitness: %.10g\n", m.filled,
               m.coverage, m.qd_score, m.max_fitness);
   if (cp.corrected_repeats() > 0)

@@ -38,8 +38,8 @@ inline Experiment make(const std::string& emitter, int dof = 10, uint64_t evals 
   return Experiment::create(parse_config_text(config_text(emitter, dof, evals), "test"));
 }
 
-// Scores a batch here, with the seeds the master would give it; with the trajectories a
-// worker would send when the emitter wants them.
+// Scores a batch here, with the seeds the master would give it; with the step counts and
+// the trajectories a worker would send.
 inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64_t generation) {
   std::unique_ptr<Evaluator> ev = make_evaluator(e.config.task());
   const int n = c.size();
@@ -50,18 +50,19 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
   r.fitness.resize(n);
   r.descriptors.resize(e.spec.descriptor_dim, n);
   r.valid.assign(n, 0);
-  if (!e.emitter->wants_trajectories()) {
-    ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data());
+  if (e.spec.episode_length > 0) r.steps.assign(n, 0);
+  if (!e.emitter->wants_trajectories() || !c.trajectories_wanted()) {
+    ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data(),
+                 r.steps.empty() ? nullptr : r.steps.data());
     return r;
   }
   std::vector<float> rows;
-  std::vector<int32_t> steps(n);
   std::vector<uint8_t> terminated(n);
   std::vector<float> exploration(n);
   for (int i = 0; i < n; ++i) exploration[i] = c.exploration_of(i);
   ev->evaluate_recording(g.data(), n, seeds.data(), exploration.data(), r.fitness.data(), r.descriptors.data(),
-                         r.valid.data(), rows, steps.data(), terminated.data());
-  r.trajectories = split_trajectories(rows, e.spec.mdp.shape(), steps, terminated);
+                         r.valid.data(), rows, r.steps.data(), terminated.data());
+  r.trajectories = split_trajectories(rows, e.spec.mdp.shape(), r.steps, terminated);
   return r;
 }
 
@@ -73,7 +74,9 @@ inline void run_local(Experiment& e, uint64_t generations) {
     const uint64_t left = e.remaining_evaluations();
     if (static_cast<uint64_t>(c.size()) > left) c.truncate(static_cast<int>(left));
     e.paper_evaluations += static_cast<uint64_t>(e.emitter->counted_evaluations(c));
-    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
+    const Evaluations results = evaluate(e, c, e.generation);
+    e.environment_steps += e.emitter->counted_environment_steps(c, results);
+    e.emitter->tell(e.generation, c, results, *e.archive);
     e.generation += 1;
     e.evaluations += static_cast<uint64_t>(c.size());
   }

@@ -54,7 +54,7 @@ TEST(MeSampling, AveragingTamesTheNoisyArm) {
     double f = 0, d[2];
     uint8_t v = 0;
     const int64_t seed = 1;
-    clean->evaluate(x.data(), 1, &seed, &f, d, &v);
+    clean->evaluate(x.data(), 1, &seed, &f, d, &v, nullptr);
     err_single += std::abs(r.fitness[ch * 4] - f);
     err_mean += std::abs(avg.fitness[ch] - f);
   }

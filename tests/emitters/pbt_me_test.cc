@@ -53,12 +53,14 @@ TEST(PbtMe, AnIterationExploresAndTrainsThenEvaluatesTheAgentsAndIsolineChildren
   CandidateBatch init = e.emitter->ask(0, *e.archive);
   ASSERT_EQ(init.size(), 16);
   for (int i = 0; i < 16; ++i) EXPECT_EQ(init.exploration_of(i), 0.0f);
-  e.emitter->tell(0, init, evaluate(e, init, 0), *e.archive);
+  EXPECT_TRUE(init.trajectories_wanted());
+  const Evaluations init_results = evaluate(e, init, 0);
+  const uint64_t steps0 = e.emitter->counted_environment_steps(init, init_results);
+  EXPECT_GT(steps0, 0u);
+  e.emitter->tell(0, init, init_results, *e.archive);
   ASSERT_GT(e.archive->filled(), 0);
   for (int cell : e.archive->filled_cells()) EXPECT_NE(p.elite_genes(cell), nullptr) << cell;
   for (const Agent& a : p.agents()) EXPECT_GT(a.buffer().size(), 0);  // the first evaluations
-  const uint64_t steps0 = p.environment_steps();
-  EXPECT_GT(steps0, 0u);
   const int filled0 = e.archive->filled();
   // Generation 1: two exploring episodes an agent (SAC explores with its own scale, 1), which
   // enter the agents' buffers only; then the agents train.
@@ -70,15 +72,19 @@ TEST(PbtMe, AnIterationExploresAndTrainsThenEvaluatesTheAgentsAndIsolineChildren
     EXPECT_EQ(explore.genotype(i), p.agents()[i / 2].policy());
   }
   EXPECT_EQ(e.emitter->counted_evaluations(explore), 20);
+  EXPECT_TRUE(explore.trajectories_wanted());
   const std::vector<int64_t> sizes = [&] {
     std::vector<int64_t> s;
     for (const Agent& a : p.agents()) s.push_back(a.buffer().size());
     return s;
   }();
-  const InsertStats none = e.emitter->tell(1, explore, evaluate(e, explore, 1), *e.archive);
+  const Evaluations explored = evaluate(e, explore, 1);
+  // Every exploring episode's steps count: 20 episodes of 10 steps (halfcheetah never ends early).
+  const uint64_t explore_steps = e.emitter->counted_environment_steps(explore, explored);
+  EXPECT_EQ(explore_steps, 20u * 10);
+  const InsertStats none = e.emitter->tell(1, explore, explored, *e.archive);
   EXPECT_EQ(none.offered, 0);
   EXPECT_EQ(e.archive->filled(), filled0);
-  EXPECT_GT(p.environment_steps(), steps0);
   const std::vector<std::string> after = agent_digests(e);
   for (size_t i = 0; i < after.size(); ++i) {
     EXPECT_GT(p.agents()[i].buffer().size(), sizes[i]) << i;
@@ -89,7 +95,10 @@ TEST(PbtMe, AnIterationExploresAndTrainsThenEvaluatesTheAgentsAndIsolineChildren
   ASSERT_EQ(evaluate_batch.size(), 16);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(evaluate_batch.genotype(i), p.agents()[i].policy());
   for (int i = 0; i < 16; ++i) EXPECT_EQ(evaluate_batch.exploration_of(i), 0.0f);
-  e.emitter->tell(2, evaluate_batch, evaluate(e, evaluate_batch, 2), *e.archive);
+  EXPECT_FALSE(evaluate_batch.trajectories_wanted());  // evaluations fill no buffer
+  const Evaluations evaluated = evaluate(e, evaluate_batch, 2);
+  EXPECT_GT(e.emitter->counted_environment_steps(evaluate_batch, evaluated), 0u);
+  e.emitter->tell(2, evaluate_batch, evaluated, *e.archive);
   EXPECT_EQ(p.iterations(), 1u);
   for (int cell : e.archive->filled_cells()) EXPECT_NE(p.elite_genes(cell), nullptr) << cell;
 }
@@ -195,9 +204,11 @@ TEST(Pbt, EvaluationsFillAPassiveArchiveAndDoNotCount) {
   const CandidateBatch evaluate_batch = e.emitter->ask(2, *e.archive);
   ASSERT_EQ(evaluate_batch.size(), 10);  // the agents only
   EXPECT_EQ(e.emitter->counted_evaluations(evaluate_batch), 0);
-  const uint64_t steps = p.environment_steps();
-  e.emitter->tell(2, evaluate_batch, evaluate(e, evaluate_batch, 2), *e.archive);
-  EXPECT_EQ(p.environment_steps(), steps);  // evaluations are not interactions for PBT
+  const Evaluations evaluated = evaluate(e, evaluate_batch, 2);
+  EXPECT_GT(evaluated.steps[0], 0);
+  // Evaluations are not interactions for PBT.
+  EXPECT_EQ(e.emitter->counted_environment_steps(evaluate_batch, evaluated), 0u);
+  e.emitter->tell(2, evaluate_batch, evaluated, *e.archive);
   EXPECT_GT(e.archive->filled(), 0);
   for (int cell : e.archive->filled_cells()) EXPECT_EQ(p.elite_genes(cell), nullptr);  // nothing kept
 }

@@ -53,7 +53,7 @@ TEST(ArmEvaluator, NoiseFreeIsSeedIndependentAndValid) {
   int64_t seeds[2] = {1, 999};
   double f[2], d[4];
   uint8_t v[2];
-  eval.evaluate(g.data(), 2, seeds, f, d, v);
+  eval.evaluate(g.data(), 2, seeds, f, d, v, nullptr);
   EXPECT_EQ(f[0], f[1]);
   EXPECT_EQ(d[0], d[2]);
   EXPECT_TRUE(v[0] && v[1]);
@@ -70,8 +70,8 @@ TEST(ArmEvaluator, NoisyVariantDependsOnlyOnSeed) {
   int64_t seeds[2] = {7, 8};
   double fa[2], da[4], fb[2], db[4];
   uint8_t va[2], vb[2];
-  a.evaluate(g.data(), 2, seeds, fa, da, va);
-  b.evaluate(g.data(), 2, seeds, fb, db, vb);
+  a.evaluate(g.data(), 2, seeds, fa, da, va, nullptr);
+  b.evaluate(g.data(), 2, seeds, fb, db, vb, nullptr);
   for (int i = 0; i < 2; ++i) EXPECT_EQ(fa[i], fb[i]);
   for (int i = 0; i < 4; ++i) EXPECT_EQ(da[i], db[i]);
   EXPECT_NE(fa[0], fa[1]);  // same genotype, different seeds
@@ -89,7 +89,7 @@ TEST(ArmEvaluator, NoisyFitnessSpreadMatchesConfiguredStd) {
   for (int i = 0; i < n; ++i) seeds[i] = 1000 + i;
   std::vector<double> f(n), d(2 * n);
   std::vector<uint8_t> v(n);
-  eval.evaluate(g.data(), n, seeds.data(), f.data(), d.data(), v.data());
+  eval.evaluate(g.data(), n, seeds.data(), f.data(), d.data(), v.data(), nullptr);
   double mean = 0, sq = 0;
   for (double x : f) mean += x;
   mean /= n;

@@ -43,6 +43,9 @@ expect_stderr "emitter.qd_pg needs a task that is a Markov decision process"
 
 expect_exit 2 "$QD_RUN" "$cfg" --set 'budget { max_evaluations: 0 }' --out "$WORK/o"
 expect_stderr "budget"
+# Environment steps need episodes to count.
+expect_exit 2 "$QD_MASTER" "$QD_SOURCE_DIR/deploy/configs/arm.pbtxt" --set 'budget { max_environment_steps: 1000 }' --out "$WORK/o"
+expect_stderr "budget.max_environment_steps: task 'arm' runs no episodes"
 
 expect_exit 2 "$QD_RUN" "$cfg" --set 'emitter { map_elites { batch_size: x } }'
 expect_stderr "--set #1:1:"

@@ -35,9 +35,23 @@ for cfg in "$QD_SOURCE_DIR"/deploy/configs/*.pbtxt; do
   case $name in memes_*) continue ;; esac
   run_both "$name" "$cfg" "$short"
   [ "$(json_field "$WORK/$name.json" evaluations)" = 24 ] || fail "$name: $(cat "$WORK/$name.json")"
+  # Every episode's steps counted: 24 episodes of at most 10 steps.
+  steps=$(json_field "$WORK/$name.json" environment_steps)
+  [ "$steps" -ge 24 ] && [ "$steps" -le 240 ] || fail "$name: $steps environment steps: $(cat "$WORK/$name.json")"
   tasks=$((tasks + 1))
 done
 [ "$tasks" -ge 14 ] || fail "only $tasks physics configs found"
+
+# A budget of environment steps: 4 ten-step halfcheetah episodes a generation (40 steps;
+# halfcheetah never ends early) and a budget of 95 end the run at the first generation
+# boundary past it, the third.
+steps='budget { max_environment_steps: 95 } task { robot { episode_length: 10 } } emitter { map_elites { batch_size: 4 } } scheduler { unit_size: 2 } output { checkpoint_every: 0 }'
+run_both halfcheetah_steps "$QD_SOURCE_DIR/deploy/configs/halfcheetah_uni.pbtxt" "$steps"
+[ "$(json_field "$WORK/halfcheetah_steps.json" environment_steps)" = 120 ] &&
+  [ "$(json_field "$WORK/halfcheetah_steps.json" evaluations)" = 12 ] ||
+  fail "environment-step budget: $(cat "$WORK/halfcheetah_steps.json")"
+"$QD_ARCHIVE" info "$WORK/halfcheetah_steps-fleet/checkpoint.pb" | grep -qx "environment steps: 120" ||
+  fail "qd-archive info does not say the environment steps"
 
 # Five generations: ES steps taken from samples the workers rebuilt, means offered and
 # (MEMES-all) samples offered, all through the wire, equal to qd-run's.

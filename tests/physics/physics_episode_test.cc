@@ -83,7 +83,7 @@ TEST_P(RandomPolicies, GiveFiniteResultsInsideTheBounds) {
   std::vector<int64_t> seeds(n, 0);
   std::vector<double> f(n), desc(static_cast<size_t>(n) * d);
   std::vector<uint8_t> v(n);
-  eval.evaluate(g.data(), n, seeds.data(), f.data(), desc.data(), v.data());
+  eval.evaluate(g.data(), n, seeds.data(), f.data(), desc.data(), v.data(), nullptr);
   int valid = 0;
   for (int i = 0; i < n; ++i) {
     ASSERT_TRUE(std::isfinite(f[i])) << name;
@@ -284,7 +284,7 @@ TEST(RobotEpisode, NonFiniteOrHugeGenotypesNeverCrash) {
     int64_t seeds[3] = {1, 2, 3};
     double f[3], d[3 * 4];
     uint8_t v[3];
-    eval.evaluate(g.data(), 3, seeds, f, d, v);
+    eval.evaluate(g.data(), 3, seeds, f, d, v, nullptr);
     EXPECT_EQ(v[0], 0) << name;
     EXPECT_EQ(v[2], 0) << name;
     for (double x : f) EXPECT_TRUE(std::isfinite(x));
@@ -416,7 +416,7 @@ void evaluate_order(const config::TaskConfig& c, const std::vector<float>& g,
   d.assign(seeds.size() * dd, 0);
   for (int i : order) {
     uint8_t v;
-    eval.evaluate(g.data() + static_cast<size_t>(i) * gd, 1, &seeds[i], &f[i], &d[i * dd], &v);
+    eval.evaluate(g.data() + static_cast<size_t>(i) * gd, 1, &seeds[i], &f[i], &d[i * dd], &v, nullptr);
   }
 }
 
@@ -462,12 +462,12 @@ TEST(RobotEpisode, UncertainVariantDependsOnTheSeedOnly) {
   int64_t seeds[3] = {7, 7, 8};
   double f[3], d[6];
   uint8_t v[3];
-  eval.evaluate(g.data(), 3, seeds, f, d, v);
+  eval.evaluate(g.data(), 3, seeds, f, d, v, nullptr);
   EXPECT_EQ(f[0], f[1]);
   EXPECT_NE(f[0], f[2]);
   // The deterministic task ignores the seed.
   RobotEvaluator plain(task_config("ant_omni"));
-  plain.evaluate(g.data(), 3, seeds, f, d, v);
+  plain.evaluate(g.data(), 3, seeds, f, d, v, nullptr);
   EXPECT_EQ(f[0], f[2]);
 }
 

@@ -80,7 +80,7 @@ TEST(Config, EveryValidationRuleRefusesItsBadValueByName) {
       {"archive { cvt { cells: 10 samples: 3000000000 } }", "archive.cvt.samples must be <="},
       {"archive { cvt { cells: 100 samples: 10 } }", "archive.cvt.samples (10) must be >="},
       {"archive { cvt { cells: 10 samples: 100 max_iterations: 0 } }", "archive.cvt.max_iterations"},
-      {"budget { max_evaluations: 0 max_generations: 0 }", "budget.max_evaluations or budget.max_generations"},
+      {"budget { max_evaluations: 0 max_generations: 0 }", "budget.max_generations or budget.max_environment_steps"},
       {"scheduler { max_unit_bytes: 1000 }", "scheduler.max_unit_bytes"},
       {"scheduler { lease_floor_s: 0 }", "scheduler.lease_floor_s"},
       {"scheduler { lease_floor_s: inf }", "scheduler.lease_floor_s"},

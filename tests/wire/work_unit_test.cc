@@ -1,10 +1,12 @@
 // The work-unit format's exploration scales: written only once a candidate explores, zeros
-// for the candidates before it, and refused by well_formed() where they make no sense.
+// for the candidates before it, and refused by well_formed() where they make no sense; and
+// the step counts every result of a task with episodes carries.
 #include "common/wire/work_unit.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 namespace qdfleet {
 namespace {
@@ -56,6 +58,29 @@ TEST(WorkUnit, MalformedExplorationIsRefused) {
   qdwire::eval_batch_t no_trajectories = u;
   no_trajectories.trajectory_chunk_rows = 0;  // an exploring episode nobody records
   EXPECT_FALSE(well_formed(no_trajectories));
+}
+
+TEST(WorkUnit, ResultsWithoutTrajectoriesCarryStepCountsTheMasterChecks) {
+  qdwire::eval_batch_t unit;
+  unit.run_id = 1;
+  unit.unit_id = 7;
+  WorkResult answer(unit, "w");
+  answer.resize(3, 2);
+  qdwire::eval_result_t& r = answer.message();
+  r.valid = {true, false, true};
+  EXPECT_FALSE(steps_fit(r, 10));  // none yet
+  set_steps(r, {10, 0, 4});
+  EXPECT_EQ(r.n_steps, 3);
+  EXPECT_EQ(r.terminated, std::vector<int8_t>(3, 0));
+  EXPECT_EQ(r.trajectory_chunks, 0);
+  EXPECT_TRUE(steps_fit(r, 10));
+  EXPECT_FALSE(steps_fit(r, 9));  // 10 steps > an episode of 9
+  set_steps(r, {10, 1, 4});       // an invalid candidate ran no counted step
+  EXPECT_FALSE(steps_fit(r, 10));
+  set_steps(r, {0, 0, 4});  // a valid one ran at least one
+  EXPECT_FALSE(steps_fit(r, 10));
+  set_steps(r, {10, 0});  // one count short
+  EXPECT_FALSE(steps_fit(r, 10));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "worker/evaluators/arm_evaluator.h"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 
 #include "common/rng.h"
@@ -38,7 +39,8 @@ ArmEvaluator::ArmEvaluator(const config::ArmTask& task)
       noisy_(task.dof()) {}
 
 void ArmEvaluator::evaluate(const float* genotypes, int count, const int64_t* seeds,
-                            double* fitness, double* descriptors, uint8_t* valid) {
+                            double* fitness, double* descriptors, uint8_t* valid, int32_t* steps) {
+  if (steps != nullptr) std::fill(steps, steps + count, 0);  // no episodes
   const bool noisy = genotype_noise_ > 0 || fitness_noise_ > 0 || descriptor_noise_ > 0;
   for (int i = 0; i < count; ++i) {
     const float* x = genotypes + static_cast<size_t>(i) * dof_;

@@ -20,7 +20,7 @@ class ArmEvaluator final : public Evaluator {
   int genotype_dim() const override { return dof_; }
   int descriptor_dim() const override { return 2; }
   void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
-                double* descriptors, uint8_t* valid) override;
+                double* descriptors, uint8_t* valid, int32_t* steps) override;
 
  private:
   int dof_;

@@ -18,10 +18,14 @@ class Evaluator {
   virtual int descriptor_dim() const = 0;
   // Evaluates `count` genotypes stored contiguously (genotype_dim floats each). Writes
   // fitness[count], descriptors[count * descriptor_dim] and valid[count] (0 = the
-  // candidate must not enter the archive). The result for a candidate is a pure function
-  // of its genotype and seed: the same on every worker, thread and run.
+  // candidate must not enter the archive), and, unless `steps` is null, steps[count]: the
+  // control steps each candidate's episode ran (0 when invalid, or for a task without
+  // episodes). The result for a candidate is a pure function of its genotype and seed: the
+  // same on every worker, thread and run.
   virtual void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
-                        double* descriptors, uint8_t* valid) = 0;
+                        double* descriptors, uint8_t* valid, int32_t* steps) = 0;
+  // Whether candidates run episodes whose steps evaluate() counts (the robot tasks).
+  virtual bool runs_episodes() const { return false; }
 
   // Observation, action and state-descriptor sizes when the task is an MDP whose episodes
   // the evaluator can record for the learners (eval_batch_t.trajectory_chunk_rows); empty

@@ -20,11 +20,12 @@ RobotEvaluator::RobotEvaluator(const config::TaskConfig& config)
     : episode_(task_of(config), robot_task_params(task_of(config), config)) {}
 
 void RobotEvaluator::evaluate(const float* genotypes, int count, const int64_t* seeds,
-                              double* fitness, double* descriptors, uint8_t* valid) {
+                              double* fitness, double* descriptors, uint8_t* valid, int32_t* steps) {
   const int g = genotype_dim(), d = descriptor_dim();
   for (int i = 0; i < count; ++i) {
     const EpisodeResult r = episode_.run(genotypes + static_cast<size_t>(i) * g, seeds[i]);
     valid[i] = r.valid ? 1 : 0;
+    if (steps != nullptr) steps[i] = r.valid ? r.steps : 0;
     fitness[i] = r.valid ? r.fitness : 0.0;
     for (int k = 0; k < d; ++k) descriptors[static_cast<size_t>(i) * d + k] = r.valid ? r.descriptor[k] : 0.0;
   }

@@ -15,7 +15,8 @@ class RobotEvaluator final : public Evaluator {
   int descriptor_dim() const override { return episode_.descriptor_dim(); }
   // Invalid candidates get fitness 0, descriptor 0 and valid 0.
   void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
-                double* descriptors, uint8_t* valid) override;
+                double* descriptors, uint8_t* valid, int32_t* steps) override;
+  bool runs_episodes() const override { return true; }
   // MLP controllers with per-step rewards (not the hexapod's open loop or circle reward).
   TrajectoryShape trajectory_shape() const override;
   void evaluate_recording(const float* genotypes, int count, const int64_t* seeds, const float* exploration,
