@@ -39,7 +39,8 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
       options_(std::move(options)),
       channels_(options_.channel_prefix),
       host_(hostname()),
-      heartbeat_timer_(io) {
+      heartbeat_timer_(io),
+      idle_timer_(io) {
   if (options_.threads < 1) throw std::invalid_argument("worker needs at least one thread");
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
   if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
@@ -84,6 +85,7 @@ void Worker::stop() {
   for (auto& t : pool_) t.join();
   pool_.clear();
   heartbeat_timer_.cancel();
+  idle_timer_.cancel();
 }
 
 Worker::Credit Worker::credit() {
@@ -179,7 +181,31 @@ void Worker::thread_main() {
       --running_units_;
     }
     send_request();
+    boost::asio::post(io_, [this] { start_idle_requests(); });
   }
+}
+
+void Worker::start_idle_requests() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_) return;
+  }
+  idle_backoff_s_ = 0.01;
+  schedule_idle_request();
+}
+
+void Worker::schedule_idle_request() {
+  idle_timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(idle_backoff_s_ * 1e6)));
+  idle_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (stopping_ || running_units_ > 0 || !queue_.empty()) return;  // busy: it will ask
+    }
+    send_request();
+    idle_backoff_s_ *= 2;
+    if (idle_backoff_s_ < options_.heartbeat_period_s) schedule_idle_request();
+  });
 }
 
 void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,

@@ -78,6 +78,11 @@ class Worker {
   // The conditions of the heartbeat's warnings (io thread).
   void update_warnings();
   void schedule_heartbeat();
+  // While the worker is idle after a unit, repeats its request at 10 ms, 20 ms, ... up to
+  // the heartbeat period (io thread): a lost request then costs milliseconds, not a
+  // heartbeat, and an idle fleet sends a handful of them.
+  void start_idle_requests();
+  void schedule_idle_request();
   struct Credit {
     int free_slots;
     int64_t run_id;
@@ -91,6 +96,8 @@ class Worker {
   Channels channels_;
   std::string host_;
   boost::asio::steady_timer heartbeat_timer_;
+  boost::asio::steady_timer idle_timer_;
+  double idle_backoff_s_ = 0;
 
   std::mutex mutex_;
   std::condition_variable cv_;

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <boost/asio/post.hpp>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <stdexcept>
 
 namespace qdfleet {
@@ -35,17 +38,60 @@ struct LcmBus::Subscription {
   }
 };
 
+std::string lcm_url_for(const std::string& url) {
+  std::string u = url;
+  if (u.empty()) {
+    const char* env = std::getenv("LCM_DEFAULT_URL");
+    u = env != nullptr && *env != '\0' ? env : "udpm://239.255.76.67:7667?ttl=0";
+  }
+  if (u.rfind("udpm://", 0) != 0 || requested_receive_buffer(u) > 0) return u;
+  return u + (u.find('?') == std::string::npos ? "?" : "&") +
+         "recv_buf_size=" + std::to_string(kDefaultReceiveBufferBytes);
+}
+
+int64_t requested_receive_buffer(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0) return 0;
+  const size_t q = url.find('?');
+  if (q == std::string::npos) return 0;
+  const std::string key = "recv_buf_size=";
+  for (size_t at = q + 1; at < url.size();) {
+    const size_t end = std::min(url.find('&', at), url.size());
+    if (url.compare(at, key.size(), key) == 0) return std::atoll(url.c_str() + at + key.size());
+    at = end + 1;
+  }
+  return 0;
+}
+
+namespace {
+
+// The kernel caps SO_RCVBUF at net.core.rmem_max: say so rather than drop bursts quietly.
+void warn_if_receive_buffer_capped(const std::string& url) {
+  const int64_t wanted = requested_receive_buffer(url);
+  if (wanted <= 0) return;
+  std::ifstream in("/proc/sys/net/core/rmem_max");
+  int64_t max = 0;
+  if (!(in >> max) || max >= wanted) return;
+  std::fprintf(stderr,
+               "warning: net.core.rmem_max is %lld bytes, below the %lld the LCM URL asks for: the "
+               "kernel caps the receive buffer and bursts of messages will be dropped and re-sent "
+               "(as root: sysctl -w net.core.rmem_max=%lld)\n",
+               static_cast<long long>(max), static_cast<long long>(wanted), static_cast<long long>(wanted));
+}
+
+}  // namespace
+
 LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity)
     : io_(io),
-      url_(url),
-      lcm_(url),
+      url_(lcm_url_for(url)),
+      lcm_(url_),
       queue_capacity_(queue_capacity),
       fd_(io),
       safety_timer_(io) {
   if (!lcm_.good())
-    throw std::runtime_error("cannot open LCM URL '" + url +
+    throw std::runtime_error("cannot open LCM URL '" + url_ +
                              "' (for udpm, is there a multicast route? see deploy/README.md)");
   fd_.assign(lcm_.getFileno());
+  warn_if_receive_buffer_capped(url_);
 }
 
 LcmBus::~LcmBus() {

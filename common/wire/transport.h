@@ -23,13 +23,23 @@
 
 namespace qdfleet {
 
+// The URL LcmBus opens for `url` ("" is LCM's default: $LCM_DEFAULT_URL, else
+// udpm://239.255.76.67:7667?ttl=0): a udpm URL without recv_buf_size gets
+// kDefaultReceiveBufferBytes, since the kernel's default socket buffer (about 200 KB)
+// overflows in one burst of a fleet's results and every datagram lost there costs a re-send.
+constexpr int kDefaultReceiveBufferBytes = 1 << 22;  // 4 MiB
+std::string lcm_url_for(const std::string& url);
+// The receive buffer a udpm URL asks for (0 when none or not udpm).
+int64_t requested_receive_buffer(const std::string& url);
+
 class LcmBus {
  public:
   using Handler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
 
-  // Opens `url` ("" means LCM's default, i.e. $LCM_DEFAULT_URL or udpm). Every
-  // subscription gets a queue of `queue_capacity` messages (LCM's default of 30 drops
-  // bursts). Throws std::runtime_error when LCM cannot be initialised.
+  // Opens lcm_url_for(url). Every subscription gets a queue of `queue_capacity` messages
+  // (LCM's default of 30 drops bursts). Warns on stderr when the kernel caps the receive
+  // buffer below what the URL asks for (net.core.rmem_max). Throws std::runtime_error when
+  // LCM cannot be initialised.
   LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity = 10000);
   ~LcmBus();
   LcmBus(const LcmBus&) = delete;

@@ -143,6 +143,10 @@ void validate_config(const config::ExperimentConfig& c) {
   require(s.worker_timeout_s() > 0 && std::isfinite(s.worker_timeout_s()),
           "config: scheduler.worker_timeout_s must be > 0");
   require(s.max_attempts() >= 1, "config: scheduler.max_attempts must be >= 1");
+  require(s.backup_floor_s() > 0 && std::isfinite(s.backup_floor_s()),
+          "config: scheduler.backup_floor_s must be > 0");
+  require(s.backup_factor() >= 1 && std::isfinite(s.backup_factor()),
+          "config: scheduler.backup_factor must be >= 1");
   require(!s.policy_gradients_on_workers() || c.emitter().has_pga_me() || c.emitter().has_qd_pg(),
           "config: scheduler.policy_gradients_on_workers: " + emitter.where +
               " has no policy-gradient children (it is for pga_me and qd_pg)");

@@ -1,5 +1,7 @@
 #include "master/run/master.h"
 
+#include <cmath>
+
 #include <unistd.h>
 
 #include <csignal>
@@ -27,8 +29,14 @@ int64_t new_run_id() {
 }
 
 SchedulerOptions scheduler_options(const config::SchedulerConfig& c) {
-  return SchedulerOptions{c.lease_floor_s(), c.lease_factor(), c.worker_timeout_s(),
-                          static_cast<int>(c.max_attempts())};
+  SchedulerOptions o;
+  o.lease_floor_s = c.lease_floor_s();
+  o.lease_factor = c.lease_factor();
+  o.worker_timeout_s = c.worker_timeout_s();
+  o.max_attempts = static_cast<int>(c.max_attempts());
+  o.backup_floor_s = c.backup_floor_s();
+  o.backup_factor = c.backup_factor();
+  return o;
 }
 
 std::string task_bytes(const Experiment& e) {
@@ -65,6 +73,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
                  work_unit::kBytesPerCandidate, work_unit::base_bytes(experiment.spec.genotype_dim),
                  work_unit::kMaxBases},
       tick_timer_(io),
+      backup_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
@@ -352,9 +361,27 @@ void Master::issue_batch(uint64_t index, uint64_t budget) {
   if (n == 0) complete_batch(index);
 }
 
+void Master::arm_backup_timer() {
+  const double due = scheduler_.next_backup_due();
+  if (due == backup_due_) return;
+  backup_due_ = due;
+  if (!std::isfinite(due)) {
+    backup_timer_.cancel();
+    return;
+  }
+  // A millisecond late, so that the copies are due when it fires.
+  backup_timer_.expires_after(std::chrono::microseconds(static_cast<int64_t>(std::max(0.0, due - now()) * 1e6) + 1000));
+  backup_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec || finished_) return;
+    backup_due_ = HUGE_VAL;
+    dispatch();
+  });
+}
+
 void Master::dispatch() {
   if (batches_.empty() || finished_) return;
   const std::vector<Assignment> assignments = scheduler_.assign(now());
+  arm_backup_timer();
   if (assignments.empty()) return;
   if (!loop_started_) {
     // Waiting for the first worker is start-up, not optimisation time.
@@ -502,6 +529,7 @@ void Master::finish(int exit_code) {
   exp_.emitter->set_keepalive(nullptr);
   if (variation_) variation_->stop();
   tick_timer_.cancel();
+  backup_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();
   checkpoint_due_ = true;

@@ -80,6 +80,8 @@ class Master {
   // Accounts for units the scheduler gave up on.
   void drop_quarantined();
   void dispatch();
+  // Sets backup_timer_ for the scheduler's next backup copy (scheduler.h).
+  void arm_backup_timer();
   void tick();
   void finish(int exit_code);
   // The last writes of metrics.csv and checkpoint.pb (retried for a completed run), then
@@ -126,6 +128,8 @@ class Master {
   // Units' trajectories being put together, when the emitter wants them.
   std::unique_ptr<TrajectoryAssembly> trajectories_;
   boost::asio::steady_timer tick_timer_;
+  boost::asio::steady_timer backup_timer_;  // wakes dispatch() when a backup copy falls due
+  double backup_due_ = HUGE_VAL;             // what backup_timer_ is set for
   std::chrono::steady_clock::time_point clock_zero_;
   double loop_start_ = 0;  // now() when this process's loop began (first unit sent)
   double loop_base_ = 0;   // loop seconds of earlier epochs

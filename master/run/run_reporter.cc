@@ -28,6 +28,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"quarantined\":" << s.quarantined << ",\"workers_lost\":" << s.workers_lost
      << ",\"units_reissued_worker_lost\":" << s.units_reissued_worker_lost
      << ",\"units_reissued_lease_expired\":" << s.units_reissued_lease_expired
+     << ",\"units_backed_up\":" << s.units_backed_up
      << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
      << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
      << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
@@ -217,6 +218,7 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
   s.units_reissued = scheduler_.reissued();
   s.units_reissued_worker_lost = scheduler_.reissued_worker_lost();
   s.units_reissued_lease_expired = scheduler_.reissued_lease_expired();
+  s.units_backed_up = scheduler_.backups();
   s.workers_lost = scheduler_.workers_lost();
   s.results_duplicate = scheduler_.duplicates();
   s.quarantined = exp_.quarantined;

@@ -59,6 +59,7 @@ struct RunSummary {
   uint64_t units_reissued = 0;
   uint64_t units_reissued_worker_lost = 0;    // taken back from workers that went silent
   uint64_t units_reissued_lease_expired = 0;  // their lease ran out
+  uint64_t units_backed_up = 0;               // backup copies of late units (scheduler.h)
   uint64_t workers_lost = 0;                  // forgotten after worker_timeout_s of silence
   uint64_t results_duplicate = 0;
   uint64_t quarantined = 0;                  // candidates never evaluated

@@ -1,9 +1,14 @@
 #include "master/run/scheduler.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace qdfleet {
+
+namespace {
+constexpr size_t kRoundTrips = 64;  // round trips the backup delay's percentile is taken over
+}  // namespace
 
 Scheduler::Scheduler(SchedulerOptions options, int64_t run_id)
     : options_(options), run_id_(run_id) {}
@@ -33,14 +38,69 @@ void Scheduler::on_credit(const std::string& worker_id, int64_t run_id, int free
   w.last_seen = now;
   w.free_slots = std::max(0, free_slots);
   // A worker that has not yet received a unit of this run reports another run's sequence.
-  w.last_seq_received = run_id == run_id_ ? std::max(w.last_seq_received, last_seq_received)
-                                          : w.last_seq_received;
+  if (run_id == run_id_) {
+    w.last_seq_received = std::max(w.last_seq_received, last_seq_received);
+    w.reported_seq = std::max(w.reported_seq, last_seq_received);
+  }
   if (threads > 0) w.threads = threads;
+}
+
+void Scheduler::send_copy(int64_t unit_id, const std::string& id, double now, std::vector<Assignment>& out) {
+  WorkerState& w = workers_.at(id);
+  ++w.last_seq_sent;
+  leases_[unit_id].push_back(Lease{id, now + lease_seconds(), w.last_seq_sent, now});
+  out.push_back(Assignment{id, open_units_.at(unit_id).span, w.last_seq_sent});
+  last_assigned_ = id;
+}
+
+std::vector<int64_t> Scheduler::late_units(double now) {
+  const double delay = backup_delay();
+  std::vector<int64_t> late;
+  for (const auto& [id, copies] : leases_) {
+    double newest = -HUGE_VAL;
+    for (const Lease& c : copies) newest = std::max(newest, c.sent);
+    if (now - newest < delay) continue;
+    late.push_back(id);
+    // Copies this late are presumed lost: they stop holding their workers' credit, or lost
+    // copies in every slot of the fleet would hold back the queue until their leases end.
+    for (const Lease& c : copies) settle_transit(c);
+  }
+  std::sort(late.begin(), late.end());  // the oldest units first
+  return late;
+}
+
+void Scheduler::back_up(double now, std::vector<int64_t> late, const std::vector<std::string>& order,
+                        std::vector<Assignment>& out) {
+  size_t turn = 0;  // round-robin over the workers, as assign()
+  for (size_t u = 0; u < late.size(); ++u) {
+    const int64_t unit_id = late[u];
+    leases_.erase(unit_id);  // its copies are presumed lost (a late answer is still taken)
+    // Fresh copies to up to backup_copies distinct workers with credit.
+    int sent = 0;
+    for (size_t k = 0; k < order.size() && sent < std::max(1, options_.backup_copies); ++k) {
+      const std::string& id = order[(turn + k) % order.size()];
+      if (workers_.at(id).available() <= 0) continue;
+      send_copy(unit_id, id, now, out);
+      ++sent;
+    }
+    turn = (turn + 1) % order.size();
+    backups_ += static_cast<uint64_t>(sent);
+    if (sent == 0) {
+      // No credit anywhere: this unit and the later ones wait at the head of the queue, to
+      // go out as soon as a worker has room.
+      for (size_t v = late.size(); v-- > u;) {
+        leases_.erase(late[v]);
+        queue_.push_front(late[v]);
+      }
+      return;
+    }
+  }
 }
 
 std::vector<Assignment> Scheduler::assign(double now) {
   std::vector<Assignment> out;
-  if (queue_.empty() || workers_.empty()) return out;
+  if (workers_.empty() || (queue_.empty() && leases_.empty())) return out;
+  const std::vector<int64_t> late = late_units(now);
   // Round-robin starting after the last worker served, so equal workers share evenly.
   std::vector<std::string> order;
   order.reserve(workers_.size());
@@ -56,13 +116,11 @@ std::vector<Assignment> Scheduler::assign(double now) {
       if (w.available() <= 0) continue;
       const int64_t unit_id = queue_.front();
       queue_.pop_front();
-      ++w.last_seq_sent;
-      leases_[unit_id] = Lease{id, now + lease_seconds(), w.last_seq_sent};
-      out.push_back(Assignment{id, open_units_.at(unit_id).span, w.last_seq_sent});
-      last_assigned_ = id;
+      send_copy(unit_id, id, now, out);
       progress = true;
     }
   }
+  if (queue_.empty()) back_up(now, late, order, out);
   return out;
 }
 
@@ -78,7 +136,17 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
   on_seen(worker_id, now);
   open_units_.erase(open);
   if (const auto lease = leases_.find(unit_id); lease != leases_.end()) {
-    if (lease->second.worker_id == worker_id) settle_transit(lease->second);
+    bool answered = false;
+    for (const Lease& c : lease->second) {
+      // Every copy is out of transit now: the answer's arrived; the others arrived or never
+      // will (a late answer to one is a duplicate), and must not hold their worker's credit.
+      settle_transit(c);
+      if (c.worker_id != worker_id || answered) continue;
+      answered = true;
+      const auto w = workers_.find(worker_id);
+      if (w != workers_.end() && c.worker_seq <= w->second.reported_seq) ++w->second.free_slots;
+      record_round_trip(now - c.sent);
+    }
     leases_.erase(lease);
   }
   // A re-queued copy that nobody has taken yet is no longer needed.
@@ -92,25 +160,48 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
   return Outcome::kAccepted;
 }
 
+void Scheduler::record_round_trip(double seconds) {
+  if (!(seconds >= 0) || seconds > 1e6) return;
+  if (round_trips_.size() < kRoundTrips) round_trips_.push_back(seconds);
+  else round_trips_[next_round_trip_] = seconds;
+  next_round_trip_ = (next_round_trip_ + 1) % kRoundTrips;
+  std::vector<double> sorted = round_trips_;
+  const size_t k = (sorted.size() * 9) / 10;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+  round_trip_p90_ = sorted[k];
+}
+
 void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
   const auto lease = leases_.find(unit_id);
-  if (lease == leases_.end() || lease->second.worker_id != worker_id) return;
-  leases_.erase(lease);
-  requeue_front(unit_id, true);
+  if (lease == leases_.end()) return;
+  std::vector<Lease>& copies = lease->second;
+  const auto mine = std::find_if(copies.begin(), copies.end(), [&](const Lease& c) { return c.worker_id == worker_id; });
+  if (mine == copies.end()) return;
+  copies.erase(mine);
+  if (copies.empty()) {
+    leases_.erase(lease);
+    requeue_front(unit_id, true);
+  } else {
+    spend_attempt(unit_id);  // the other copies may still answer
+  }
+}
+
+bool Scheduler::spend_attempt(int64_t unit_id) {
+  const auto open = open_units_.find(unit_id);
+  if (open == open_units_.end()) return false;
+  if (++open->second.attempts < options_.max_attempts) return true;
+  quarantined_.push_back(open->second.span);
+  ++quarantined_count_;
+  open_units_.erase(open);
+  leases_.erase(unit_id);
+  const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
+  if (q != queue_.end()) queue_.erase(q);
+  return false;
 }
 
 bool Scheduler::requeue_front(int64_t unit_id, bool failed) {
-  const auto open = open_units_.find(unit_id);
-  if (open == open_units_.end()) return false;
-  if (failed && ++open->second.attempts >= options_.max_attempts) {
-    quarantined_.push_back(open->second.span);
-    ++quarantined_count_;
-    open_units_.erase(open);
-    leases_.erase(unit_id);
-    const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
-    if (q != queue_.end()) queue_.erase(q);
-    return false;
-  }
+  if (open_units_.count(unit_id) == 0) return false;
+  if (failed && !spend_attempt(unit_id)) return false;
   if (std::find(queue_.begin(), queue_.end(), unit_id) == queue_.end()) queue_.push_front(unit_id);
   ++reissued_;
   return true;
@@ -130,18 +221,32 @@ std::vector<UnitSpan> Scheduler::take_quarantined() {
 
 int Scheduler::expire(double now) {
   int requeued = 0;
-  // Held by workers that went silent; `true` when the worker had acknowledged the unit, so
-  // that its death counts against the unit (a poison unit), not just against the network.
+  // Units whose last copy was held by a worker that went silent; `true` when the worker had
+  // acknowledged the unit, so that its death counts against the unit (a poison unit), not
+  // just against the network.
   std::vector<std::pair<int64_t, bool>> lost;
+  std::vector<int64_t> poisoned;  // ... acknowledged by a dead worker, other copies still out
   for (auto it = workers_.begin(); it != workers_.end();) {
     if (now - it->second.last_seen > options_.worker_timeout_s) {
       for (auto l = leases_.begin(); l != leases_.end();) {
-        if (l->second.worker_id == it->first) {
-          lost.emplace_back(l->first, l->second.worker_seq <= it->second.last_seq_received);
-          l = leases_.erase(l);
-        } else {
-          ++l;
+        std::vector<Lease>& copies = l->second;
+        bool acknowledged = false, held = false;
+        for (auto c = copies.begin(); c != copies.end();) {
+          if (c->worker_id == it->first) {
+            held = true;
+            acknowledged = acknowledged || c->worker_seq <= it->second.last_seq_received;
+            c = copies.erase(c);
+          } else {
+            ++c;
+          }
         }
+        if (held && copies.empty()) {
+          lost.emplace_back(l->first, acknowledged);
+          l = leases_.erase(l);
+          continue;
+        }
+        if (held && acknowledged) poisoned.push_back(l->first);
+        ++l;
       }
       it = workers_.erase(it);
       ++workers_lost_;
@@ -149,9 +254,25 @@ int Scheduler::expire(double now) {
       ++it;
     }
   }
-  std::vector<int64_t> expired;
-  for (const auto& [id, lease] : leases_)
-    if (lease.deadline < now) expired.push_back(id);
+  for (int64_t id : poisoned) spend_attempt(id);
+  std::vector<int64_t> expired;  // units whose last copy's lease ran out
+  for (auto l = leases_.begin(); l != leases_.end();) {
+    std::vector<Lease>& copies = l->second;
+    for (auto c = copies.begin(); c != copies.end();) {
+      if (c->deadline < now) {
+        settle_transit(*c);
+        c = copies.erase(c);
+      } else {
+        ++c;
+      }
+    }
+    if (copies.empty()) {
+      expired.push_back(l->first);
+      l = leases_.erase(l);
+    } else {
+      ++l;
+    }
+  }
   // Re-queue in descending id order at the front: the lowest id ends up first.
   std::sort(lost.rbegin(), lost.rend());
   std::sort(expired.rbegin(), expired.rend());
@@ -160,8 +281,6 @@ int Scheduler::expire(double now) {
     ++requeued;
   }
   for (int64_t id : expired) {
-    settle_transit(leases_.at(id));
-    leases_.erase(id);
     reissued_lease_expired_ += requeue_front(id, false);
     ++requeued;
   }
@@ -184,10 +303,30 @@ double Scheduler::lease_seconds() const {
   return std::max(options_.lease_floor_s, options_.lease_factor * mean_unit_seconds_);
 }
 
+double Scheduler::backup_delay() const {
+  if (round_trip_p90_ < 0) return lease_seconds();
+  return std::max(options_.backup_floor_s, options_.backup_factor * round_trip_p90_);
+}
+
+double Scheduler::next_backup_due() const {
+  if (!queue_.empty()) return HUGE_VAL;  // no backups while units wait for a first copy
+  double due = HUGE_VAL;
+  for (const auto& [id, copies] : leases_) {
+    double newest = -HUGE_VAL;
+    for (const Lease& c : copies) newest = std::max(newest, c.sent);
+    due = std::min(due, newest);
+  }
+  return due + backup_delay();
+}
+
 void Scheduler::excuse(double seconds) {
   if (!(seconds > 0)) return;
   for (auto& [id, w] : workers_) w.last_seen += seconds;
-  for (auto& [id, lease] : leases_) lease.deadline += seconds;
+  for (auto& [id, copies] : leases_)
+    for (Lease& c : copies) {
+      c.deadline += seconds;
+      c.sent += seconds;
+    }
 }
 
 }  // namespace qdfleet

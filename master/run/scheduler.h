@@ -4,6 +4,15 @@
 //
 // Flow control is pull-based: a worker reports (free_slots, last_seq_received); the
 // scheduler grants free_slots - (last seq sent to it - last_seq_received) more units.
+//
+// Recovery in round-trip time (MapReduce's backup tasks): once nothing is queued, a unit
+// whose every copy has been out longer than the backup delay, max(backup_floor_s,
+// backup_factor x the 90th percentile of recent round trips), has its copies presumed lost
+// (they stop holding their workers' credit) and goes again to backup_copies workers with
+// credit, or to the head of the queue when none has any. Every copy of a unit gives the same
+// result and any answer to an open unit is taken, the first winning, so a lost unit or
+// result costs a few round trips at a generation's tail instead of a lease, and an idle fleet
+// never waits on one worker.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +45,10 @@ struct SchedulerOptions {
   // quarantined. Expired leases of live workers (lost messages, slow machines) and deaths
   // of workers that never acknowledged the unit do not count.
   int max_attempts = 3;
+  double backup_floor_s = 0.002;
+  double backup_factor = 2.0;
+  // Fresh copies a late unit gets each time (to distinct workers with credit).
+  int backup_copies = 2;
 };
 
 class Scheduler {
@@ -51,18 +64,22 @@ class Scheduler {
   // Any valid message from the worker proves it alive.
   void on_seen(const std::string& worker_id, double now);
 
-  // Queued units matched to workers with credit, round-robin over workers.
+  // Queued units matched to workers with credit, round-robin over workers; then, once the
+  // queue is empty, backup copies of late units to workers with credit left.
   std::vector<Assignment> assign(double now);
 
   enum class Outcome { kAccepted, kDuplicate, kUnknown };
-  // A result for unit_id. The first one for a live unit wins, whoever sent it.
+  // A result for unit_id. The first one for a live unit wins, whoever sent it. It frees the
+  // slot the unit held in the worker's last report (the report after it may be lost).
   Outcome on_result(int64_t unit_id, const std::string& worker_id, double eval_seconds,
                     double now);
-  // A worker could not evaluate the unit: it goes back to the queue (one attempt spent).
+  // A worker could not evaluate the unit: its copy is dropped and one attempt spent; the
+  // unit goes back to the queue unless another copy is still out.
   void on_failure(int64_t unit_id, const std::string& worker_id);
 
-  // Re-queues units whose lease expired and forgets silent workers (their units are
-  // re-queued at once, one attempt spent). Returns the number of units re-queued.
+  // Drops copies whose lease expired and forgets silent workers (their copies are dropped
+  // at once; one attempt spent when the worker had acknowledged the unit); a unit left
+  // without copies is re-queued. Returns the number of units re-queued.
   int expire(double now);
 
   // The master could not listen for `seconds` (a long emitter call on its thread): what the
@@ -77,7 +94,7 @@ class Scheduler {
   // Whether unit_id is queued or leased (not yet answered or given up on).
   bool is_open(int64_t unit_id) const { return open_units_.count(unit_id) > 0; }
   int queued() const { return static_cast<int>(queue_.size()); }
-  int in_flight() const { return static_cast<int>(leases_.size()); }
+  int in_flight() const { return static_cast<int>(leases_.size()); }  // units with a copy out
   bool generation_done() const { return queue_.empty() && leases_.empty() && open_units_.empty(); }
   int workers_alive() const { return static_cast<int>(workers_.size()); }
   int total_threads() const;
@@ -92,22 +109,43 @@ class Scheduler {
   uint64_t duplicates() const { return duplicates_; }
   uint64_t unknown() const { return unknown_; }
   uint64_t quarantined() const { return quarantined_count_; }
+  // Backup copies sent (units sent again before their lease ran out).
+  uint64_t backups() const { return backups_; }
   double lease_seconds() const;
+  // How long every copy of a unit is out before a backup copy goes (the lease until a round
+  // trip has been measured).
+  double backup_delay() const;
+  // When the next backup copy falls due if nothing changes (+inf: none is pending), so the
+  // caller can be there on time instead of at its next periodic check.
+  double next_backup_due() const;
 
  private:
   struct WorkerState {
     int free_slots = 0;
     int64_t last_seq_received = 0;
+    int64_t reported_seq = 0;  // last_seq_received as its last report said
     int64_t last_seq_sent = 0;
     int threads = 1;
     double last_seen = 0;
     int available() const;
   };
-  struct Lease {
+  struct Lease {  // one copy of a unit, out at one worker
     std::string worker_id;
     double deadline = 0;
     int64_t worker_seq = 0;
+    double sent = 0;
   };
+  // Sends a copy of unit_id to worker `id`.
+  void send_copy(int64_t unit_id, const std::string& id, double now, std::vector<Assignment>& out);
+  // The units whose every copy is older than the backup delay, oldest first; their copies
+  // stop holding their workers' credit.
+  std::vector<int64_t> late_units(double now);
+  // Fresh copies of `late` units, while workers in `order` have credit.
+  void back_up(double now, std::vector<int64_t> late, const std::vector<std::string>& order,
+               std::vector<Assignment>& out);
+  // One attempt of an open unit spent; false when that was its last (it is quarantined).
+  bool spend_attempt(int64_t unit_id);
+  void record_round_trip(double seconds);
   // The holder of `lease` has certainly received it (it answered) or will never answer
   // for it (lease expired): either way it is no longer in transit. Without this, credits
   // lost with their messages, or skewed by a hostile unit, could starve a worker forever.
@@ -126,12 +164,15 @@ class Scheduler {
   std::string last_assigned_;
   std::deque<int64_t> queue_;
   std::unordered_map<int64_t, OpenUnit> open_units_;  // queued or leased, not yet done
-  std::unordered_map<int64_t, Lease> leases_;
+  std::unordered_map<int64_t, std::vector<Lease>> leases_;  // the copies out, by unit
   int64_t last_unit_id_ = 0;
   double mean_unit_seconds_ = 0;
   uint64_t results_seen_ = 0;
+  std::vector<double> round_trips_;  // the most recent, a ring of kRoundTrips
+  size_t next_round_trip_ = 0;
+  double round_trip_p90_ = -1;       // < 0 until one is measured
   std::vector<UnitSpan> quarantined_;
-  uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0, quarantined_count_ = 0;
+  uint64_t reissued_ = 0, duplicates_ = 0, unknown_ = 0, quarantined_count_ = 0, backups_ = 0;
   uint64_t reissued_worker_lost_ = 0, reissued_lease_expired_ = 0, workers_lost_ = 0;
 };
 

@@ -143,10 +143,11 @@ case "$case_name" in
     wait_master
     # The kill happened: one worker was forgotten for silence and its units went to others.
     [ "$(json_field "$WORK/fleet.json" workers_lost)" = 1 ] || fail "want exactly one worker lost: $(cat "$WORK/fleet.json")"
-    # Its evaluation units were re-issued, or (killed while the policy-gradient children were
-    # out) the master computed its share of them when their lease ran out.
+    # Its evaluation units went to the others: as backup copies once they were late, or when
+    # it was forgotten; or (killed while the policy-gradient children were out) the master
+    # computed its share of them when their lease ran out.
     taken=$(json_field "$WORK/fleet.json" pg_children_taken_over)
-    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + ${taken:-0} )) -ge 1 ] \
+    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + $(json_field "$WORK/fleet.json" units_backed_up) + ${taken:-0} )) -ge 1 ] \
       || fail "the dead worker's units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   kill_all_workers)  # all workers die, new ones take over
     start_worker w1; start_worker w2
@@ -168,7 +169,8 @@ case "$case_name" in
     # The stopped worker was forgotten (2 s > worker_timeout_s 1.2) and its units went to
     # the other; back, it answered units already answered: duplicates, not double counts.
     [ "$(json_field "$WORK/fleet.json" workers_lost)" -ge 1 ] || fail "the stopped worker was not dropped: $(cat "$WORK/fleet.json")"
-    [ "$(json_field "$WORK/fleet.json" units_reissued_worker_lost)" -ge 1 ] || fail "its units were not re-issued: $(cat "$WORK/fleet.json")" ;;
+    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + $(json_field "$WORK/fleet.json" units_backed_up) )) -ge 1 ] \
+      || fail "its units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   loss10 | loss30)  # kernel drops 10% / 30% of UDP datagrams inside the namespace
     pct=${case_name#loss}
     budget=$((budget / 2))  # 100 generations
@@ -182,7 +184,9 @@ case "$case_name" in
     # (No pipe into grep -q: with pipefail, grep closing early can fail the pipeline.)
     rules=$(nft list ruleset)
     [[ "$rules" == *"numgen random mod 100"* ]] || fail "loss rule vanished: $rules"
-    [ "$(json_field "$WORK/fleet.json" units_reissued)" -ge 1 ] || fail "no unit was lost at $pct% loss?"
+    # A lost unit or result goes again as a backup copy (or, the last resort, at its lease).
+    recovered=$(( $(json_field "$WORK/fleet.json" units_reissued) + $(json_field "$WORK/fleet.json" units_backed_up) ))
+    [ "$recovered" -ge 1 ] || fail "no unit was lost at $pct% loss? $(cat "$WORK/fleet.json")"
     if [ ${#fleet_set[@]} -gt 0 ]; then  # lost learner chunks were asked for again
       [ "$(json_field "$WORK/fleet.json" pg_variation_stale)" -ge 1 ] || fail "no learner chunk was lost at $pct% loss? $(cat "$WORK/fleet.json")"
       [ "$(json_field "$WORK/fleet.json" pg_chunks_republished)" -ge 1 ] || fail "no learner chunk was published again: $(cat "$WORK/fleet.json")"
@@ -217,9 +221,11 @@ case "$case_name" in
                   "result with wrong sizes" "result with non-finite values"; do
       grep -q "\"$reason\":[1-9]" "$WORK/fleet.json" || fail "no '$reason' reject counted: $(cat "$WORK/fleet.json")"
     done
-    # The fake workers took units and never answered: their leases ran out (0.15 s, long
-    # before worker_timeout_s) and the units went to others; later they were forgotten.
-    [ "$(json_field "$WORK/fleet.json" units_reissued_lease_expired)" -ge 1 ] || fail "the fake workers' units were not re-issued: $(cat "$WORK/fleet.json")"
+    # The fake workers took units and never answered: the units went to others (as backup
+    # copies, or when their leases ran out: 0.15 s, long before worker_timeout_s); later
+    # the fakes were forgotten.
+    [ $(( $(json_field "$WORK/fleet.json" units_reissued_lease_expired) + $(json_field "$WORK/fleet.json" units_backed_up) )) -ge 1 ] \
+      || fail "the fake workers' units were not re-issued: $(cat "$WORK/fleet.json")"
     [ "$(json_field "$WORK/fleet.json" workers_lost)" -ge 1 ] || fail "the fake workers were not dropped: $(cat "$WORK/fleet.json")"
     # The workers survived the hostile work units, refused them, left on the master's end
     # and said so.

@@ -87,6 +87,8 @@ TEST(Config, EveryValidationRuleRefusesItsBadValueByName) {
       {"scheduler { lease_factor: 0.5 }", "scheduler.lease_factor"},
       {"scheduler { worker_timeout_s: -1 }", "scheduler.worker_timeout_s"},
       {"scheduler { max_attempts: 0 }", "scheduler.max_attempts"},
+      {"scheduler { backup_floor_s: 0 }", "scheduler.backup_floor_s"},
+      {"scheduler { backup_factor: 0.5 }", "scheduler.backup_factor"},
       {"output { progress_period_s: 0 }", "output.progress_period_s"},
       {"output { status_period_s: 0 }", "output.status_period_s"},
       {"channel_prefix: \"\"", "channel_prefix"},

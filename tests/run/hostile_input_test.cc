@@ -162,11 +162,13 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   return t;
 }
 
-// Well-formed answers to a live variation unit that beat the worker's: a NaN child from its
-// worker, and finite children from a worker it was not sent to. Both must be refused.
-std::vector<std::vector<uint8_t>> forged_variation_results(const qdwire::variation_unit_t& unit) {
+// Well-formed answers to a live variation unit that beat the worker's: a NaN child from the
+// worker it was sent to (`holder`: "w", or the hostile traffic's fake "intruder" while it
+// is taken for alive), and finite children from one it was not sent to. Both must be refused.
+std::vector<std::vector<uint8_t>> forged_variation_results(const qdwire::variation_unit_t& unit,
+                                                           const std::string& holder) {
   std::vector<std::vector<uint8_t>> out;
-  for (const char* worker : {"w", "intruder"}) {
+  for (const std::string& worker : {holder, std::string(holder == "w" ? "intruder" : "w")}) {
     qdwire::variation_result_t r{};
     r.run_id = unit.run_id;
     r.epoch = unit.epoch;
@@ -175,7 +177,7 @@ std::vector<std::vector<uint8_t>> forged_variation_results(const qdwire::variati
     r.genotype_dim = unit.genotype_dim;
     r.count = unit.count;
     r.children.assign(static_cast<size_t>(unit.count) * unit.genotype_dim, 0.125f);
-    if (r.worker_id == "w") r.children[r.children.size() / 2] = NAN;
+    if (r.worker_id == holder) r.children[r.children.size() / 2] = NAN;
     r.n_child_values = static_cast<int32_t>(r.children.size());
     out.push_back(encode_message(r));
   }
@@ -277,10 +279,12 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
     }
   };
   if (variation && hostile_messages > 0)
-    bus.subscribe(ch.variation("w"), [&](const std::string&, const uint8_t* d, size_t n) {
+    bus.subscribe(ch.variation(".*"), [&](const std::string& channel, const uint8_t* d, size_t n) {
       qdwire::variation_unit_t unit;
       if (!decode_exact(d, n, unit) || unit.run_id != master.run_id()) return;
-      for (const std::vector<uint8_t>& m : forged_variation_results(unit)) bus.publish(ch.variation_result(), m.data(), m.size());
+      const std::string holder = channel.substr(channel.rfind('/') + 1);
+      for (const std::vector<uint8_t>& m : forged_variation_results(unit, holder))
+        bus.publish(ch.variation_result(), m.data(), m.size());
     });
   bus.start();
   worker.start();

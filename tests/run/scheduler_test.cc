@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "master/run/scheduler.h"
 
 namespace qdfleet {
@@ -258,6 +260,142 @@ TEST(Scheduler, AResultProvesItsUnitWasReceived) {
   EXPECT_EQ(s.on_result(1, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
   EXPECT_EQ(s.on_result(2, "a", 0.01, 0.1), Scheduler::Outcome::kAccepted);
   EXPECT_EQ(s.assign(0.1).size(), 1u);
+}
+
+}  // namespace
+}  // namespace qdfleet
+
+namespace qdfleet {
+namespace {
+
+// Two workers with one slot each; units 1 and 2 answered in 0.1 s measure the round trip
+// (so the backup delay is max(0.002, 2 x 0.1) = 0.2 s), then unit 3 goes to one of them.
+Scheduler with_one_unit_out() {
+  Scheduler s({100.0, 10.0, 100.0}, kRun);
+  s.enqueue(units(1, 3));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  const auto first = s.assign(0.0);
+  EXPECT_EQ(first.size(), 2u);
+  for (const Assignment& x : first) {
+    EXPECT_EQ(s.on_result(x.unit.unit_id, x.worker_id, 0.05, 0.1), Scheduler::Outcome::kAccepted);
+    s.on_credit(x.worker_id, kRun, 1, x.worker_seq, 1, 0.1);
+  }
+  EXPECT_DOUBLE_EQ(s.backup_delay(), 0.2);
+  const auto third = s.assign(0.1);
+  EXPECT_EQ(third.size(), 1u);
+  EXPECT_EQ(third.at(0).unit.unit_id, 3);
+  return s;
+}
+
+TEST(Scheduler, ALateUnitIsBackedUpOnceNothingIsQueued) {
+  Scheduler s = with_one_unit_out();
+  EXPECT_DOUBLE_EQ(s.next_backup_due(), 0.3);
+  EXPECT_TRUE(s.assign(0.25).empty());  // out 0.15 s < 0.2 s
+  // Its copy is presumed lost: fresh copies to both workers, the holder's credit freed.
+  const auto backup = s.assign(0.31);
+  ASSERT_EQ(backup.size(), 2u);
+  EXPECT_EQ(backup[0].unit.unit_id, 3);
+  EXPECT_EQ(backup[1].unit.unit_id, 3);
+  EXPECT_NE(backup[0].worker_id, backup[1].worker_id);
+  EXPECT_EQ(s.backups(), 2u);
+  EXPECT_EQ(s.in_flight(), 1);
+  EXPECT_TRUE(s.assign(0.32).empty());  // the copies are fresh
+  // The first answer wins, whichever copy it comes from; the others are duplicates.
+  EXPECT_EQ(s.on_result(3, backup[1].worker_id, 0.05, 0.4), Scheduler::Outcome::kAccepted);
+  EXPECT_TRUE(s.generation_done());
+  EXPECT_EQ(s.on_result(3, backup[0].worker_id, 0.05, 0.5), Scheduler::Outcome::kDuplicate);
+  EXPECT_EQ(s.reissued(), 0u);  // no lease ran out
+  EXPECT_EQ(s.next_backup_due(), HUGE_VAL);
+}
+
+TEST(Scheduler, ALateCopysAnswerIsStillTaken) {
+  Scheduler s = with_one_unit_out();
+  ASSERT_EQ(s.assign(0.31).size(), 2u);
+  // The presumed-lost first copy was only slow: its answer wins all the same.
+  s.on_credit("a", kRun, 0, 3, 1, 0.32);
+  EXPECT_EQ(s.on_result(3, "a", 0.05, 0.33), Scheduler::Outcome::kAccepted);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, NoBackupBeforeARoundTripIsMeasured) {
+  Scheduler s({1.0, 10.0, 100.0}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  EXPECT_DOUBLE_EQ(s.backup_delay(), 1.0);  // the lease
+  EXPECT_TRUE(s.assign(0.9).empty());
+  EXPECT_EQ(s.assign(1.0).size(), 2u);
+}
+
+TEST(Scheduler, BackupsRepeatWhileEveryCopyIsLostAndNeverStarveTheWorkers) {
+  Scheduler s = with_one_unit_out();
+  // Every copy is lost; the workers report their slot free and nothing received (they
+  // never saw them): without the write-off each would look full after its first copy.
+  double t = 0.1;
+  for (int round = 0; round < 6; ++round) {
+    t += 0.21;
+    s.on_credit("a", kRun, 1, 0, 1, t);
+    s.on_credit("b", kRun, 1, 0, 1, t);
+    ASSERT_EQ(s.assign(t).size(), 2u) << round;
+  }
+  EXPECT_EQ(s.backups(), 12u);
+  EXPECT_EQ(s.in_flight(), 1);
+  EXPECT_EQ(s.on_result(3, "a", 0.05, t + 0.05), Scheduler::Outcome::kAccepted);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, ALateUnitWithNoCreditAnywhereWaitsAtTheHeadOfTheQueue) {
+  Scheduler s = with_one_unit_out();
+  s.on_credit("a", kRun, 0, 0, 1, 0.2);  // both full (of other runs' work, say)
+  s.on_credit("b", kRun, 0, 0, 1, 0.2);
+  EXPECT_TRUE(s.assign(0.31).empty());
+  EXPECT_EQ(s.queued(), 1);
+  s.on_credit("b", kRun, 1, 0, 1, 0.4);
+  const auto a = s.assign(0.4);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].worker_id, "b");
+  EXPECT_EQ(a[0].unit.unit_id, 3);
+}
+
+TEST(Scheduler, AFailedCopySpendsAnAttemptWhileAnotherIsStillOut) {
+  Scheduler s({100.0, 10.0, 100.0, 2}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  const auto backup = s.assign(100.5);  // no round trip yet: the lease is the delay
+  ASSERT_EQ(backup.size(), 2u);
+  s.on_failure(1, backup[0].worker_id);
+  EXPECT_EQ(s.queued(), 0);  // the other copy may still answer
+  EXPECT_EQ(s.in_flight(), 1);
+  s.on_failure(1, backup[1].worker_id);  // the second failure of 2 allowed
+  EXPECT_EQ(s.take_quarantined().size(), 1u);
+  EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, ADeadHoldersCopyIsDroppedWhileAnotherIsStillOut) {
+  Scheduler s({100.0, 10.0, 1.0}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  const auto first = s.assign(0.0);
+  ASSERT_EQ(first.size(), 2u);
+  // "b" answers its unit in 0.1 s; "a" never answers (its copy of the other is lost).
+  const Assignment& to_b = first[0].worker_id == "b" ? first[0] : first[1];
+  const Assignment& to_a = first[0].worker_id == "a" ? first[0] : first[1];
+  EXPECT_EQ(s.on_result(to_b.unit.unit_id, "b", 0.05, 0.1), Scheduler::Outcome::kAccepted);
+  s.on_credit("b", kRun, 1, to_b.worker_seq, 1, 0.1);
+  const auto backup = s.assign(0.35);
+  ASSERT_EQ(backup.size(), 2u);
+  for (const Assignment& x : backup) EXPECT_EQ(x.unit.unit_id, to_a.unit.unit_id);
+  s.on_credit("b", kRun, 0, backup[0].worker_id == "b" ? backup[0].worker_seq : backup[1].worker_seq, 1, 0.9);
+  EXPECT_EQ(s.expire(1.2), 0);  // "a" forgotten; "b" still holds a copy: nothing re-queued
+  EXPECT_EQ(s.workers_alive(), 1);
+  EXPECT_EQ(s.in_flight(), 1);
+  EXPECT_EQ(s.on_result(to_a.unit.unit_id, "b", 0.05, 1.3), Scheduler::Outcome::kAccepted);
+  EXPECT_TRUE(s.generation_done());
 }
 
 }  // namespace
