@@ -31,7 +31,7 @@ emitter { pbt_me { agents { population: 6 training_steps: 10 exploration_episode
                             critic_hidden: [16, 16] replay_buffer_size: 2000 }
                    offspring: 6 worst_fraction: 0.2 best_fraction: 0.2 archive_fraction: 0.4 } }
 budget { max_evaluations: 1500 }
-scheduler { unit_size: 4 lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
+scheduler { unit_size: 4 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=1500
@@ -56,7 +56,10 @@ task { name: "ant_uni" robot { episode_length: 10 hidden_sizes: [8, 8] } }
 archive { grid { shape: [4, 4, 4, 4] } }
 emitter { $emitter }
 budget { max_evaluations: 4000 }
-scheduler { unit_size: 4 lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
+# lease_floor_s also bounds how long the master waits for the workers' policy-gradient
+# children (fleet_variation.h), which have no backup copies: short, so the loss cases stay
+# within their time limit under the sanitizers. The evaluation units run on the defaults.
+scheduler { unit_size: 4 lease_floor_s: 0.15 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=4000
@@ -68,7 +71,7 @@ task { name: "arm" arm { dof: 30 } }
 archive { cvt { cells: 128 samples: 4000 } }
 emitter { map_elites { batch_size: 120 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
 budget { max_evaluations: 24000 }
-scheduler { lease_floor_s: 0.15 lease_factor: 5 worker_timeout_s: 1.2 }
+scheduler { worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=24000
