@@ -268,13 +268,19 @@ TEST(Scheduler, AResultProvesItsUnitWasReceived) {
 namespace qdfleet {
 namespace {
 
+// `n` units queued for two workers, "a" and "b", one slot each.
+Scheduler two_workers(SchedulerOptions options, int n) {
+  Scheduler s(options, kRun);
+  s.enqueue(units(1, n));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  return s;
+}
+
 // Two workers with one slot each; units 1 and 2 answered in 0.1 s measure the round trip
 // (so the backup delay is max(0.002, 2 x 0.1) = 0.2 s), then unit 3 goes to one of them.
 Scheduler with_one_unit_out() {
-  Scheduler s({100.0, 10.0, 100.0}, kRun);
-  s.enqueue(units(1, 3));
-  s.on_credit("a", 0, 1, 0, 1, 0.0);
-  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  Scheduler s = two_workers({100.0, 10.0, 100.0}, 3);
   const auto first = s.assign(0.0);
   EXPECT_EQ(first.size(), 2u);
   for (const Assignment& x : first) {
@@ -319,10 +325,7 @@ TEST(Scheduler, ALateCopysAnswerIsStillTaken) {
 }
 
 TEST(Scheduler, NoBackupBeforeARoundTripIsMeasured) {
-  Scheduler s({1.0, 10.0, 100.0}, kRun);
-  s.enqueue(units(1, 1));
-  s.on_credit("a", 0, 1, 0, 1, 0.0);
-  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  Scheduler s = two_workers({1.0, 10.0, 100.0}, 1);
   ASSERT_EQ(s.assign(0.0).size(), 1u);
   EXPECT_DOUBLE_EQ(s.backup_delay(), 1.0);  // the lease
   EXPECT_TRUE(s.assign(0.9).empty());
@@ -360,10 +363,7 @@ TEST(Scheduler, ALateUnitWithNoCreditAnywhereWaitsAtTheHeadOfTheQueue) {
 }
 
 TEST(Scheduler, AFailedCopySpendsAnAttemptWhileAnotherIsStillOut) {
-  Scheduler s({100.0, 10.0, 100.0, 2}, kRun);
-  s.enqueue(units(1, 1));
-  s.on_credit("a", 0, 1, 0, 1, 0.0);
-  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  Scheduler s = two_workers({100.0, 10.0, 100.0, 2}, 1);
   ASSERT_EQ(s.assign(0.0).size(), 1u);
   const auto backup = s.assign(100.5);  // no round trip yet: the lease is the delay
   ASSERT_EQ(backup.size(), 2u);
@@ -376,10 +376,7 @@ TEST(Scheduler, AFailedCopySpendsAnAttemptWhileAnotherIsStillOut) {
 }
 
 TEST(Scheduler, ADeadHoldersCopyIsDroppedWhileAnotherIsStillOut) {
-  Scheduler s({100.0, 10.0, 1.0}, kRun);
-  s.enqueue(units(1, 2));
-  s.on_credit("a", 0, 1, 0, 1, 0.0);
-  s.on_credit("b", 0, 1, 0, 1, 0.0);
+  Scheduler s = two_workers({100.0, 10.0, 1.0}, 2);
   const auto first = s.assign(0.0);
   ASSERT_EQ(first.size(), 2u);
   // "b" answers its unit in 0.1 s; "a" never answers (its copy of the other is lost).
