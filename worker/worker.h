@@ -41,8 +41,9 @@ struct WorkerOptions {
 
 class Worker {
  public:
-  // Threads start in start(); the io thread must run `io`. Throws std::invalid_argument on
-  // threads < 1 or an empty id.
+  // Threads start in start(); the io thread must run `io`, and must have stopped running it
+  // when the Worker is destroyed (the pool posts handlers that hold it). Throws
+  // std::invalid_argument on threads < 1 or an empty id.
   Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options);
   ~Worker();  // stops and joins the pool
 
