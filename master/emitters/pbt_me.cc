@@ -99,11 +99,14 @@ void require_agent_task(const config::PbtAgents& a, const TaskSpec& spec, const 
 
 }  // namespace
 
-bool PopulationEmitter::buffers_fit_a_checkpoint(const config::PbtAgents& a, const TaskSpec& spec) {
+uint64_t PopulationEmitter::full_buffers_bytes(const config::PbtAgents& a, const TaskSpec& spec) {
   const AgentShape s = agent_shape(a, spec);
   return static_cast<uint64_t>(a.population()) *
-             ReplayBuffer::bytes_when_full(s.buffer_capacity, s.obs_dim, s.action_dim, s.state_dim) <=
-         kSavedBuffersLimit;
+         ReplayBuffer::bytes_when_full(s.buffer_capacity, s.obs_dim, s.action_dim, s.state_dim);
+}
+
+bool PopulationEmitter::buffers_fit_a_checkpoint(const config::PbtAgents& a, const TaskSpec& spec) {
+  return full_buffers_bytes(a, spec) <= kSavedBuffersLimit;
 }
 
 EmitterFootprint PopulationEmitter::population_footprint(const PopulationSettings& s, const TaskSpec& spec) {
@@ -119,9 +122,7 @@ EmitterFootprint PopulationEmitter::population_footprint(const PopulationSetting
   const uint64_t genes = 4 * static_cast<uint64_t>(Agent::learnables_size(shape)) + 8 * AgentHyperparameters::kCount;
   f.state_bytes = agents + trajectories + static_cast<uint64_t>(s.offspring) * genes;
   f.resumable = buffers_fit_a_checkpoint(s.agents, spec);
-  const uint64_t buffers = p * ReplayBuffer::bytes_when_full(shape.buffer_capacity, shape.obs_dim, shape.action_dim,
-                                                             shape.state_dim);
-  f.saved_state_bytes = f.resumable ? agents : agents - buffers;
+  f.saved_state_bytes = f.resumable ? agents : agents - full_buffers_bytes(s.agents, spec);
   if (s.offspring > 0 || s.counts.from_archive > 0) f.bytes_per_elite = f.saved_bytes_per_elite = genes;
   return f;
 }

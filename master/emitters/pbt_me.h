@@ -73,6 +73,8 @@ class PopulationEmitter : public Emitter {
   // when not, checkpoints hold the agents without their buffers and cannot be resumed.
   static constexpr uint64_t kSavedBuffersLimit = 1ull << 30;
   static bool buffers_fit_a_checkpoint(const config::PbtAgents& agents, const TaskSpec& spec);
+  // The bytes of every agent's buffer when full.
+  static uint64_t full_buffers_bytes(const config::PbtAgents& agents, const TaskSpec& spec);
   // Checks the agents' settings and builds the ranges; throws ConfigError naming the field.
   static HyperparameterRanges validate_agents(const config::PbtAgents& agents, const std::string& where);
 

@@ -10,6 +10,12 @@ namespace {
 constexpr size_t kRoundTrips = 64;  // round trips the backup delay's percentile is taken over
 }  // namespace
 
+double Scheduler::newest_sent(const std::vector<Lease>& copies) {
+  double newest = -HUGE_VAL;
+  for (const Lease& c : copies) newest = std::max(newest, c.sent);
+  return newest;
+}
+
 Scheduler::Scheduler(SchedulerOptions options, int64_t run_id)
     : options_(options), run_id_(run_id) {}
 
@@ -57,9 +63,7 @@ std::vector<int64_t> Scheduler::late_units(double now) {
   const double delay = backup_delay();
   std::vector<int64_t> late;
   for (const auto& [id, copies] : leases_) {
-    double newest = -HUGE_VAL;
-    for (const Lease& c : copies) newest = std::max(newest, c.sent);
-    if (now - newest < delay) continue;
+    if (now - newest_sent(copies) < delay) continue;
     late.push_back(id);
     // Copies this late are presumed lost: they stop holding their workers' credit, or lost
     // copies in every slot of the fleet would hold back the queue until their leases end.
@@ -69,7 +73,7 @@ std::vector<int64_t> Scheduler::late_units(double now) {
   return late;
 }
 
-void Scheduler::back_up(double now, std::vector<int64_t> late, const std::vector<std::string>& order,
+void Scheduler::back_up(double now, const std::vector<int64_t>& late, const std::vector<std::string>& order,
                         std::vector<Assignment>& out) {
   size_t turn = 0;  // round-robin over the workers, as assign()
   for (size_t u = 0; u < late.size(); ++u) {
@@ -311,11 +315,7 @@ double Scheduler::backup_delay() const {
 double Scheduler::next_backup_due() const {
   if (!queue_.empty()) return HUGE_VAL;  // no backups while units wait for a first copy
   double due = HUGE_VAL;
-  for (const auto& [id, copies] : leases_) {
-    double newest = -HUGE_VAL;
-    for (const Lease& c : copies) newest = std::max(newest, c.sent);
-    due = std::min(due, newest);
-  }
+  for (const auto& [id, copies] : leases_) due = std::min(due, newest_sent(copies));
   return due + backup_delay();
 }
 

@@ -135,13 +135,15 @@ class Scheduler {
     int64_t worker_seq = 0;
     double sent = 0;
   };
+  // When the latest of a unit's copies went out.
+  static double newest_sent(const std::vector<Lease>& copies);
   // Sends a copy of unit_id to worker `id`.
   void send_copy(int64_t unit_id, const std::string& id, double now, std::vector<Assignment>& out);
   // The units whose every copy is older than the backup delay, oldest first; their copies
   // stop holding their workers' credit.
   std::vector<int64_t> late_units(double now);
   // Fresh copies of `late` units, while workers in `order` have credit.
-  void back_up(double now, std::vector<int64_t> late, const std::vector<std::string>& order,
+  void back_up(double now, const std::vector<int64_t>& late, const std::vector<std::string>& order,
                std::vector<Assignment>& out);
   // One attempt of an open unit spent; false when that was its last (it is quarantined).
   bool spend_attempt(int64_t unit_id);
