@@ -23,6 +23,8 @@ static int qd_worker(int argc, char** argv) {
                       {"exit-on-done", "", "exit when the master announces that its run completed (an interrupted master is waited for)"},
                       {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
                       {"quiet", "", "no log lines on stderr"},
+                      {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
+                                             "(a hash of the genotype) instead of running the task"},
                   });
   if (!cli.parse(argc, argv)) return 0;
   if (!cli.positionals().empty())
@@ -34,6 +36,7 @@ static int qd_worker(int argc, char** argv) {
   wo.heartbeat_period_s = cli.get_double("heartbeat", 1.0, 0.05, 60.0);
   wo.exit_on_done = cli.has("exit-on-done");
   wo.quiet = cli.has("quiet");
+  wo.null_evaluator = cli.has("null-evaluator");
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
@@ -50,7 +53,8 @@ static int qd_worker(int argc, char** argv) {
     io.stop();
   };
   if (!wo.quiet)
-    std::cerr << "qd-worker " << wo.id << ": " << wo.threads << " thread(s) on "
+    std::cerr << "qd-worker " << wo.id << ": " << wo.threads << " thread(s)"
+              << (wo.null_evaluator ? " with the null evaluator (pseudo-results, for benchmarks)" : "") << " on "
               << (bus.url().empty() ? "LCM default URL" : bus.url()) << "\n";
   bus.start();
   worker.start();
@@ -58,7 +62,8 @@ static int qd_worker(int argc, char** argv) {
   worker.stop();
   if (!wo.quiet)
     std::cerr << "qd-worker " << wo.id << ": " << worker.units_done() << " units, "
-              << worker.evaluations_done() << " evaluations, "
+              << worker.evaluations_done() << " evaluations, " << worker.work_bytes_received()
+              << " work bytes received, "
               << (worker.children_computed() + worker.variation_stale() > 0
                       ? std::to_string(worker.children_computed()) + " policy-gradient children (" +
                             std::to_string(worker.variation_stale()) + " variation units stale), "

@@ -95,6 +95,7 @@ Worker::Credit Worker::credit() {
 }
 
 void Worker::on_work(const uint8_t* data, size_t size) {
+  work_bytes_received_ += static_cast<int64_t>(size);
   qdwire::eval_batch_t unit;
   if (!decode_exact(data, size, unit) || !well_formed(unit)) {
     ++units_rejected_;
@@ -220,7 +221,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     if (!evaluator || task_bytes != last_task) {
       config::TaskConfig task;
       if (!task.ParseFromString(task_bytes)) throw ConfigError("undecodable task config");
-      evaluator = make_evaluator(task);
+      evaluator = options_.null_evaluator ? make_null_evaluator(task) : make_evaluator(task);
       last_task = task_bytes;
     }
     if (unit.genotype_dim != evaluator->genotype_dim())

@@ -37,6 +37,9 @@ struct WorkerOptions {
   bool exit_on_done = false;    // call on_done when the master announces a completed run
   double no_master_warning_s = 10.0;  // no STATUS on its prefix for this long: a warning
   bool quiet = false;
+  // Benchmarks of the master and the network: answer every unit at once with the
+  // NullEvaluator's pseudo-results instead of running the task.
+  bool null_evaluator = false;
 };
 
 class Worker {
@@ -62,6 +65,9 @@ class Worker {
   // lacked what they needed).
   int64_t children_computed() const { return children_computed_; }
   int64_t variation_stale() const { return variation_stale_; }
+  // Bytes of the work units addressed to this worker (its own share of the work traffic;
+  // the network's receive counters say what else reached it).
+  int64_t work_bytes_received() const { return work_bytes_received_; }
 
  private:
   void on_work(const uint8_t* data, size_t size);
@@ -109,6 +115,7 @@ class Worker {
   std::vector<std::thread> pool_;
 
   std::atomic<int64_t> units_received_{0};
+  int64_t work_bytes_received_ = 0;  // io thread
   std::atomic<int64_t> units_done_{0};
   std::atomic<int64_t> evaluations_done_{0};
   std::atomic<int64_t> units_rejected_{0};

@@ -38,4 +38,28 @@ expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/embedded" --quiet
 a=$(digest_of "$WORK/fleet/checkpoint.pb")
 b=$(digest_of "$WORK/embedded/checkpoint.pb")
 [ "$a" = "$b" ] || fail "fleet archive $a differs from embedded archive $b"
+# Null workers (the benchmarks' evaluator): the run spends its budget exactly, its archive is
+# the same on every run (pseudo-results are a pure function of genotype and seed) and not
+# the task's, and each worker reports the work bytes addressed to it.
+null_run() {
+  PIDS=()
+  for i in 1 2; do
+    timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "n$i" --null-evaluator --exit-on-done \
+      2>"$WORK/null$1-w$i.err" &
+    PIDS+=("$!")
+  done
+  expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/null$1" --quiet --no-plot
+  for p in "${PIDS[@]}"; do wait "$p" || fail "null worker exit $?"; done
+  [ "$(json_field "$WORK/stdout" evaluations)" = 30000 ] || fail "null fleet evaluations: $(cat "$WORK/stdout")"
+  for i in 1 2; do
+    grep -q "null evaluator" "$WORK/null$1-w$i.err" || fail "worker n$i does not say it runs the null evaluator"
+    grep -q " [1-9][0-9]* work bytes received" "$WORK/null$1-w$i.err" || fail "worker n$i: $(tail -2 "$WORK/null$1-w$i.err")"
+  done
+}
+null_run 1
+null_run 2
+n1=$(digest_of "$WORK/null1/checkpoint.pb")
+[ "$n1" = "$(digest_of "$WORK/null2/checkpoint.pb")" ] || fail "two null-evaluator runs differ"
+[ "$n1" != "$a" ] || fail "the null evaluator's archive is the task's"
+
 echo "udpm_fleet: ok (digest $a, $(json_field "$WORK/fleet.json" eval_per_s) eval/s over udpm)"

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <boost/asio/post.hpp>
 #include <filesystem>
 
@@ -339,10 +340,14 @@ TEST(HostileInput, PolicyGradientsOnTheWorkersSurviveHostileVariationTraffic) {
   const Outcome hostile = run(4000, kPgaMeWorkersConfig);
   EXPECT_EQ(hostile.summary.evaluations, 120u);
   EXPECT_TRUE(hostile.summary.completed);
-  // Each forged answer to a live unit (one each per unit sent) was refused.
+  // Each forged answer to a live unit (one each per unit sent) was refused. A unit is no
+  // longer live when its message comes after its lease ran out and the master finished the
+  // generation itself (a slow machine): at most one such unit per child taken over.
+  const VariationCounts& v = hostile.summary.variation;
+  const uint64_t live = v.units - std::min(v.units, v.taken_over);
+  EXPECT_GT(live, 0u);
   for (const char* reason : {"variation result with wrong sizes or non-finite values", "variation result from another worker"})
-    EXPECT_GE(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, hostile.summary.variation.units)
-        << reason;
+    EXPECT_GE(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, live) << reason;
   expect_refused_and_unchanged(clean, hostile,
                                {"malformed variation result", "variation result from another run or epoch"});
   EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())

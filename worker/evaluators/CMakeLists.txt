@@ -4,5 +4,6 @@ add_library(qdfleet_evaluators STATIC
   evaluator_registry.cc
   arm_evaluator.cc
   robot_evaluator.cc
+  null_evaluator.cc
 )
 target_link_libraries(qdfleet_evaluators PUBLIC qdfleet_tasks qdfleet_physics)

@@ -4,6 +4,7 @@
 
 #include "common/tasks/task_table.h"
 #include "worker/evaluators/arm_evaluator.h"
+#include "worker/evaluators/null_evaluator.h"
 #include "worker/evaluators/robot_evaluator.h"
 
 namespace qdfleet {
@@ -16,6 +17,10 @@ std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
     case TaskFamily::kRobot: return std::make_unique<RobotEvaluator>(config);
   }
   throw std::logic_error("make_evaluator: task family without an evaluator");
+}
+
+std::unique_ptr<Evaluator> make_null_evaluator(const config::TaskConfig& config) {
+  return std::make_unique<NullEvaluator>(make_task_spec(config));
 }
 
 }  // namespace qdfleet

@@ -14,4 +14,8 @@ namespace qdfleet {
 // unknown task or bad parameters.
 std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config);
 
+// The NullEvaluator (null_evaluator.h) with the shapes of config's task, after the same
+// checks: for benchmarks and tests of everything but the evaluation.
+std::unique_ptr<Evaluator> make_null_evaluator(const config::TaskConfig& config);
+
 }  // namespace qdfleet
