@@ -8,7 +8,9 @@
 # worker, the bytes its link received against its own share (the work units addressed to
 # it): 1 would be point-to-point delivery, WORKERS means every worker receives all the work.
 #   bash deploy/bench-fleet.sh [CONFIG] [WORKERS] [EVALUATIONS]
-# Default: deploy/configs/arm.pbtxt, 32 workers, 200000 evaluations. The README's figures come
+# Default: deploy/configs/arm.pbtxt, 32 workers, 200000 evaluations. QD_SHARED_GROUP=1 runs
+# master and workers with --shared-group-only (every unit on the shared group, as lcm-logger
+# needs), for the comparison. The README's figures come
 # from this script. Every process is bounded by QD_RUN_TIMEOUT seconds (default 300). Needs
 # root (unshare -n, ip netns).
 set -euo pipefail
@@ -20,6 +22,8 @@ config=${1:-deploy/configs/arm.pbtxt}
 workers=${2:-32}
 evaluations=${3:-200000}
 bin=${QD_BUILD_DIR:-build}
+shared=${QD_SHARED_GROUP:-}  # 1: everything on the shared group (--shared-group-only), as before own addresses
+[ "$shared" = 1 ] || shared=""
 limit=${QD_RUN_TIMEOUT:-300}
 for b in qd-master qd-worker; do
   [ -x "$bin/$b" ] || { echo "$0: $bin/$b not found; build first (README) or set QD_BUILD_DIR" >&2; exit 2; }
@@ -39,8 +43,11 @@ cleanup() {
 trap cleanup EXIT
 
 # The switch lives in this (private) namespace; every host is a namespace with one veth.
+# Until its querier is active (about 10 s after it starts: measured here, whatever
+# mcast_query_response_interval says) a snooping bridge floods every group to every port.
 ip link add qdbr type bridge mcast_snooping 1 mcast_querier 1
 ip link set qdbr up
+bridge_up=$SECONDS
 n=0
 for h in "${hosts[@]}"; do
   ns="$tag$h"
@@ -54,6 +61,7 @@ for h in "${hosts[@]}"; do
   n=$((n + 1))
 done
 url="udpm://239.255.76.67:7667?ttl=1"
+while [ $((SECONDS - bridge_up)) -lt 12 ]; do sleep 0.5; done
 
 # counter PORT FIELD: a stat of the switch port of a host (tx: what the host received).
 counter() {
@@ -69,14 +77,14 @@ done
 
 for ((i = 1; i <= workers; ++i)); do
   ip netns exec "${tag}w$i" timeout "$limit" "$bin/qd-worker" --lcm-url "$url" --threads 1 \
-    --id "bench-w$i" --null-evaluator --exit-on-done 2>"$out/w$i.err" &
+    --id "bench-w$i" --null-evaluator --exit-on-done ${shared:+--shared-group-only} 2>"$out/w$i.err" &
   pids+=($!)
 done
-echo "config $config, $evaluations evaluations, 1 master + $workers null workers (one namespace each) on a bridge, URL $url"
+echo "config $config, $evaluations evaluations, 1 master + $workers null workers (one namespace each) on a bridge, URL $url${shared:+, shared group only}"
 set +e
 # The subshell's `times` gives the master's CPU (its only child).
 ( ip netns exec "${tag}m" timeout "$limit" "$bin/qd-master" "$config" --lcm-url "$url" --out "$out/run" \
-    --overwrite --quiet --no-plot \
+    --overwrite --quiet --no-plot ${shared:+--shared-group-only} \
     --set "budget { max_evaluations: $evaluations max_generations: 0 max_environment_steps: 0 } output { checkpoint_every: 0 }" \
     ${QD_SET:+--set "$QD_SET"} >"$out/run.json" 2>"$out/run.err"
   s=$?; times >"$out/times"; exit $s )

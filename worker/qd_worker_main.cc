@@ -23,6 +23,8 @@ static int qd_worker(int argc, char** argv) {
                       {"exit-on-done", "", "exit when the master announces that its run completed (an interrupted master is waited for)"},
                       {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
                       {"quiet", "", "no log lines on stderr"},
+                      {"shared-group-only", "", "hear work on the shared group only, not on an address of its own "
+                                                "(where a firewall admits only the shared group)"},
                       {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
                                              "(a hash of the genotype) instead of running the task"},
                   });
@@ -37,6 +39,7 @@ static int qd_worker(int argc, char** argv) {
   wo.exit_on_done = cli.has("exit-on-done");
   wo.quiet = cli.has("quiet");
   wo.null_evaluator = cli.has("null-evaluator");
+  wo.own_address = !cli.has("shared-group-only");
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
@@ -52,12 +55,13 @@ static int qd_worker(int argc, char** argv) {
     signals.cancel();
     io.stop();
   };
+  bus.start();
+  worker.start();
   if (!wo.quiet)
     std::cerr << "qd-worker " << wo.id << ": " << wo.threads << " thread(s)"
               << (wo.null_evaluator ? " with the null evaluator (pseudo-results, for benchmarks)" : "") << " on "
-              << (bus.url().empty() ? "LCM default URL" : bus.url()) << "\n";
-  bus.start();
-  worker.start();
+              << (bus.url().empty() ? "LCM default URL" : bus.url())
+              << (worker.own_address().empty() ? std::string() : ", its units also on " + worker.own_address()) << "\n";
   io.run();
   worker.stop();
   if (!wo.quiet)

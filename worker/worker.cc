@@ -10,6 +10,7 @@
 #include "common/config_error.h"
 #include "common/nn/policy_improvement.h"
 #include "common/tasks/task_spec.h"
+#include "common/wire/own_address.h"
 #include "common/wire/variation_unit.h"
 #include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
@@ -51,6 +52,25 @@ Worker::~Worker() { stop(); }
 void Worker::start() {
   bus_.subscribe(channels_.work(options_.id),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
+  if (options_.own_address) own_address_ = qdfleet::own_address(bus_.url(), channels_.prefix + "/worker/" + options_.id);
+  if (!own_address_.empty()) {
+    try {
+      own_bus_ = bus_.companion(url_at(bus_.url(), own_address_), LcmBus::Mode::kReceive);
+    } catch (const std::runtime_error& e) {
+      // LCM's self test (it must hear its own message) fails where a firewall drops the
+      // address: the shared group still works.
+      log_warning("own-address", "cannot hear units on its own address " + own_address_ + " (" + e.what() +
+                                     "; a firewall?): on the shared group only");
+      own_address_.clear();
+    }
+  }
+  if (own_bus_) {
+    own_bus_->subscribe(channels_.work(options_.id),
+                        [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
+    own_bus_->subscribe(channels_.variation(options_.id),
+                        [this](const std::string&, const uint8_t* d, size_t n) { on_variation(d, n); });
+    own_bus_->start();
+  }
   bus_.subscribe(channels_.status(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
   bus_.subscribe(channels_.learner(),
@@ -86,6 +106,7 @@ void Worker::stop() {
   pool_.clear();
   heartbeat_timer_.cancel();
   idle_timer_.cancel();
+  if (own_bus_) own_bus_->stop();
 }
 
 Worker::Credit Worker::credit() {
@@ -427,6 +448,7 @@ void Worker::send_request() {
   req.run_id = c.run_id;
   req.free_slots = c.free_slots;
   req.last_seq_received = c.last_seq;
+  req.own_address = own_address_;
   bus_.publish_message(channels_.request(), req);
 }
 
@@ -445,7 +467,7 @@ void Worker::update_warnings() {
   } else {
     warnings_.clear("no-master");
   }
-  const uint64_t rejected = bus_.auth_rejected();
+  const uint64_t rejected = bus_.auth_rejected() + (own_bus_ ? own_bus_->auth_rejected() : 0);
   if (rejected > auth_rejected_)
     warnings_.set("hmac", "dropped " + std::to_string(rejected) +
                               " messages without a valid HMAC tag (the last on " +
@@ -470,6 +492,7 @@ void Worker::send_heartbeat() {
   hb.run_id = c.run_id;
   hb.free_slots = c.free_slots;
   hb.last_seq_received = c.last_seq;
+  hb.own_address = own_address_;
   hb.units_received = units_received_;
   hb.units_done = units_done_;
   hb.evaluations_done = evaluations_done_;

@@ -40,6 +40,9 @@ struct WorkerOptions {
   // Benchmarks of the master and the network: answer every unit at once with the
   // NullEvaluator's pseudo-results instead of running the task.
   bool null_evaluator = false;
+  // Also hear its units on an address of its own (common/wire/own_address.h) on a udpm bus,
+  // so that it does not receive the whole fleet's work; off: the shared group only.
+  bool own_address = true;
 };
 
 class Worker {
@@ -57,6 +60,8 @@ class Worker {
   std::function<void()> on_done;
 
   const std::string& id() const { return options_.id; }
+  // Where it also hears its units ("" when only on the shared bus).
+  const std::string& own_address() const { return own_address_; }
   uint64_t units_done() const { return units_done_; }
   uint64_t evaluations_done() const { return evaluations_done_; }
   // Work units refused as malformed (never evaluated).
@@ -99,6 +104,8 @@ class Worker {
 
   boost::asio::io_context& io_;
   LcmBus& bus_;
+  std::string own_address_;
+  std::unique_ptr<LcmBus> own_bus_;
   WorkerOptions options_;
   Channels channels_;
   std::string host_;

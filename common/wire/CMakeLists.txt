@@ -8,6 +8,7 @@ add_library(qdfleet_wire STATIC
   fault_injection.cc
   work_unit.cc
   variation_unit.cc
+  own_address.cc
 )
 target_link_libraries(qdfleet_wire
   PUBLIC qdfleet_common qdfleet_lcm_types Boost::boost Threads::Threads

@@ -80,18 +80,31 @@ void warn_if_receive_buffer_capped(const std::string& url) {
 
 }  // namespace
 
-LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity)
+LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity, Mode mode)
     : io_(io),
       url_(lcm_url_for(url)),
       lcm_(url_),
       queue_capacity_(queue_capacity),
+      mode_(mode),
       fd_(io),
       safety_timer_(io) {
   if (!lcm_.good())
     throw std::runtime_error("cannot open LCM URL '" + url_ +
                              "' (for udpm, is there a multicast route? see deploy/README.md)");
-  fd_.assign(lcm_.getFileno());
+  if (mode_ == Mode::kSendOnly) return;
+  // The descriptor is LCM's receive socket: asking for it joins the group.
+  const int fd = lcm_.getFileno();
+  if (fd < 0) throw std::runtime_error("cannot receive on LCM URL '" + url_ + "'");
+  fd_.assign(fd);
   warn_if_receive_buffer_capped(url_);
+}
+
+std::unique_ptr<LcmBus> LcmBus::companion(const std::string& url, Mode mode) const {
+  auto bus = std::make_unique<LcmBus>(io_, url, queue_capacity_, mode);
+  bus->set_auth(auth_);
+  if (faults_) bus->set_faults(FaultInjector::from_environment());
+  if (running_) bus->start();
+  return bus;
 }
 
 LcmBus::~LcmBus() {
@@ -109,6 +122,7 @@ void LcmBus::subscribe_channel_names(const std::string& channel,
 }
 
 void LcmBus::subscribe(const std::string& channel, Handler handler) {
+  if (mode_ == Mode::kSendOnly) throw std::logic_error("LcmBus: a send-only bus cannot subscribe");
   auto sub = std::make_unique<Subscription>();
   sub->bus = this;
   sub->handler = std::move(handler);
@@ -143,8 +157,8 @@ bool LcmBus::send(const std::string& channel, const uint8_t* data, size_t size) 
 void LcmBus::start() {
   if (running_) return;
   running_ = true;
-  arm();
-  tick();
+  if (mode_ == Mode::kReceive) arm();
+  tick();  // also flushes the fault injector's held messages
 }
 
 void LcmBus::tick() {
@@ -153,7 +167,7 @@ void LcmBus::tick() {
     if (ec || !running_) return;
     if (faults_)
       faults_->flush([this](const std::string& c, const uint8_t* d, size_t n) { send(c, d, n); });
-    drain();
+    if (mode_ == Mode::kReceive) drain();
     tick();
   });
 }

@@ -40,7 +40,13 @@ class LcmBus {
   // (LCM's default of 30 drops bursts). Warns on stderr when the kernel caps the receive
   // buffer below what the URL asks for (net.core.rmem_max). Throws std::runtime_error when
   // LCM cannot be initialised.
-  LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity = 10000);
+  // A kSendOnly bus never opens LCM's receive socket (no receive thread, no descriptor to
+  // watch): for sending to another process's own address (own_address.h); subscribe() is an
+  // error. LCM's send socket still joins the group, so the host's link gets what others
+  // send there.
+  enum class Mode { kReceive, kSendOnly };
+  LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity = 10000,
+         Mode mode = Mode::kReceive);
   ~LcmBus();
   LcmBus(const LcmBus&) = delete;
   LcmBus& operator=(const LcmBus&) = delete;
@@ -62,6 +68,10 @@ class LcmBus {
 
   // Injects faults into every publish (tests of the protocol only). Call before start().
   void set_faults(std::unique_ptr<FaultInjector> faults) { faults_ = std::move(faults); }
+
+  // A bus on `url` with this one's key and, when this one injects faults, the environment's
+  // faults (QDFLEET_FAULTS), started when this one is.
+  std::unique_ptr<LcmBus> companion(const std::string& url, Mode mode) const;
 
   // Thread-safe (LCM serialises transmission). Returns false when LCM reports a failure.
   // Goes through the fault injector, if one was set.
@@ -91,6 +101,7 @@ class LcmBus {
   std::string url_;
   lcm::LCM lcm_;
   int queue_capacity_;
+  Mode mode_;
   boost::asio::posix::stream_descriptor fd_;
   boost::asio::steady_timer safety_timer_;  // drains periodically in case an edge is missed
   std::vector<std::unique_ptr<Subscription>> subscriptions_;

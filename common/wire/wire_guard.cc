@@ -55,10 +55,11 @@ const char* wire_layout(const std::string& type_name) {
        "boolean done; int8_t state; int32_t n_warnings; string warnings[n_warnings];"},
       {"work_request_t",
        "int64_t utime; string worker_id; int64_t run_id; int32_t free_slots; "
-       "int64_t last_seq_received;"},
+       "int64_t last_seq_received; string own_address;"},
       {"worker_heartbeat_t",
        "int64_t utime; string worker_id; string host; int32_t pid; int32_t threads; "
-       "int64_t run_id; int32_t free_slots; int64_t last_seq_received; int64_t units_received; "
+       "int64_t run_id; int32_t free_slots; int64_t last_seq_received; string own_address; "
+       "int64_t units_received; "
        "int64_t units_done; int64_t evaluations_done; int64_t units_rejected; "
        "double busy_seconds; int32_t n_warnings; string warnings[n_warnings];"},
   };

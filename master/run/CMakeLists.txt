@@ -5,6 +5,7 @@ add_library(qdfleet_run STATIC
   scheduler.cc
   trajectory_assembly.cc
   fleet_variation.cc
+  fleet_routes.cc
   master.cc
   run_reporter.cc
   json.cc

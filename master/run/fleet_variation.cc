@@ -21,11 +21,13 @@ constexpr double kLeaseFactor = 3.0;
 constexpr double kMaxLeaseFloorSeconds = 1.0;
 }  // namespace
 
-FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id,
-                               int32_t epoch, std::string task_config, int max_bytes, int threads,
+FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus,
+                               std::function<LcmBus&(const std::string&)> route, const Channels& channels,
+                               int64_t run_id, int32_t epoch, std::string task_config, int max_bytes, int threads,
                                double lease_floor_s, RunReporter& reporter)
     : io_(io),
       bus_(bus),
+      route_(std::move(route)),
       channels_(channels),
       run_id_(run_id),
       epoch_(epoch),
@@ -224,7 +226,7 @@ void FleetVariation::send(int64_t unit_id) {
   }
   m.n_parent_values = static_cast<int32_t>(m.parents.size());
   reporter_.sent_work(static_cast<size_t>(m.getEncodedSize()));
-  bus_.publish_message(channels_.variation(u.worker), m);
+  route_(u.worker).publish_message(channels_.variation(u.worker), m);
   ++u.sends;
   ++counts_.units;
 }

@@ -40,9 +40,11 @@ class FleetVariation {
  public:
   // task_config: the serialized config::TaskConfig (the workers build the policy network
   // from it); max_bytes: the most bytes a message may take (scheduler.max_unit_bytes);
-  // threads: the master's own; lease_floor_s: the scheduler's.
-  FleetVariation(boost::asio::io_context& io, LcmBus& bus, const Channels& channels, int64_t run_id, int32_t epoch,
-                 std::string task_config, int max_bytes, int threads, double lease_floor_s, RunReporter& reporter);
+  // threads: the master's own; lease_floor_s: the scheduler's. The learners go out on `bus`
+  // (every worker needs them); a worker's units on route(worker) (FleetRoutes).
+  FleetVariation(boost::asio::io_context& io, LcmBus& bus, std::function<LcmBus&(const std::string&)> route,
+                 const Channels& channels, int64_t run_id, int32_t epoch, std::string task_config, int max_bytes,
+                 int threads, double lease_floor_s, RunReporter& reporter);
   ~FleetVariation();  // stop()
   FleetVariation(const FleetVariation&) = delete;
   FleetVariation& operator=(const FleetVariation&) = delete;
@@ -78,6 +80,7 @@ class FleetVariation {
 
   boost::asio::io_context& io_;
   LcmBus& bus_;
+  std::function<LcmBus&(const std::string&)> route_;
   Channels channels_;
   int64_t run_id_;
   int32_t epoch_;

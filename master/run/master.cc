@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "common/rng.h"
+#include "common/wire/own_address.h"
 #include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
 #include "qdwire/eval_batch_t.hpp"
@@ -66,6 +67,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       channels_(experiment.config.channel_prefix()),
       run_id_(experiment.run_id != 0 ? experiment.run_id : new_run_id()),
       scheduler_(scheduler_options(experiment.config.scheduler()), run_id_),
+      routes_(bus, run_id_, options.own_addresses),
       reporter_(experiment, scheduler_, std::move(options)),
       writer_(run_id_, static_cast<int32_t>(experiment.epoch), task_bytes(experiment),
               experiment.spec.genotype_dim),
@@ -85,7 +87,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
   if (exp_.config.scheduler().policy_gradients_on_workers()) {
     exp_.emitter->defer_policy_gradients(true);
     variation_ = std::make_unique<FleetVariation>(
-        io, bus, channels_, run_id_, static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
+        io, bus, [this](const std::string& worker) -> LcmBus& { return routes_.bus_for(worker); }, channels_, run_id_,
+        static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
         static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
         exp_.config.scheduler().lease_floor_s(), reporter_);
   }
@@ -143,6 +146,9 @@ void Master::on_request(const uint8_t* data, size_t size) {
   qdwire::work_request_t req;
   if (!decode_exact(data, size, req) || req.worker_id.empty())
     return reporter_.reject("malformed request");
+  if (!req.own_address.empty() && !valid_own_address(req.own_address))
+    return reporter_.reject("request with an invalid own address");
+  heard_route(req.worker_id, req.own_address, req.run_id, req.last_seq_received);
   scheduler_.on_credit(req.worker_id, req.run_id, req.free_slots, req.last_seq_received, -1, now());
   dispatch();
 }
@@ -155,6 +161,9 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
                                          "has no key: give it the workers' --key-file");
     return reporter_.reject("malformed heartbeat");
   }
+  if (!hb.own_address.empty() && !valid_own_address(hb.own_address))
+    return reporter_.reject("heartbeat with an invalid own address");
+  heard_route(hb.worker_id, hb.own_address, hb.run_id, hb.last_seq_received);
   const double t = now();
   last_worker_seen_ = t;
   // One id, two processes: each would get the other's units and evaluate them twice.
@@ -173,6 +182,13 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
   for (const std::string& w : hb.warnings) reporter_.warn("worker:" + hb.worker_id + w, "worker " + hb.worker_id + ": " + w);
   scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads, t);
   dispatch();
+}
+
+void Master::heard_route(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq) {
+  if (routes_.heard(worker, address, run_id, last_seq, now()))
+    reporter_.warn("route:" + worker, "worker " + worker + " has not received the units sent to its own address " +
+                                          address + ": sending them on the shared group (a firewall that admits "
+                                          "only the shared group? see deploy/multihost/README.md)");
 }
 
 void Master::on_status(const uint8_t* data, size_t size) {
@@ -402,7 +418,8 @@ void Master::dispatch() {
                   c.exploration_of(i));
     const qdwire::eval_batch_t& unit = writer_.unit();
     reporter_.sent_work(static_cast<size_t>(unit.getEncodedSize()));
-    bus_.publish_message(channels_.work(a.worker_id), unit);
+    routes_.bus_for(a.worker_id).publish_message(channels_.work(a.worker_id), unit);
+    routes_.sent(a.worker_id, a.worker_seq, now());
   }
 }
 

@@ -23,6 +23,7 @@
 #include "common/wire/transport.h"
 #include "common/wire/work_unit.h"
 #include "master/run/experiment.h"
+#include "master/run/fleet_routes.h"
 #include "master/run/fleet_variation.h"
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
@@ -58,6 +59,8 @@ class Master {
  private:
   void on_request(const uint8_t* data, size_t size);
   void on_heartbeat(const uint8_t* data, size_t size);
+  // A worker's report of its own address and last unit received (FleetRoutes::heard).
+  void heard_route(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq);
   void on_result(const uint8_t* data, size_t size);
   void on_trajectory(const uint8_t* data, size_t size);
   // Takes the OK result `r` of a unit in flight (with its trajectories when asked for).
@@ -120,6 +123,7 @@ class Master {
   Channels channels_;
   int64_t run_id_;
   Scheduler scheduler_;
+  FleetRoutes routes_;
   RunReporter reporter_;
   WorkUnitWriter writer_;
   UnitCost unit_cost_;

@@ -13,6 +13,9 @@ static int qd_master(int argc, char** argv) {
   options.push_back({"lcm-url", "URL",
                      "LCM URL shared with the workers (default $LCM_DEFAULT_URL or "
                      "udpm://239.255.76.67:7667?ttl=0)"});
+  options.push_back({"shared-group-only", "",
+                     "send work units on the shared group only, not to the workers' own addresses, so "
+                     "that lcm-logger on the shared URL records the whole run"});
   CommandLine cli("qd-master", "[CONFIG] [options]",
                   "Runs a Quality-Diversity experiment, sending work units to qd-worker "
                   "processes over LCM and keeping the archive.",
@@ -20,7 +23,8 @@ static int qd_master(int argc, char** argv) {
   if (!cli.parse(argc, argv)) return 0;
   Launch launch = load_launch(cli);
   if (print_config_requested(cli, launch.source())) return 0;
-  const MasterOptions mo = master_options(cli, launch, process_start);
+  MasterOptions mo = master_options(cli, launch, process_start);
+  mo.own_addresses = !cli.has("shared-group-only");
   Experiment& experiment = launch.master_experiment();
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));

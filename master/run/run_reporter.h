@@ -31,6 +31,9 @@ struct MasterOptions {
   // metrics.csv or checkpoint.pb refused for this long (disk full, I/O errors): the run
   // stops with its last checkpoint (exit code 1). Shorter refusals are retried.
   double output_retry_s = 30.0;
+  // On a udpm bus, send each worker its units on its own address (master/run/fleet_routes.h);
+  // off: everything on the shared group, where lcm-logger records the whole run.
+  bool own_addresses = true;
   std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
 };
 

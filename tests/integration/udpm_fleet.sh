@@ -17,12 +17,27 @@ budget { max_evaluations: 30000 }
 output { checkpoint_every: 25 }
 CFG
 
+# Bytes the kernel delivers to the shared group and to the workers' own addresses.
+reset_counters() {
+  nft delete table inet qdcount 2>/dev/null || true
+  nft add table inet qdcount
+  nft add chain inet qdcount in '{ type filter hook input priority 0; }'
+  nft add rule inet qdcount in ip daddr 239.255.76.67 counter comment '"shared"'
+  nft add rule inet qdcount in ip daddr 239.255.128.0/17 counter comment '"own"'
+}
+counted() { nft list chain inet qdcount in | sed -n "s/.*counter packets [0-9]* bytes \([0-9]*\) comment \"$1\".*/\1/p"; }
+reset_counters
+
 for i in 1 2; do
   timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
   PIDS+=("$!")
 done
 expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/fleet" --quiet
 cp "$WORK/stdout" "$WORK/fleet.json"
+# The work units (about 200 bytes an evaluation) went to the workers' own addresses; the
+# shared group carried the rest (results, requests, heartbeats, status).
+own=$(counted own) shared=$(counted shared)
+[ "$own" -gt $((30000 * 150)) ] && [ "$own" -gt $((3 * shared)) ] || fail "own addresses $own bytes, shared group $shared"
 [ "$(json_field "$WORK/fleet.json" evaluations)" = 30000 ] || fail "fleet evaluations: $(cat "$WORK/fleet.json")"
 for p in "${PIDS[@]}"; do
   # Workers leave on the master's final status; give them a moment.
@@ -38,6 +53,52 @@ expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/embedded" --quiet
 a=$(digest_of "$WORK/fleet/checkpoint.pb")
 b=$(digest_of "$WORK/embedded/checkpoint.pb")
 [ "$a" = "$b" ] || fail "fleet archive $a differs from embedded archive $b"
+# A network that drops the work units sent to own addresses (a switch that forwards the
+# shared group only; LCM's self test, a message to itself, still passes): the master sees
+# the workers report none of the units sent there and sends them on the shared group, with
+# a warning; the run ends with the same archive. The rule matches "QD/W" at the start of
+# the LCM channel name (UDP payload byte 8).
+nft add table inet qdblock
+nft add chain inet qdblock in '{ type filter hook input priority -10; }'
+nft add rule inet qdblock in ip daddr 239.255.128.0/17 @th,128,32 0x51442f57 drop
+PIDS=()
+for i in 1 2; do
+  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
+  PIDS+=("$!")
+done
+expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/blocked" --no-plot
+for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
+grep -qE "worker w[12] has not received the units sent to its own address" "$WORK/stderr" \
+  || fail "no fallback warning: $(grep -i warning "$WORK/stderr" | head -3)"
+[ "$(digest_of "$WORK/blocked/checkpoint.pb")" = "$a" ] || fail "the archive with own addresses blocked differs"
+nft delete table inet qdblock
+
+# A firewall that drops the own addresses altogether: the workers' LCM self test there
+# fails, and they hear their units on the shared group only, with a warning.
+nft add table inet qdblock
+nft add chain inet qdblock in '{ type filter hook input priority -10; }'
+nft add rule inet qdblock in ip daddr 239.255.128.0/17 drop
+timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w1" --exit-on-done 2>"$WORK/fw-w1.err" &
+PIDS=("$!")
+expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/firewall" --quiet
+wait "${PIDS[0]}" || fail "worker exit $? behind the firewall: $(cat "$WORK/fw-w1.err")"
+grep -q "cannot hear units on its own address" "$WORK/fw-w1.err" || fail "no warning: $(cat "$WORK/fw-w1.err")"
+[ "$(digest_of "$WORK/firewall/checkpoint.pb")" = "$a" ] || fail "the archive behind the firewall differs"
+nft delete table inet qdblock
+
+# --shared-group-only on the master: no unit to the own addresses, the same archive.
+reset_counters
+PIDS=()
+for i in 1 2; do
+  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
+  PIDS+=("$!")
+done
+expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/shared" --quiet --shared-group-only
+for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
+# (The workers' LCM self tests, one small message each, are all that reach their addresses.)
+[ "$(counted own)" -lt 1000 ] || fail "--shared-group-only sent $(counted own) bytes to own addresses"
+[ "$(digest_of "$WORK/shared/checkpoint.pb")" = "$a" ] || fail "the shared-group archive differs"
+
 # Null workers (the benchmarks' evaluator): the run spends its budget exactly, its archive is
 # the same on every run (pseudo-results are a pure function of genotype and seed) and not
 # the task's, and each worker reports the work bytes addressed to it.

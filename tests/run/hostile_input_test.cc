@@ -91,6 +91,7 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   h.worker_id = "intruder";
   h.host = "h";
   h.threads = 2;
+  h.own_address = "239.255.130.4:8000";
   t.emplace_back(ch.heartbeat(), encode_message(h));
   qdwire::master_status_t s{};
   s.run_id = 999;

@@ -34,7 +34,10 @@ for i in 1 2; do
   timeout 60 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
   PIDS+=("$!")
 done
-expect_exit 0 timeout 60 "$QD_MASTER" "$WORK/run.pbtxt" --lcm-url "$url" --out "$WORK/out" --quiet --no-plot
+# --shared-group-only: the work units too go on the shared group, where the logger hears
+# them (deploy/OPERATIONS.md, "Recording").
+expect_exit 0 timeout 60 "$QD_MASTER" "$WORK/run.pbtxt" --lcm-url "$url" --out "$WORK/out" --quiet --no-plot \
+  --shared-group-only
 [ "$(json_field "$WORK/stdout" evaluations)" = 6000 ] || fail "run: $(cat "$WORK/stdout")"
 wait_gone "$top" 50 || fail "qd-top --exit-on-done did not exit after the run"
 for p in "${PIDS[@]}"; do [ "$p" = "$logger" ] || wait_gone "$p" 50 || fail "a worker did not leave"; done

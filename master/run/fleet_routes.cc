@@ -1,0 +1,83 @@
+#include "master/run/fleet_routes.h"
+
+#include <iterator>
+
+#include "common/wire/own_address.h"
+
+namespace qdfleet {
+
+bool RouteTable::heard(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq,
+                       double now) {
+  Route& r = routes_[worker];
+  if (address != r.address) {  // new, or restarted with another address: start over
+    r = Route{};
+    r.address = address;
+  }
+  r.last_heard = now;
+  if (r.address.empty() || r.shared || r.confirmed || r.first_seq == 0) return false;
+  if (run_id == run_id_ && last_seq >= r.first_seq) {
+    r.confirmed = true;
+    return false;
+  }
+  if (now - r.first_sent < kConfirmSeconds) return false;
+  r.shared = true;  // until it announces another address
+  return true;
+}
+
+std::string RouteTable::address_for(const std::string& worker) const {
+  const auto it = routes_.find(worker);
+  return it == routes_.end() || it->second.shared ? std::string() : it->second.address;
+}
+
+void RouteTable::sent(const std::string& worker, int64_t seq, double now) {
+  const auto it = routes_.find(worker);
+  if (it == routes_.end() || it->second.address.empty() || it->second.shared || it->second.first_seq != 0) return;
+  it->second.first_seq = seq;
+  it->second.first_sent = now;
+}
+
+void RouteTable::use_shared(const std::string& worker) {
+  const auto it = routes_.find(worker);
+  if (it != routes_.end()) it->second.shared = true;
+}
+
+void RouteTable::forget_silent(double now) {
+  for (auto r = routes_.begin(); r != routes_.end();)
+    r = now - r->second.last_heard > kForgetSeconds ? routes_.erase(r) : std::next(r);
+}
+
+bool RouteTable::routes_to(const std::string& address) const {
+  for (const auto& [worker, r] : routes_)
+    if (!r.shared && r.address == address) return true;
+  return false;
+}
+
+FleetRoutes::FleetRoutes(LcmBus& shared, int64_t run_id, bool enabled)
+    : shared_(shared), enabled_(enabled && shared.url().rfind("udpm://", 0) == 0), table_(run_id) {}
+
+bool FleetRoutes::heard(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq,
+                        double now) {
+  if (!enabled_) return false;
+  const bool moved = table_.heard(worker, address, run_id, last_seq, now);
+  const std::string to = table_.address_for(worker);
+  if (to.empty() || buses_.count(to) > 0) return moved;
+  if (buses_.size() >= kMaxBuses) {
+    table_.forget_silent(now);
+    for (auto b = buses_.begin(); b != buses_.end();)
+      b = table_.routes_to(b->first) ? std::next(b) : buses_.erase(b);
+  }
+  if (buses_.size() >= kMaxBuses) {
+    table_.use_shared(worker);
+    return moved;
+  }
+  buses_.emplace(to, shared_.companion(url_at(shared_.url(), to), LcmBus::Mode::kSendOnly));
+  return moved;
+}
+
+LcmBus& FleetRoutes::bus_for(const std::string& worker) {
+  if (!enabled_) return shared_;
+  const auto it = buses_.find(table_.address_for(worker));
+  return it == buses_.end() ? shared_ : *it->second;
+}
+
+}  // namespace qdfleet
