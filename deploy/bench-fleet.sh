@@ -10,9 +10,8 @@
 #   bash deploy/bench-fleet.sh [CONFIG] [WORKERS] [EVALUATIONS]
 # Default: deploy/configs/arm.pbtxt, 32 workers, 200000 evaluations. QD_SHARED_GROUP=1 runs
 # master and workers with --shared-group-only (every unit on the shared group, as lcm-logger
-# needs), for the comparison. The README's figures come
-# from this script. Every process is bounded by QD_RUN_TIMEOUT seconds (default 300). Needs
-# root (unshare -n, ip netns).
+# needs), for the comparison. The README's figures come from this script. Every process is
+# bounded by QD_RUN_TIMEOUT seconds (default 300). Needs root (unshare -n, ip netns).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${QD_BENCH_NETNS:-}" != 1 ]; then
@@ -109,8 +108,8 @@ printf 'evaluations          %s in %.2f s: %.0f eval/s\n' "$evals" "$wall" "$(fi
 printf 'master CPU           %.2f s (%.0f%% of one core over the run)\n' "$cpu" \
   "$(awk -v c="$cpu" -v w="$wall" 'BEGIN { print 100 * c / w }')"
 echo "master -> fleet      $(per "$m_sent_b") bytes, $(per "$m_sent_p") packets per evaluation (link); work payload $(field work_bytes_per_eval) bytes"
-echo "recovery             $(field units_backed_up) backup copies, $(field units_reissued) units re-issued (both follow lost datagrams)"
 echo "fleet -> master      $(per "$m_recv_b") bytes, $(per "$m_recv_p") packets per evaluation (link); result payload $(field result_bytes_per_eval) bytes"
+echo "recovery             $(field units_backed_up) backup copies, $(field units_reissued) units re-issued (both follow lost datagrams)"
 # Per worker: what its link received against the work addressed to it.
 ratios=()
 total_recv=0 total_own=0
