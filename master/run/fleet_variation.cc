@@ -261,8 +261,10 @@ void FleetVariation::on_result(const uint8_t* data, size_t size) {
     return;
   }
   const int g = r.genotype_dim;
-  const uint64_t phase = phase_;  // the last child may end the generation and start the next
-  for (int k = 0; k < u.count && phase_ == phase; ++k)
+  // Any child may be the last one missing: it ends the generation (work_ gone) and may start
+  // the next (a new phase); the rest of this answer is then of no use.
+  const uint64_t phase = phase_;
+  for (int k = 0; k < u.count && work_ && phase_ == phase; ++k)
     take(u.first + k, Eigen::Map<const Eigen::VectorXf>(r.children.data() + static_cast<size_t>(k) * g, g), true);
 }
 
