@@ -3,6 +3,8 @@
 #include <cstdint>
 #include <cstdio>
 
+#include "common/rng.h"
+
 namespace qdfleet {
 
 namespace {
@@ -10,14 +12,19 @@ namespace {
 constexpr int kDefaultPort = 7667;  // LCM's, when a udpm URL names none
 constexpr int kPorts = 1024;
 
-// FNV-1a, then splitmix64's finaliser: FNV alone barely moves its high bits when only the
+// FNV-1a, then SplitMix64's finaliser: FNV alone barely moves its high bits when only the
 // last characters differ (w1, w2, ...).
 uint64_t hash_of(const std::string& s) {
   uint64_t h = 0xcbf29ce484222325ull;
   for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ull;
-  h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
-  h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
-  return h ^ (h >> 31);
+  return mix64(h);
+}
+
+// A port of 1 to 5 digits; false otherwise.
+bool parse_port(const std::string& p, int& port) {
+  if (p.empty() || p.size() > 5 || p.find_first_not_of("0123456789") != std::string::npos) return false;
+  port = std::stoi(p);
+  return true;
 }
 
 // The group and port of a udpm URL ("udpm://A.B.C.D:PORT?options"); false otherwise.
@@ -30,12 +37,7 @@ bool parse_udpm(const std::string& url, std::string& group, int& port, std::stri
   const size_t colon = host_port.find(':');
   group = host_port.substr(0, colon);
   port = kDefaultPort;
-  if (colon != std::string::npos) {
-    const std::string p = host_port.substr(colon + 1);
-    if (p.empty() || p.size() > 5 || p.find_first_not_of("0123456789") != std::string::npos) return false;
-    port = std::stoi(p);
-  }
-  return true;
+  return colon == std::string::npos || parse_port(host_port.substr(colon + 1), port);
 }
 
 bool multicast_group(const std::string& group) {
@@ -61,10 +63,9 @@ std::string own_address(const std::string& shared_url, const std::string& key) {
 bool valid_own_address(const std::string& address) {
   const size_t colon = address.find(':');
   if (colon == std::string::npos || address.size() > 21) return false;
-  const std::string p = address.substr(colon + 1);
-  if (p.empty() || p.size() > 5 || p.find_first_not_of("0123456789") != std::string::npos) return false;
-  const int port = std::stoi(p);
-  return port >= 1 && port <= 65535 && multicast_group(address.substr(0, colon));
+  int port = 0;
+  return parse_port(address.substr(colon + 1), port) && port >= 1 && port <= 65535 &&
+         multicast_group(address.substr(0, colon));
 }
 
 std::string url_at(const std::string& shared_url, const std::string& address) {

@@ -24,9 +24,10 @@ bool RouteTable::heard(const std::string& worker, const std::string& address, in
   return true;
 }
 
-std::string RouteTable::address_for(const std::string& worker) const {
+const std::string& RouteTable::address_for(const std::string& worker) const {
+  static const std::string kShared;
   const auto it = routes_.find(worker);
-  return it == routes_.end() || it->second.shared ? std::string() : it->second.address;
+  return it == routes_.end() || it->second.shared ? kShared : it->second.address;
 }
 
 void RouteTable::sent(const std::string& worker, int64_t seq, double now) {

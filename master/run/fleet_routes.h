@@ -33,7 +33,7 @@ class RouteTable {
   bool heard(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq, double now);
   // Where the worker's units go ("" for the shared group), and the record that work unit
   // `seq` went out there.
-  std::string address_for(const std::string& worker) const;
+  const std::string& address_for(const std::string& worker) const;
   void sent(const std::string& worker, int64_t seq, double now);
   // The worker's units go on the shared group from now on, with no warning (no bus for it).
   void use_shared(const std::string& worker);

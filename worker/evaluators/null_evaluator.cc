@@ -4,30 +4,26 @@
 #include <cstring>
 #include <utility>
 
+#include "common/rng.h"
+
 namespace qdfleet {
 
 namespace {
 
-uint64_t mix(uint64_t z) {  // splitmix64's finaliser
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
-}
-
 // A hash of the genotype's bits and the seed: equal genotypes (bit for bit) and seeds give
 // equal results on every machine.
 uint64_t hash_of(const float* x, int n, int64_t seed) {
-  uint64_t h = mix(static_cast<uint64_t>(seed) ^ 0x9e3779b97f4a7c15ull);
+  uint64_t h = mix64(static_cast<uint64_t>(seed) ^ kGoldenGamma);
   int i = 0;
   for (; i + 1 < n; i += 2) {
     uint64_t word;
     std::memcpy(&word, x + i, sizeof word);
-    h = mix(h ^ word);
+    h = mix64(h ^ word);
   }
   if (i < n) {
     uint32_t last;
     std::memcpy(&last, x + i, sizeof last);
-    h = mix(h ^ last);
+    h = mix64(h ^ last);
   }
   return h;
 }
@@ -45,7 +41,7 @@ void NullEvaluator::evaluate(const float* genotypes, int count, const int64_t* s
     uint64_t h = hash_of(genotypes + static_cast<size_t>(i) * g, g, seeds[i]);
     fitness[i] = unit_interval(h) - spec_.qd_offset;
     for (int k = 0; k < d; ++k) {
-      h = mix(h + 0x9e3779b97f4a7c15ull);
+      h = mix64(h + kGoldenGamma);
       const double lo = spec_.descriptor_lower[k], hi = spec_.descriptor_upper[k];
       const double u = unit_interval(h);
       descriptors[static_cast<size_t>(i) * d + k] = std::isfinite(lo) && std::isfinite(hi) ? lo + u * (hi - lo) : u;
