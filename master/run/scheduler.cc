@@ -8,6 +8,10 @@ namespace qdfleet {
 
 namespace {
 constexpr size_t kRoundTrips = 64;  // round trips the backup delay's percentile is taken over
+// Backup rounds of one unit at the plain backup delay before each further one waits twice as
+// long: at 33 % datagram loss a round's two copies both fail about 30 % of the time, so
+// five rounds settle all but about 1 in 1,000 lost units without slowing the recovery.
+constexpr int kBackupRoundsBeforeBackoff = 5;
 }  // namespace
 
 double Scheduler::newest_sent(const std::vector<Lease>& copies) {
@@ -60,10 +64,9 @@ void Scheduler::send_copy(int64_t unit_id, const std::string& id, double now, st
 }
 
 std::vector<int64_t> Scheduler::late_units(double now) {
-  const double delay = backup_delay();
   std::vector<int64_t> late;
   for (const auto& [id, copies] : leases_) {
-    if (now - newest_sent(copies) < delay) continue;
+    if (now - newest_sent(copies) < backup_delay(open_units_.at(id))) continue;
     late.push_back(id);
     // Copies this late are presumed lost: they stop holding their workers' credit, or lost
     // copies in every slot of the fleet would hold back the queue until their leases end.
@@ -73,12 +76,20 @@ std::vector<int64_t> Scheduler::late_units(double now) {
   return late;
 }
 
+void Scheduler::presume_lost(int64_t unit_id) {
+  const auto lease = leases_.find(unit_id);
+  if (lease == leases_.end()) return;
+  std::vector<Lease>& lost = presumed_lost_[unit_id];
+  lost.insert(lost.end(), lease->second.begin(), lease->second.end());
+  leases_.erase(lease);
+}
+
 void Scheduler::back_up(double now, const std::vector<int64_t>& late, const std::vector<std::string>& order,
                         std::vector<Assignment>& out) {
   size_t turn = 0;  // round-robin over the workers, as assign()
   for (size_t u = 0; u < late.size(); ++u) {
     const int64_t unit_id = late[u];
-    leases_.erase(unit_id);  // its copies are presumed lost (a late answer is still taken)
+    presume_lost(unit_id);  // a late answer is still taken
     // Fresh copies to up to backup_copies distinct workers with credit.
     int sent = 0;
     for (size_t k = 0; k < order.size() && sent < std::max(1, options_.backup_copies); ++k) {
@@ -89,11 +100,12 @@ void Scheduler::back_up(double now, const std::vector<int64_t>& late, const std:
     }
     turn = (turn + 1) % order.size();
     backups_ += static_cast<uint64_t>(sent);
+    if (sent > 0) ++open_units_.at(unit_id).backup_rounds;
     if (sent == 0) {
       // No credit anywhere: this unit and the later ones wait at the head of the queue, to
       // go out as soon as a worker has room.
       for (size_t v = late.size(); v-- > u;) {
-        leases_.erase(late[v]);
+        presume_lost(late[v]);
         queue_.push_front(late[v]);
       }
       return;
@@ -139,6 +151,18 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
   }
   on_seen(worker_id, now);
   open_units_.erase(open);
+  // The round trip of the answer: from the answering worker's newest copy, presumed lost or
+  // not. Answers to copies a backup round presumed lost must count, or a fleet slower than
+  // its last measurement would never measure itself again and back up every unit (a
+  // storm); the newest copy, because a worker sent several copies may be answering any of
+  // them, and counting from an older one that was lost would add the backup delay to the
+  // round trip, which would lengthen the delay, without end.
+  double sent = -HUGE_VAL;
+  if (const auto lost = presumed_lost_.find(unit_id); lost != presumed_lost_.end()) {
+    for (const Lease& c : lost->second)
+      if (c.worker_id == worker_id) sent = std::max(sent, c.sent);
+    presumed_lost_.erase(lost);
+  }
   if (const auto lease = leases_.find(unit_id); lease != leases_.end()) {
     bool answered = false;
     for (const Lease& c : lease->second) {
@@ -149,10 +173,11 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
       answered = true;
       const auto w = workers_.find(worker_id);
       if (w != workers_.end() && c.worker_seq <= w->second.reported_seq) ++w->second.free_slots;
-      record_round_trip(now - c.sent);
+      sent = std::max(sent, c.sent);
     }
     leases_.erase(lease);
   }
+  if (std::isfinite(sent)) record_round_trip(now - sent);
   // A re-queued copy that nobody has taken yet is no longer needed.
   const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
   if (q != queue_.end()) queue_.erase(q);
@@ -198,6 +223,7 @@ bool Scheduler::spend_attempt(int64_t unit_id) {
   ++quarantined_count_;
   open_units_.erase(open);
   leases_.erase(unit_id);
+  presumed_lost_.erase(unit_id);
   const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
   if (q != queue_.end()) queue_.erase(q);
   return false;
@@ -312,11 +338,16 @@ double Scheduler::backup_delay() const {
   return std::max(options_.backup_floor_s, options_.backup_factor * round_trip_p90_);
 }
 
+double Scheduler::backup_delay(const OpenUnit& unit) const {
+  const double first = backup_delay();
+  return std::min(first * std::ldexp(1.0, std::clamp(unit.backup_rounds + 1 - kBackupRoundsBeforeBackoff, 0, 30)), std::max(first, lease_seconds()));
+}
+
 double Scheduler::next_backup_due() const {
   if (!queue_.empty()) return HUGE_VAL;  // no backups while units wait for a first copy
   double due = HUGE_VAL;
-  for (const auto& [id, copies] : leases_) due = std::min(due, newest_sent(copies));
-  return due + backup_delay();
+  for (const auto& [id, copies] : leases_) due = std::min(due, newest_sent(copies) + backup_delay(open_units_.at(id)));
+  return due;
 }
 
 void Scheduler::excuse(double seconds) {

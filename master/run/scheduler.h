@@ -12,7 +12,11 @@
 // credit, or to the head of the queue when none has any. Every copy of a unit gives the same
 // result and any answer to an open unit is taken, the first winning, so a lost unit or
 // result costs a few round trips at a generation's tail instead of a lease, and an idle fleet
-// never waits on one worker.
+// never waits on one worker. A late answer's round trip counts from its own copy, so a
+// slowing fleet raises the delay instead of backing up every unit; and after a unit's
+// first five rounds each further one waits twice as long as its last (at most the lease).
+// Without both, an overloaded fleet, whose answers are late rather than lost, was measured
+// sending 480 copies of each unit: copies add load that makes more answers late.
 #pragma once
 
 #include <cstdint>
@@ -112,8 +116,8 @@ class Scheduler {
   // Backup copies sent (units sent again before their lease ran out).
   uint64_t backups() const { return backups_; }
   double lease_seconds() const;
-  // How long every copy of a unit is out before a backup copy goes (the lease until a round
-  // trip has been measured).
+  // How long every copy of a unit is out before its first backup copies go (the lease until
+  // a round trip has been measured).
   double backup_delay() const;
   // When the next backup copy falls due if nothing changes (+inf: none is pending), so the
   // caller can be there on time instead of at its next periodic check.
@@ -142,6 +146,8 @@ class Scheduler {
   // The units whose every copy is older than the backup delay, oldest first; their copies
   // stop holding their workers' credit.
   std::vector<int64_t> late_units(double now);
+  // Moves the unit's copies out of leases_ into presumed_lost_.
+  void presume_lost(int64_t unit_id);
   // Fresh copies of `late` units, while workers in `order` have credit.
   void back_up(double now, const std::vector<int64_t>& late, const std::vector<std::string>& order,
                std::vector<Assignment>& out);
@@ -155,7 +161,10 @@ class Scheduler {
   struct OpenUnit {
     UnitSpan span;
     int attempts = 0;
+    int backup_rounds = 0;
   };
+  // How long the copies of `unit` are out before its next backup round.
+  double backup_delay(const OpenUnit& unit) const;
   // Puts an open unit back at the head of the queue; `failed` spends one of its attempts.
   // False if the unit is no longer open or ran out of attempts (quarantined).
   bool requeue_front(int64_t unit_id, bool failed);
@@ -167,6 +176,8 @@ class Scheduler {
   std::deque<int64_t> queue_;
   std::unordered_map<int64_t, OpenUnit> open_units_;  // queued or leased, not yet done
   std::unordered_map<int64_t, std::vector<Lease>> leases_;  // the copies out, by unit
+  // Copies a backup round presumed lost, by unit until it is done: a late answer's round trip.
+  std::unordered_map<int64_t, std::vector<Lease>> presumed_lost_;
   int64_t last_unit_id_ = 0;
   double mean_unit_seconds_ = 0;
   uint64_t results_seen_ = 0;

@@ -279,8 +279,8 @@ Scheduler two_workers(SchedulerOptions options, int n) {
 
 // Two workers with one slot each; units 1 and 2 answered in 0.1 s measure the round trip
 // (so the backup delay is max(0.002, 2 x 0.1) = 0.2 s), then unit 3 goes to one of them.
-Scheduler with_one_unit_out() {
-  Scheduler s = two_workers({100.0, 10.0, 100.0}, 3);
+Scheduler with_one_unit_out(double lease_floor_s = 100.0) {
+  Scheduler s = two_workers({lease_floor_s, 10.0, 100.0}, 3);
   const auto first = s.assign(0.0);
   EXPECT_EQ(first.size(), 2u);
   for (const Assignment& x : first) {
@@ -324,6 +324,35 @@ TEST(Scheduler, ALateCopysAnswerIsStillTaken) {
   EXPECT_TRUE(s.generation_done());
 }
 
+TEST(Scheduler, ALateAnswersRoundTripCountsFromItsOwnCopy) {
+  SchedulerOptions o{100.0, 10.0, 100.0};
+  o.backup_copies = 1;
+  Scheduler s = two_workers(o, 3);
+  for (const Assignment& x : s.assign(0.0)) {  // two 0.1 s round trips: backup delay 0.2 s
+    s.on_result(x.unit.unit_id, x.worker_id, 0.05, 0.1);
+    s.on_credit(x.worker_id, kRun, 1, x.worker_seq, 1, 0.1);
+  }
+  const auto third = s.assign(0.1);
+  ASSERT_EQ(third.size(), 1u);
+  const std::string holder = third[0].worker_id;
+  const auto backup = s.assign(0.31);
+  ASSERT_EQ(backup.size(), 1u);
+  ASSERT_NE(backup[0].worker_id, holder);
+  // The first copy was slow, not lost: its 0.8 s round trip counts, so the delay follows the
+  // slower fleet: twice the 90th percentile of {0.1, 0.1, 0.8} s.
+  EXPECT_EQ(s.on_result(3, holder, 0.05, 0.9), Scheduler::Outcome::kAccepted);
+  EXPECT_DOUBLE_EQ(s.backup_delay(), 1.6);
+}
+
+TEST(Scheduler, AWorkerSentSeveralCopiesCountsFromItsNewest) {
+  Scheduler s = with_one_unit_out();
+  ASSERT_EQ(s.assign(0.31).size(), 2u);  // backups to both workers, the first holder included
+  // Either worker may be answering its backup copy (the first may have been lost): counting
+  // from 0.1 s would add the backup delay to the round trip. 0.59 s from 0.31 s.
+  EXPECT_EQ(s.on_result(3, "a", 0.05, 0.9), Scheduler::Outcome::kAccepted);
+  EXPECT_DOUBLE_EQ(s.backup_delay(), 2 * 0.59);
+}
+
 TEST(Scheduler, NoBackupBeforeARoundTripIsMeasured) {
   Scheduler s = two_workers({1.0, 10.0, 100.0}, 1);
   ASSERT_EQ(s.assign(0.0).size(), 1u);
@@ -336,17 +365,33 @@ TEST(Scheduler, BackupsRepeatWhileEveryCopyIsLostAndNeverStarveTheWorkers) {
   Scheduler s = with_one_unit_out();
   // Every copy is lost; the workers report their slot free and nothing received (they
   // never saw them): without the write-off each would look full after its first copy.
+  // Five rounds at the backup delay, then each waits twice as long: 0.4 s, 0.8 s, ...
   double t = 0.1;
-  for (int round = 0; round < 6; ++round) {
-    t += 0.21;
+  for (int round = 0; round < 7; ++round) {
+    const double wait = 0.2 * (1 << std::max(0, round - 4));
+    EXPECT_NEAR(s.next_backup_due(), t + wait, 1e-9) << round;
+    EXPECT_TRUE(s.assign(t + 0.99 * wait).empty()) << round;
+    t += wait + 0.01;
     s.on_credit("a", kRun, 1, 0, 1, t);
     s.on_credit("b", kRun, 1, 0, 1, t);
     ASSERT_EQ(s.assign(t).size(), 2u) << round;
   }
-  EXPECT_EQ(s.backups(), 12u);
+  EXPECT_EQ(s.backups(), 14u);
   EXPECT_EQ(s.in_flight(), 1);
   EXPECT_EQ(s.on_result(3, "a", 0.05, t + 0.05), Scheduler::Outcome::kAccepted);
   EXPECT_TRUE(s.generation_done());
+}
+
+TEST(Scheduler, ABackupRoundNeverWaitsLongerThanTheLease) {
+  Scheduler s = with_one_unit_out(1.0);
+  double t = 0.1;
+  for (double wait : {0.2, 0.2, 0.2, 0.2, 0.2, 0.4, 0.8, 1.0, 1.0}) {
+    EXPECT_NEAR(s.next_backup_due(), t + wait, 1e-9) << wait;
+    t += wait + 1e-6;
+    s.on_credit("a", kRun, 1, 0, 1, t);
+    s.on_credit("b", kRun, 1, 0, 1, t);
+    ASSERT_EQ(s.assign(t).size(), 2u) << wait;
+  }
 }
 
 TEST(Scheduler, ALateUnitWithNoCreditAnywhereWaitsAtTheHeadOfTheQueue) {
