@@ -7,8 +7,9 @@
 # master's CPU, bytes and packets per evaluation each way on the master's link, and, per
 # worker, the bytes its link received against its own share (the work units addressed to
 # it): 1 would be point-to-point delivery, WORKERS means every worker receives all the work.
+# With own addresses the results go to the master's address, so no worker receives another's.
 #   bash deploy/bench-fleet.sh [CONFIG] [WORKERS] [EVALUATIONS]
-# Default: deploy/configs/arm.pbtxt, 32 workers, 200000 evaluations. QD_SHARED_GROUP=1 runs
+# Default: deploy/configs/arm.pbtxt, 32 workers, 1000000 evaluations. QD_SHARED_GROUP=1 runs
 # master and workers with --shared-group-only (every unit on the shared group, as lcm-logger
 # needs), for the comparison. The README's figures come from this script. Every process is
 # bounded by QD_RUN_TIMEOUT seconds (default 300). Needs root (unshare -n, ip netns).
@@ -19,7 +20,7 @@ if [ "${QD_BENCH_NETNS:-}" != 1 ]; then
 fi
 config=${1:-deploy/configs/arm.pbtxt}
 workers=${2:-32}
-evaluations=${3:-200000}
+evaluations=${3:-1000000}
 bin=${QD_BUILD_DIR:-build}
 shared=${QD_SHARED_GROUP:-}  # 1: everything on the shared group (--shared-group-only), as before own addresses
 [ "$shared" = 1 ] || shared=""
@@ -109,18 +110,23 @@ printf 'master CPU           %.2f s (%.0f%% of one core over the run)\n' "$cpu" 
   "$(awk -v c="$cpu" -v w="$wall" 'BEGIN { print 100 * c / w }')"
 echo "master -> fleet      $(per "$m_sent_b") bytes, $(per "$m_sent_p") packets per evaluation (link); work payload $(field work_bytes_per_eval) bytes"
 echo "fleet -> master      $(per "$m_recv_b") bytes, $(per "$m_recv_p") packets per evaluation (link); result payload $(field result_bytes_per_eval) bytes"
+echo "results              $(field results_via_reply_address) heard on the master's own address"
 echo "recovery             $(field units_backed_up) backup copies, $(field units_reissued) units re-issued (both follow lost datagrams)"
 # Per worker: what its link received against the work addressed to it.
 ratios=()
-total_recv=0 total_own=0
+total_recv=0 total_own=0 idle=()
 for ((i = 1; i <= workers; ++i)); do
   recv=$(delta "w$i" tx bytes)
   own=$(sed -n 's/.* \([0-9]*\) work bytes received.*/\1/p' "$out/w$i.err" | tail -1)
-  [ -n "$own" ] && [ "$own" -gt 0 ] || { echo "worker w$i received no work: $(tail -c 300 "$out/w$i.err")" >&2; exit 1; }
+  [ -n "$own" ] || { echo "worker w$i did not report: $(tail -c 300 "$out/w$i.err")" >&2; exit 1; }
+  # A worker the run ended without (it was heard after the last unit went out) has no share.
+  [ "$own" -gt 0 ] || { idle+=("w$i"); continue; }
   ratios+=("$(awk -v a="$recv" -v b="$own" 'BEGIN { print a / b }')")
   total_recv=$((total_recv + recv)) total_own=$((total_own + own))
 done
-printf '%s\n' "${ratios[@]}" | sort -g | awk -v w="$workers" -v r="$total_recv" -v o="$total_own" '
+[ "${#ratios[@]}" -gt 0 ] || { echo "no worker received work" >&2; exit 1; }
+printf '%s\n' "${ratios[@]}" | sort -g | awk -v r="$total_recv" -v o="$total_own" '
   { v[NR] = $1 }
   END { printf "per worker received  %.0f bytes, %.2fx its own share (median %.2fx, max %.2fx over %d workers)\n",
-               r / w, r / o, v[int((NR + 1) / 2)], v[NR], w }'
+               r / NR, r / o, v[int((NR + 1) / 2)], v[NR], NR }'
+[ "${#idle[@]}" -eq 0 ] || echo "no work for          ${idle[*]} (the run ended first)"

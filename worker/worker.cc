@@ -107,12 +107,16 @@ void Worker::stop() {
   heartbeat_timer_.cancel();
   idle_timer_.cancel();
   if (own_bus_) own_bus_->stop();
+  std::lock_guard<std::mutex> lock(reply_mutex_);
+  for (auto& [address, bus] : reply_buses_)
+    if (bus) bus->stop();
 }
 
 Worker::Credit Worker::credit() {
   std::lock_guard<std::mutex> lock(mutex_);
   const int held = static_cast<int>(queue_.size()) + running_units_;
-  return {std::max(0, options_.threads * options_.slots_per_thread - held), seq_run_id_, last_seq_};
+  return {std::max(0, options_.threads * options_.slots_per_thread - held), seq_run_id_, seq_epoch_, last_seq_,
+          request_address_};
 }
 
 void Worker::on_work(const uint8_t* data, size_t size) {
@@ -123,22 +127,52 @@ void Worker::on_work(const uint8_t* data, size_t size) {
     log_warning("unit", "rejected a malformed work unit");
     return;
   }
+  open_reply_bus(unit.reply_address);
   {
     // Counted under the lock with the queue, so a request's (free_slots, units_received)
     // pair is always consistent.
     std::lock_guard<std::mutex> lock(mutex_);
     ++units_received_;
-    if (unit.run_id != seq_run_id_) {
+    // A resumed master keeps its run id and numbers its units from 1 again in a new epoch.
+    if (unit.run_id != seq_run_id_ || unit.epoch > seq_epoch_) {
       seq_run_id_ = unit.run_id;
+      seq_epoch_ = unit.epoch;
       last_seq_ = 0;
     }
-    last_seq_ = std::max(last_seq_, unit.worker_seq);
+    if (unit.epoch == seq_epoch_) {
+      last_seq_ = std::max(last_seq_, unit.worker_seq);
+      request_address_ = unit.reply_address;
+    }
     queue_.push_back(std::move(unit));
   }
   cv_.notify_one();
   // Acknowledge at once: the master then knows this unit arrived (credits, and whether a
   // crash while holding it says something about the unit).
   send_request();
+}
+
+void Worker::open_reply_bus(const std::string& address) {
+  if (address.empty() || !options_.own_address) return;
+  std::lock_guard<std::mutex> lock(reply_mutex_);
+  if (reply_buses_.count(address) > 0 || reply_buses_.size() >= kMaxReplyBuses) return;
+  std::unique_ptr<LcmBus>& bus = reply_buses_[address];
+  const std::string url = url_at(bus_.url(), address);  // "" on memq: one process, no addresses
+  if (url.empty()) return;
+  try {
+    bus = bus_.companion(url, LcmBus::Mode::kSendOnly);
+  } catch (const std::runtime_error& e) {
+    log_warning("reply-address", "cannot send to the reply address " + address + " (" + e.what() +
+                                     "): answering on the shared group");
+  }
+}
+
+LcmBus& Worker::answer_bus(const std::string& address) {
+  if (address.empty()) return bus_;
+  std::lock_guard<std::mutex> lock(reply_mutex_);
+  const auto it = reply_buses_.find(address);
+  if (it == reply_buses_.end() || !it->second) return bus_;
+  ++replies_sent_;
+  return *it->second;
 }
 
 void Worker::on_status(const uint8_t* data, size_t size) {
@@ -321,8 +355,9 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
   busy_us_ += static_cast<int64_t>(seconds * 1e6);
   ++units_done_;
   // The chunks first: the master completes the unit when the result finds them there.
-  for (const qdwire::trajectory_chunk_t& c : chunks) bus_.publish_message(channels_.trajectory(), c);
-  bus_.publish_message(channels_.result(), result);
+  LcmBus& reply = answer_bus(unit.reply_address);
+  for (const qdwire::trajectory_chunk_t& c : chunks) reply.publish_message(channels_.trajectory(), c);
+  reply.publish_message(channels_.result(), result);
 }
 
 void Worker::log_warning(const std::string& key, const std::string& text) {
@@ -351,6 +386,7 @@ void Worker::on_variation(const uint8_t* data, size_t size) {
     log_warning("unit", "rejected a malformed variation unit");
     return;
   }
+  open_reply_bus(unit.reply_address);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     variation_queue_.push_back(std::move(unit));
@@ -437,7 +473,7 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
   r.seconds = seconds;
   r.utime = utime_now();
   busy_us_ += static_cast<int64_t>(seconds * 1e6);
-  bus_.publish_message(channels_.variation_result(), r);
+  answer_bus(unit.reply_address).publish_message(channels_.variation_result(), r);
 }
 
 void Worker::send_request() {
@@ -446,10 +482,11 @@ void Worker::send_request() {
   req.worker_id = options_.id;
   const Credit c = credit();
   req.run_id = c.run_id;
+  req.epoch = c.epoch;
   req.free_slots = c.free_slots;
   req.last_seq_received = c.last_seq;
   req.own_address = own_address_;
-  bus_.publish_message(channels_.request(), req);
+  answer_bus(c.reply_address).publish_message(channels_.request(), req);
 }
 
 void Worker::update_warnings() {
@@ -490,9 +527,11 @@ void Worker::send_heartbeat() {
   hb.threads = options_.threads;
   const Credit c = credit();
   hb.run_id = c.run_id;
+  hb.epoch = c.epoch;
   hb.free_slots = c.free_slots;
   hb.last_seq_received = c.last_seq;
   hb.own_address = own_address_;
+  hb.replies_sent = replies_sent_;
   hb.units_received = units_received_;
   hb.units_done = units_done_;
   hb.evaluations_done = evaluations_done_;

@@ -41,7 +41,9 @@ struct WorkerOptions {
   // NullEvaluator's pseudo-results instead of running the task.
   bool null_evaluator = false;
   // Also hear its units on an address of its own (common/wire/own_address.h) on a udpm bus,
-  // so that it does not receive the whole fleet's work; off: the shared group only.
+  // so that it does not receive the whole fleet's work, and send its results and requests to
+  // the reply address units name (the master's own), so that no other worker receives
+  // them (heartbeats stay on the shared group); off: the shared group only.
   bool own_address = true;
 };
 
@@ -85,6 +87,10 @@ class Worker {
   void log_warning(const std::string& key, const std::string& text);
   void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
                      std::unique_ptr<class Evaluator>& evaluator);
+  // Opens the send-only bus for a unit's reply address, if it has none yet (io thread).
+  void open_reply_bus(const std::string& address);
+  // The bus to answer a unit with this reply address on: its reply bus, else the shared one.
+  LcmBus& answer_bus(const std::string& address);
   void send_request();
   void send_heartbeat();
   // The conditions of the heartbeat's warnings (io thread).
@@ -98,7 +104,9 @@ class Worker {
   struct Credit {
     int free_slots;
     int64_t run_id;
+    int32_t epoch;
     int64_t last_seq;
+    std::string reply_address;  // of the newest unit: where requests go ("" the shared group)
   };
   Credit credit();
 
@@ -106,6 +114,12 @@ class Worker {
   LcmBus& bus_;
   std::string own_address_;
   std::unique_ptr<LcmBus> own_bus_;
+  // Send-only buses to reply addresses (null: that one could not be opened), at most
+  // kMaxReplyBuses; opened on the io thread, used by the pool's threads.
+  static constexpr size_t kMaxReplyBuses = 4;
+  std::mutex reply_mutex_;
+  std::map<std::string, std::unique_ptr<LcmBus>> reply_buses_;
+  std::atomic<int64_t> replies_sent_{0};
   WorkerOptions options_;
   Channels channels_;
   std::string host_;
@@ -142,7 +156,9 @@ class Worker {
   std::map<std::string, std::chrono::steady_clock::time_point> other_prefixes_;
   uint64_t auth_rejected_ = 0;
   int64_t announced_run_id_ = 0;
-  int64_t seq_run_id_ = 0;  // guarded by mutex_, with last_seq_
+  int64_t seq_run_id_ = 0;  // guarded by mutex_, with seq_epoch_ and last_seq_
+  int32_t seq_epoch_ = 0;
+  std::string request_address_;  // guarded by mutex_: the newest unit's reply address
   int64_t last_seq_ = 0;
 };
 

@@ -9,6 +9,7 @@ add_library(qdfleet_wire STATIC
   work_unit.cc
   variation_unit.cc
   own_address.cc
+  udpm_sender.cc
 )
 target_link_libraries(qdfleet_wire
   PUBLIC qdfleet_common qdfleet_lcm_types Boost::boost Threads::Threads

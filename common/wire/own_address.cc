@@ -1,5 +1,6 @@
 #include "common/wire/own_address.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 
@@ -66,6 +67,27 @@ bool valid_own_address(const std::string& address) {
   int port = 0;
   return parse_port(address.substr(colon + 1), port) && port >= 1 && port <= 65535 &&
          multicast_group(address.substr(0, colon));
+}
+
+bool parse_udpm_endpoint(const std::string& url, UdpmEndpoint& out) {
+  std::string options;
+  if (!parse_udpm(url, out.group, out.port, options) || !multicast_group(out.group) || out.port < 1 ||
+      out.port > 65535)
+    return false;
+  out.ttl = 0;
+  const std::string key = "ttl=";
+  for (size_t at = 1; at < options.size();) {  // options: "?a=1&b=2"
+    const size_t end = std::min(options.find('&', at), options.size());
+    if (options.compare(at, key.size(), key) == 0) {
+      const std::string value = options.substr(at + key.size(), end - at - key.size());
+      if (value.empty() || value.size() > 3 || value.find_first_not_of("0123456789") != std::string::npos)
+        return false;
+      out.ttl = std::stoi(value);
+      if (out.ttl > 255) return false;
+    }
+    at = end + 1;
+  }
+  return true;
 }
 
 std::string url_at(const std::string& shared_url, const std::string& address) {

@@ -2,7 +2,8 @@
 // datagram and LCM drops what is not its own in user space, so each worker would receive
 // the whole fleet's work. Instead each worker also listens on an "own address", a multicast
 // group and port of its own derived from its prefix and id, and the master sends its units
-// there. Everything else (STATUS, HEARTBEAT, REQUEST, results, the learners' broadcast)
+// there; the master listens on one of its own ("<prefix>/master"), where the workers send
+// their results and requests. Everything else (STATUS, HEARTBEAT, the learners' broadcast)
 // stays on the shared group, where lcm-spy and lcm-logger see it.
 //
 // Both the group and the port differ: an IGMP-snooping switch forwards a group only to the
@@ -22,6 +23,16 @@ std::string own_address(const std::string& shared_url, const std::string& key);
 // Whether `address` is "A.B.C.D:PORT" with A.B.C.D an IPv4 multicast group (224.0.0.0/4)
 // and PORT in 1..65535: what the master and the workers accept from the wire.
 bool valid_own_address(const std::string& address);
+
+// The destination of a udpm URL: its group, port (LCM's 7667 when none) and multicast TTL
+// (the ttl option; LCM's 0 when none). False when `url` is not udpm:// or names no valid
+// multicast group, port or TTL.
+struct UdpmEndpoint {
+  std::string group;
+  int port = 0;
+  int ttl = 0;
+};
+bool parse_udpm_endpoint(const std::string& url, UdpmEndpoint& out);
 
 // `shared_url` with its group and port replaced by `address` (its options, TTL and receive
 // buffer included, kept). "" when either is not valid.

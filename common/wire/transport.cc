@@ -83,17 +83,21 @@ void warn_if_receive_buffer_capped(const std::string& url) {
 LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity, Mode mode)
     : io_(io),
       url_(lcm_url_for(url)),
-      lcm_(url_),
       queue_capacity_(queue_capacity),
       mode_(mode),
       fd_(io),
       safety_timer_(io) {
-  if (!lcm_.good())
+  if (mode_ == Mode::kSendOnly && url_.rfind("udpm://", 0) == 0) {
+    sender_ = std::make_unique<UdpmSender>(url_);
+    return;
+  }
+  lcm_ = std::make_unique<lcm::LCM>(url_);
+  if (!lcm_->good())
     throw std::runtime_error("cannot open LCM URL '" + url_ +
                              "' (for udpm, is there a multicast route? see deploy/README.md)");
   if (mode_ == Mode::kSendOnly) return;
   // The descriptor is LCM's receive socket: asking for it joins the group.
-  const int fd = lcm_.getFileno();
+  const int fd = lcm_->getFileno();
   if (fd < 0) throw std::runtime_error("cannot receive on LCM URL '" + url_ + "'");
   fd_.assign(fd);
   warn_if_receive_buffer_capped(url_);
@@ -126,7 +130,7 @@ void LcmBus::subscribe(const std::string& channel, Handler handler) {
   auto sub = std::make_unique<Subscription>();
   sub->bus = this;
   sub->handler = std::move(handler);
-  lcm::Subscription* s = lcm_.subscribe(channel, &Subscription::on_message, sub.get());
+  lcm::Subscription* s = lcm_->subscribe(channel, &Subscription::on_message, sub.get());
   if (s == nullptr) throw std::runtime_error("LCM subscribe failed for '" + channel + "'");
   s->setQueueCapacity(queue_capacity_);
   subscriptions_.push_back(std::move(sub));
@@ -151,7 +155,8 @@ bool LcmBus::publish(const std::string& channel, const void* data, size_t size) 
 }
 
 bool LcmBus::send(const std::string& channel, const uint8_t* data, size_t size) {
-  return lcm_.publish(channel, data, static_cast<unsigned int>(size)) == 0;
+  if (sender_) return sender_->publish(channel, data, size);
+  return lcm_->publish(channel, data, static_cast<unsigned int>(size)) == 0;
 }
 
 void LcmBus::start() {
@@ -191,7 +196,7 @@ void LcmBus::arm() {
 
 void LcmBus::drain() {
   // Drain, don't single-step: handle everything that is ready, then go back to waiting.
-  while (lcm_.handleTimeout(0) > 0) {
+  while (lcm_->handleTimeout(0) > 0) {
     if (pending_) {
       std::exception_ptr e = pending_;
       pending_ = nullptr;

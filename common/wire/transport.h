@@ -19,6 +19,7 @@
 
 #include "common/wire/fault_injection.h"
 #include "common/wire/message_auth.h"
+#include "common/wire/udpm_sender.h"
 #include "common/wire/wire_guard.h"
 
 namespace qdfleet {
@@ -40,10 +41,9 @@ class LcmBus {
   // (LCM's default of 30 drops bursts). Warns on stderr when the kernel caps the receive
   // buffer below what the URL asks for (net.core.rmem_max). Throws std::runtime_error when
   // LCM cannot be initialised.
-  // A kSendOnly bus never opens LCM's receive socket (no receive thread, no descriptor to
-  // watch): for sending to another process's own address (own_address.h); subscribe() is an
-  // error. LCM's send socket still joins the group, so the host's link gets what others
-  // send there.
+  // A kSendOnly bus only sends, to another process's own address (own_address.h):
+  // subscribe() is an error. On udpm it sends through a UdpmSender, which joins no group
+  // (LCM's send socket would join it, and the host's link would get what others send there).
   enum class Mode { kReceive, kSendOnly };
   LcmBus(boost::asio::io_context& io, const std::string& url, int queue_capacity = 10000,
          Mode mode = Mode::kReceive);
@@ -99,7 +99,8 @@ class LcmBus {
 
   boost::asio::io_context& io_;
   std::string url_;
-  lcm::LCM lcm_;
+  std::unique_ptr<lcm::LCM> lcm_;      // every bus but a udpm send-only one
+  std::unique_ptr<UdpmSender> sender_;  // a udpm send-only bus
   int queue_capacity_;
   Mode mode_;
   boost::asio::posix::stream_descriptor fd_;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "common/wire/own_address.h"
 #include "common/wire/transport.h"
 
 namespace qdfleet {
@@ -44,7 +45,8 @@ bool well_formed(const qdwire::variation_unit_t& u) {
     if (l < 0 || l >= kMaxLearners) return false;
   return u.steps >= 0 && u.steps <= 1000000 && std::isfinite(u.learning_rate) && u.learning_rate > 0 &&
          u.batch_size >= 1 && u.batch_size <= 65536 && u.buffer_added >= 1 && u.buffer_capacity >= 1 &&
-         u.buffer_capacity <= 100000000 && finite(u.parents);
+         u.buffer_capacity <= 100000000 && finite(u.parents) &&
+         (u.reply_address.empty() || valid_own_address(u.reply_address));
 }
 
 bool result_fits(const qdwire::variation_result_t& r, int count, int genotype_dim) {

@@ -25,7 +25,8 @@ inline int overhead_bytes(size_t task_config_bytes) { return 256 + static_cast<i
 
 }  // namespace variation_unit
 
-// Whether a decoded unit is consistent: array sizes, counts and settings in range.
+// Whether a decoded unit is consistent: array sizes, counts and settings in range, and a
+// reply address that is empty or valid (valid_own_address).
 bool well_formed(const qdwire::variation_unit_t& unit);
 // Whether an OK result holds exactly `count` children of `genotype_dim` finite values, or a
 // stale one consistent ranges and learners.

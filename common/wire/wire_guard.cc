@@ -15,7 +15,7 @@ const char* wire_layout(const std::string& type_name) {
        "int32_t n_base_values; float bases[n_base_values]; int32_t count; "
        "int16_t base_index[count]; float noise_scale[count]; int64_t noise_key[count]; "
        "int64_t episode_seeds[count]; int32_t trajectory_chunk_rows; int32_t n_exploration; "
-       "float exploration[n_exploration];"},
+       "float exploration[n_exploration]; string reply_address;"},
       {"eval_result_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
        "int32_t status; string error; int32_t count; int32_t descriptor_dim; "
@@ -37,7 +37,7 @@ const char* wire_layout(const std::string& type_name) {
        "int32_t critic_hidden[n_critic_hidden]; int32_t steps; double learning_rate; "
        "int32_t batch_size; int64_t buffer_added; int64_t buffer_capacity; "
        "int32_t genotype_dim; int32_t count; int8_t learner[count]; int64_t key[count]; "
-       "int32_t n_parent_values; float parents[n_parent_values];"},
+       "int32_t n_parent_values; float parents[n_parent_values]; string reply_address;"},
       {"variation_result_t",
        "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
        "int32_t status; string error; int32_t genotype_dim; int32_t count; "
@@ -54,11 +54,12 @@ const char* wire_layout(const std::string& type_name) {
        "string reject_reasons[n_reject_reasons]; int64_t reject_counts[n_reject_reasons]; "
        "boolean done; int8_t state; int32_t n_warnings; string warnings[n_warnings];"},
       {"work_request_t",
-       "int64_t utime; string worker_id; int64_t run_id; int32_t free_slots; "
+       "int64_t utime; string worker_id; int64_t run_id; int32_t epoch; int32_t free_slots; "
        "int64_t last_seq_received; string own_address;"},
       {"worker_heartbeat_t",
        "int64_t utime; string worker_id; string host; int32_t pid; int32_t threads; "
-       "int64_t run_id; int32_t free_slots; int64_t last_seq_received; string own_address; "
+       "int64_t run_id; int32_t epoch; int32_t free_slots; int64_t last_seq_received; "
+       "string own_address; int64_t replies_sent; "
        "int64_t units_received; "
        "int64_t units_done; int64_t evaluations_done; int64_t units_rejected; "
        "double busy_seconds; int32_t n_warnings; string warnings[n_warnings];"},

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "common/es_noise.h"
+#include "common/wire/own_address.h"
 #include "common/wire/transport.h"
 
 namespace qdfleet {
@@ -34,6 +35,7 @@ void WorkUnitWriter::begin(int64_t unit_id, int64_t generation, int64_t first_in
   unit_.noise_key.clear();
   unit_.episode_seeds.clear();
   unit_.trajectory_chunk_rows = trajectory_chunk_rows_;
+  unit_.reply_address = reply_address_;
   unit_.n_exploration = 0;
   unit_.exploration.clear();
   exploring_ = false;
@@ -81,7 +83,7 @@ bool well_formed(const qdwire::eval_batch_t& unit) {
   if (unit.n_exploration != 0 && (unit.n_exploration != unit.count || unit.trajectory_chunk_rows == 0)) return false;
   for (int i = 0; i < unit.n_exploration; ++i)
     if (!(unit.exploration[i] >= 0 && unit.exploration[i] <= work_unit::kMaxExploration)) return false;
-  return true;
+  return unit.reply_address.empty() || valid_own_address(unit.reply_address);
 }
 
 void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, float* out) {

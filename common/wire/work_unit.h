@@ -57,6 +57,8 @@ class WorkUnitWriter {
            float exploration = 0.0f);
   // Asks the units begun from now on for trajectories in chunks of `rows` rows (0: none).
   void set_trajectory_chunk_rows(int rows) { trajectory_chunk_rows_ = rows; }
+  // The units begun from now on ask for their answers at `address` ("": the shared group).
+  void set_reply_address(const std::string& address) { reply_address_ = address; }
   // The unit so far, time-stamped now.
   const qdwire::eval_batch_t& unit();
 
@@ -64,11 +66,13 @@ class WorkUnitWriter {
   qdwire::eval_batch_t unit_;
   std::unordered_map<int, int16_t> slot_;  // base_id -> base index in the unit
   int trajectory_chunk_rows_ = 0;
+  std::string reply_address_;
   bool exploring_ = false;  // a candidate of the unit begun last explores
 };
 
 // Whether a decoded unit is consistent: array sizes, base indices in range, finite scales,
-// exploration scales finite, in [0, kMaxExploration], and only with trajectories.
+// exploration scales finite, in [0, kMaxExploration], and only with trajectories, and a
+// reply address that is empty or valid (valid_own_address).
 bool well_formed(const qdwire::eval_batch_t& unit);
 
 // Writes the genotypes of candidates [first, first + count) of a well-formed unit to `out`

@@ -53,6 +53,28 @@ bool RouteTable::routes_to(const std::string& address) const {
   return false;
 }
 
+bool RouteTable::heard_replies(const std::string& worker, int64_t replies_sent, double now) {
+  const auto it = routes_.find(worker);
+  if (it == routes_.end()) return false;
+  Route& r = it->second;
+  if (r.replies_baseline < 0) r.replies_baseline = replies_sent;
+  if (r.reply_heard || r.replies_shared || replies_sent - r.replies_baseline < kMinUnheardReplies) return false;
+  if (r.replies_unheard_since < 0) r.replies_unheard_since = now;
+  if (now - r.replies_unheard_since < kConfirmSeconds) return false;
+  r.replies_shared = true;
+  return true;
+}
+
+void RouteTable::heard_reply(const std::string& worker) {
+  const auto it = routes_.find(worker);
+  if (it != routes_.end()) it->second.reply_heard = true;
+}
+
+bool RouteTable::replies_to_master(const std::string& worker) const {
+  const auto it = routes_.find(worker);
+  return it == routes_.end() || !it->second.replies_shared;
+}
+
 FleetRoutes::FleetRoutes(LcmBus& shared, int64_t run_id, bool enabled)
     : shared_(shared), enabled_(enabled && shared.url().rfind("udpm://", 0) == 0), table_(run_id) {}
 
@@ -73,6 +95,11 @@ bool FleetRoutes::heard(const std::string& worker, const std::string& address, i
   }
   buses_.emplace(to, shared_.companion(url_at(shared_.url(), to), LcmBus::Mode::kSendOnly));
   return moved;
+}
+
+const std::string& FleetRoutes::reply_address_for(const std::string& worker) const {
+  static const std::string kShared;
+  return reply_address_.empty() || !table_.replies_to_master(worker) ? kShared : reply_address_;
 }
 
 LcmBus& FleetRoutes::bus_for(const std::string& worker) {

@@ -1,12 +1,20 @@
 // Where the master sends each worker's units: the worker's own address when it announced
-// one and units sent there arrive, else the shared group (common/wire/own_address.h).
-// Results stay on the shared group: LCM's send socket joins the group it sends to, so a
-// result address of the master's would reach every worker's link all the same.
+// one and units sent there arrive, else the shared group (common/wire/own_address.h). And
+// where the worker answers: units name the master's own address (its "reply address") and
+// the worker sends its results and requests there from a socket that joins no group
+// (common/wire/udpm_sender.h), so no other worker's link receives them. Heartbeats stay on
+// the shared group: they carry the worker's credit too, so a broken reply path slows the
+// fleet until the fallback below, and never stops it.
 //
 // A route is confirmed by the worker's credit reports (last_seq_received reaching a unit sent
 // on its own address). A worker that reports kConfirmSeconds after the first such unit that
 // it has not received it is sent its units on the shared group from then on (a firewall or
 // a switch that passes the shared group only): the run slows, nothing is lost.
+//
+// Answers are confirmed by the first one heard on the reply address. A worker whose
+// heartbeats report kMinUnheardReplies answers sent there since the master first heard it,
+// none of them heard, for kConfirmSeconds, is asked to answer on the shared group from then
+// on (a firewall that drops the master's address).
 //
 // RouteTable is the decision, FleetRoutes the buses it needs. Io thread only.
 #pragma once
@@ -25,6 +33,7 @@ class RouteTable {
   static constexpr double kConfirmSeconds = 3.0;
   // Routes of workers not heard for this long may be forgotten (forget_silent).
   static constexpr double kForgetSeconds = 60.0;
+  static constexpr int64_t kMinUnheardReplies = 4;
 
   explicit RouteTable(int64_t run_id) : run_id_(run_id) {}
 
@@ -41,6 +50,14 @@ class RouteTable {
   void forget_silent(double now);
   bool routes_to(const std::string& address) const;
 
+  // A heartbeat's count of the answers the worker sent to reply addresses. Returns true
+  // when this report moved its answers to the shared group.
+  bool heard_replies(const std::string& worker, int64_t replies_sent, double now);
+  // An answer of the worker's arrived on the reply address.
+  void heard_reply(const std::string& worker);
+  // Whether the worker's units name the reply address.
+  bool replies_to_master(const std::string& worker) const;
+
  private:
   struct Route {
     std::string address;     // announced
@@ -49,6 +66,10 @@ class RouteTable {
     double first_sent = 0;
     bool confirmed = false;
     double last_heard = 0;
+    int64_t replies_baseline = -1;  // replies_sent when first heard
+    double replies_unheard_since = -1;
+    bool reply_heard = false;
+    bool replies_shared = false;
   };
   int64_t run_id_;
   std::map<std::string, Route> routes_;  // by worker
@@ -70,11 +91,21 @@ class FleetRoutes {
   LcmBus& bus_for(const std::string& worker);
   void sent(const std::string& worker, int64_t seq, double now) { table_.sent(worker, seq, now); }
 
+  // Units name `address` for their answers from now on: the master hears it ("" for none).
+  void set_reply_address(std::string address) { reply_address_ = enabled_ ? std::move(address) : ""; }
+  // The reply address a unit for the worker names ("": answer on the shared group).
+  const std::string& reply_address_for(const std::string& worker) const;
+  bool heard_replies(const std::string& worker, int64_t replies_sent, double now) {
+    return !reply_address_.empty() && table_.heard_replies(worker, replies_sent, now);
+  }
+  void heard_reply(const std::string& worker) { table_.heard_reply(worker); }
+
  private:
   LcmBus& shared_;
   bool enabled_;
   RouteTable table_;
   std::map<std::string, std::unique_ptr<LcmBus>> buses_;  // send-only, by address
+  std::string reply_address_;
 };
 
 }  // namespace qdfleet

@@ -22,12 +22,12 @@ constexpr double kMaxLeaseFloorSeconds = 1.0;
 }  // namespace
 
 FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus,
-                               std::function<LcmBus&(const std::string&)> route, const Channels& channels,
+                               FleetRoutes& routes, const Channels& channels,
                                int64_t run_id, int32_t epoch, std::string task_config, int max_bytes, int threads,
                                double lease_floor_s, RunReporter& reporter)
     : io_(io),
       bus_(bus),
-      route_(std::move(route)),
+      routes_(routes),
       channels_(channels),
       run_id_(run_id),
       epoch_(epoch),
@@ -225,15 +225,17 @@ void FleetVariation::send(int64_t unit_id) {
     m.parents.insert(m.parents.end(), work_->parents().col(i).data(), work_->parents().col(i).data() + g);
   }
   m.n_parent_values = static_cast<int32_t>(m.parents.size());
+  m.reply_address = routes_.reply_address_for(u.worker);
   reporter_.sent_work(static_cast<size_t>(m.getEncodedSize()));
-  route_(u.worker).publish_message(channels_.variation(u.worker), m);
+  routes_.bus_for(u.worker).publish_message(channels_.variation(u.worker), m);
   ++u.sends;
   ++counts_.units;
 }
 
-void FleetVariation::on_result(const uint8_t* data, size_t size) {
+void FleetVariation::on_result(const uint8_t* data, size_t size, bool via_reply) {
   qdwire::variation_result_t r;
   if (!decode_exact(data, size, r)) return reporter_.reject("malformed variation result");
+  if (via_reply) routes_.heard_reply(r.worker_id);
   if (r.run_id != run_id_ || r.epoch != epoch_) return reporter_.reject("variation result from another run or epoch");
   const auto unit = units_.find(r.unit_id);
   if (unit == units_.end()) {

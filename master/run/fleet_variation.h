@@ -30,6 +30,7 @@
 
 #include "common/wire/transport.h"
 #include "master/emitters/policy_gradient.h"
+#include "master/run/fleet_routes.h"
 #include "master/run/run_reporter.h"
 #include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/variation_result_t.hpp"
@@ -41,8 +42,8 @@ class FleetVariation {
   // task_config: the serialized config::TaskConfig (the workers build the policy network
   // from it); max_bytes: the most bytes a message may take (scheduler.max_unit_bytes);
   // threads: the master's own; lease_floor_s: the scheduler's. The learners go out on `bus`
-  // (every worker needs them); a worker's units on route(worker) (FleetRoutes).
-  FleetVariation(boost::asio::io_context& io, LcmBus& bus, std::function<LcmBus&(const std::string&)> route,
+  // (every worker needs them); a worker's units on its route, naming its reply address.
+  FleetVariation(boost::asio::io_context& io, LcmBus& bus, FleetRoutes& routes,
                  const Channels& channels, int64_t run_id, int32_t epoch, std::string task_config, int max_bytes,
                  int threads, double lease_floor_s, RunReporter& reporter);
   ~FleetVariation();  // stop()
@@ -53,8 +54,9 @@ class FleetVariation {
   // calls `done` on the io thread once all are in `work`.
   void start(std::shared_ptr<PolicyGradientWork> work, uint64_t generation,
              const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done);
-  // A message on <prefix>/VARIATION_RESULT (io thread).
-  void on_result(const uint8_t* data, size_t size);
+  // A message on <prefix>/VARIATION_RESULT (io thread), heard on the master's reply address
+  // or not.
+  void on_result(const uint8_t* data, size_t size, bool via_reply);
   // Abandons the generation in progress (the run is ending) and joins the master's threads.
   void stop();
   bool running() const { return work_ != nullptr; }
@@ -80,7 +82,7 @@ class FleetVariation {
 
   boost::asio::io_context& io_;
   LcmBus& bus_;
-  std::function<LcmBus&(const std::string&)> route_;
+  FleetRoutes& routes_;
   Channels channels_;
   int64_t run_id_;
   int32_t epoch_;

@@ -87,7 +87,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
   if (exp_.config.scheduler().policy_gradients_on_workers()) {
     exp_.emitter->defer_policy_gradients(true);
     variation_ = std::make_unique<FleetVariation>(
-        io, bus, [this](const std::string& worker) -> LcmBus& { return routes_.bus_for(worker); }, channels_, run_id_,
+        io, bus, routes_, channels_, run_id_,
         static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
         static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
         exp_.config.scheduler().lease_floor_s(), reporter_);
@@ -112,19 +112,13 @@ double Master::loop_seconds() const {
 void Master::start() {
   exp_.emitter->set_keepalive([this] { publish_status(); });
   bus_.subscribe(channels_.request(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n); });
+                 [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n, false); });
   bus_.subscribe(channels_.heartbeat(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_heartbeat(d, n); });
-  bus_.subscribe(channels_.result(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_result(d, n); });
-  if (trajectories_)
-    bus_.subscribe(channels_.trajectory(),
-                   [this](const std::string&, const uint8_t* d, size_t n) { on_trajectory(d, n); });
   bus_.subscribe(channels_.status(),
                  [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
-  if (variation_)
-    bus_.subscribe(channels_.variation_result(),
-                   [this](const std::string&, const uint8_t* d, size_t n) { variation_->on_result(d, n); });
+  subscribe_answers(bus_, false);
+  open_reply_bus();
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
@@ -142,14 +136,47 @@ void Master::start() {
   refill();
 }
 
-void Master::on_request(const uint8_t* data, size_t size) {
+void Master::subscribe_answers(LcmBus& bus, bool via_reply) {
+  bus.subscribe(channels_.result(),
+                [this, via_reply](const std::string&, const uint8_t* d, size_t n) { on_result(d, n, via_reply); });
+  if (trajectories_)
+    bus.subscribe(channels_.trajectory(), [this, via_reply](const std::string&, const uint8_t* d, size_t n) {
+      on_trajectory(d, n, via_reply);
+    });
+  if (variation_)
+    bus.subscribe(channels_.variation_result(), [this, via_reply](const std::string&, const uint8_t* d, size_t n) {
+      variation_->on_result(d, n, via_reply);
+    });
+}
+
+void Master::open_reply_bus() {
+  if (!options_.own_addresses) return;
+  const std::string address = own_address(bus_.url(), channels_.prefix + "/master");
+  if (address.empty()) return;  // not udpm
+  try {
+    reply_bus_ = bus_.companion(url_at(bus_.url(), address), LcmBus::Mode::kReceive);
+  } catch (const std::runtime_error& e) {
+    // LCM's self test fails where a firewall drops the address: the shared group still works.
+    reporter_.warn("reply-address", "cannot hear answers on the master's own address " + address + " (" +
+                                        e.what() + "; a firewall?): the workers answer on the shared group");
+    return;
+  }
+  subscribe_answers(*reply_bus_, true);
+  reply_bus_->subscribe(channels_.request(),
+                        [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n, true); });
+  routes_.set_reply_address(address);
+}
+
+void Master::on_request(const uint8_t* data, size_t size, bool via_reply) {
   qdwire::work_request_t req;
   if (!decode_exact(data, size, req) || req.worker_id.empty())
     return reporter_.reject("malformed request");
+  if (via_reply) routes_.heard_reply(req.worker_id);
   if (!req.own_address.empty() && !valid_own_address(req.own_address))
     return reporter_.reject("request with an invalid own address");
-  heard_route(req.worker_id, req.own_address, req.run_id, req.last_seq_received);
-  scheduler_.on_credit(req.worker_id, req.run_id, req.free_slots, req.last_seq_received, -1, now());
+  const int64_t seq_run = sequence_run(req.run_id, req.epoch);
+  heard_route(req.worker_id, req.own_address, seq_run, req.last_seq_received);
+  scheduler_.on_credit(req.worker_id, seq_run, req.free_slots, req.last_seq_received, -1, now());
   dispatch();
 }
 
@@ -163,8 +190,14 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
   }
   if (!hb.own_address.empty() && !valid_own_address(hb.own_address))
     return reporter_.reject("heartbeat with an invalid own address");
-  heard_route(hb.worker_id, hb.own_address, hb.run_id, hb.last_seq_received);
+  const int64_t seq_run = sequence_run(hb.run_id, hb.epoch);
+  heard_route(hb.worker_id, hb.own_address, seq_run, hb.last_seq_received);
   const double t = now();
+  if (routes_.heard_replies(hb.worker_id, hb.replies_sent, t))
+    reporter_.warn("reply:" + hb.worker_id, "the answers of worker " + hb.worker_id +
+                                                " to the master's own address do not arrive: it answers on the "
+                                                "shared group from now on (a firewall that admits only the shared "
+                                                "group? see deploy/multihost/README.md)");
   last_worker_seen_ = t;
   // One id, two processes: each would get the other's units and evaluate them twice.
   const std::string identity = hb.host + " pid " + std::to_string(hb.pid);
@@ -180,8 +213,12 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
   known.identity = identity;
   known.seen = t;
   for (const std::string& w : hb.warnings) reporter_.warn("worker:" + hb.worker_id + w, "worker " + hb.worker_id + ": " + w);
-  scheduler_.on_credit(hb.worker_id, hb.run_id, hb.free_slots, hb.last_seq_received, hb.threads, t);
+  scheduler_.on_credit(hb.worker_id, seq_run, hb.free_slots, hb.last_seq_received, hb.threads, t);
   dispatch();
+}
+
+int64_t Master::sequence_run(int64_t run_id, int32_t epoch) const {
+  return epoch == static_cast<int32_t>(exp_.epoch) ? run_id : 0;
 }
 
 void Master::heard_route(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq) {
@@ -202,9 +239,13 @@ void Master::on_status(const uint8_t* data, size_t size) {
                                                ": give one of the runs its own channel_prefix");
 }
 
-void Master::on_result(const uint8_t* data, size_t size) {
+void Master::on_result(const uint8_t* data, size_t size, bool via_reply) {
   qdwire::eval_result_t r;
   if (!decode_exact(data, size, r)) return reporter_.reject("malformed result");
+  if (via_reply) {
+    routes_.heard_reply(r.worker_id);
+    reporter_.heard_on_reply_address();
+  }
   if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(exp_.epoch))
     return reporter_.reject("result from another run or epoch");
   const double t = now();
@@ -244,9 +285,10 @@ void Master::on_result(const uint8_t* data, size_t size) {
   accept_if_whole(r.unit_id);  // unless chunks are still on their way
 }
 
-void Master::on_trajectory(const uint8_t* data, size_t size) {
+void Master::on_trajectory(const uint8_t* data, size_t size, bool via_reply) {
   qdwire::trajectory_chunk_t c;
   if (!decode_exact(data, size, c)) return reporter_.reject("malformed trajectory chunk");
+  if (via_reply) routes_.heard_reply(c.worker_id);
   if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(exp_.epoch))
     return reporter_.reject("trajectory from another run or epoch");
   if (units_.count(c.unit_id) == 0 || !scheduler_.is_open(c.unit_id)) {
@@ -412,6 +454,7 @@ void Master::dispatch() {
     const Batch& batch = batches_.at(ref.batch);
     const CandidateBatch& c = batch.candidates;
     writer_.set_trajectory_chunk_rows(records_trajectories(ref.batch) ? trajectories_->rows_per_chunk() : 0);
+    writer_.set_reply_address(routes_.reply_address_for(a.worker_id));
     writer_.begin(a.unit.unit_id, static_cast<int64_t>(ref.batch), a.unit.first, a.worker_seq);
     for (int i = a.unit.first; i < a.unit.first + a.unit.count; ++i)
       writer_.add(c.base_of(i), c.base(c.base_of(i)), c.scale_of(i), c.noise_key_of(i), batch.seeds[i],

@@ -57,12 +57,22 @@ class Master {
   const std::map<std::string, uint64_t>& rejected() const { return reporter_.rejected(); }
 
  private:
-  void on_request(const uint8_t* data, size_t size);
+  void on_request(const uint8_t* data, size_t size, bool via_reply);
   void on_heartbeat(const uint8_t* data, size_t size);
+  // The run a worker's last_seq_received counts units of, for the scheduler and the routes:
+  // 0 (none of this run's) when they are of another epoch, since a resumed master keeps its
+  // run id and numbers its units from 1 again.
+  int64_t sequence_run(int64_t run_id, int32_t epoch) const;
   // A worker's report of its own address and last unit received (FleetRoutes::heard).
   void heard_route(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq);
-  void on_result(const uint8_t* data, size_t size);
-  void on_trajectory(const uint8_t* data, size_t size);
+  // Results, trajectory chunks and variation results, on `bus`: the shared one or the reply
+  // bus (via_reply: a worker's answer heard there confirms its reply route).
+  void subscribe_answers(LcmBus& bus, bool via_reply);
+  // Hears answers and requests on the master's own address and has units name it (udpm,
+  // own addresses).
+  void open_reply_bus();
+  void on_result(const uint8_t* data, size_t size, bool via_reply);
+  void on_trajectory(const uint8_t* data, size_t size, bool via_reply);
   // Takes the OK result `r` of a unit in flight (with its trajectories when asked for).
   void accept_result(const qdwire::eval_result_t& r, size_t bytes, std::vector<Trajectory> trajectories);
   // accept_result() for a unit whose result and trajectory chunks are all in, if they are.
@@ -124,6 +134,7 @@ class Master {
   int64_t run_id_;
   Scheduler scheduler_;
   FleetRoutes routes_;
+  std::unique_ptr<LcmBus> reply_bus_;  // the master's own address, when the workers answer there
   RunReporter reporter_;
   WorkUnitWriter writer_;
   UnitCost unit_cost_;

@@ -31,6 +31,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"units_backed_up\":" << s.units_backed_up
      << ",\"work_bytes_per_eval\":" << json_number(s.work_bytes_per_eval)
      << ",\"result_bytes_per_eval\":" << json_number(s.result_bytes_per_eval)
+     << ",\"results_via_reply_address\":" << s.results_via_reply_address
      << ",\"emitter_ask_s\":" << json_number(s.emitter_times.ask_s)
      << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
      << ",\"emitter_training_s\":" << json_number(s.emitter_times.training_s)
@@ -224,6 +225,7 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
   s.quarantined = exp_.quarantined;
   s.work_bytes_per_eval = per_evaluation(work_bytes_);
   s.result_bytes_per_eval = per_evaluation(result_bytes_);
+  s.results_via_reply_address = results_via_reply_address_;
   s.emitter_times = exp_.emitter->times();
   s.rejected = rejected_;
   return s;

@@ -68,6 +68,7 @@ struct RunSummary {
   uint64_t quarantined = 0;                  // candidates never evaluated
   double work_bytes_per_eval = 0;            // master -> workers, this epoch
   double result_bytes_per_eval = 0;          // workers -> master, this epoch
+  uint64_t results_via_reply_address = 0;    // of the results decoded, those heard on the master's own address
   EmitterTimes emitter_times;                // master time in the emitter, this process
   VariationCounts variation;                 // policy-gradient children over the fleet
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
@@ -97,6 +98,8 @@ class RunReporter {
   // Encoded bytes of a work unit published (re-issues included) and of a result accepted.
   void sent_work(size_t bytes) { work_bytes_ += bytes; }
   void accepted_result(size_t bytes) { result_bytes_ += bytes; }
+  // A result decoded from the master's own address (fleet_routes.h).
+  void heard_on_reply_address() { ++results_via_reply_address_; }
 
   // A generation is complete: new metrics and a row queued for metrics.csv. `loop_s` is the
   // optimisation-loop time of all epochs so far.
@@ -135,6 +138,7 @@ class RunReporter {
   AppendFile metrics_csv_;
   uint64_t evaluations_at_start_ = 0;
   uint64_t work_bytes_ = 0;    // this epoch
+  uint64_t results_via_reply_address_ = 0;
   uint64_t result_bytes_ = 0;  // this epoch
   double last_progress_time_ = 0;
   uint64_t last_progress_evals_ = 0;

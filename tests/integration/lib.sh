@@ -135,25 +135,7 @@ wait_exit() {
   set -e
 }
 
-# Re-executes the calling script inside a private network namespace whose loopback carries
-# multicast, so LCM udpm traffic never leaves this test. Exits 77 (skipped) when namespaces
-# are not available.
-enter_private_netns() {
-  if [ "${QD_IN_NETNS:-}" != 1 ]; then
-    export QD_IN_NETNS=1
-    local flags=-n
-    [ "$(id -u)" -eq 0 ] || flags=-rn
-    if ! unshare $flags true 2>/dev/null; then
-      echo "SKIP: cannot create a network namespace (need root or user namespaces)"
-      exit 77
-    fi
-    rm -rf "$WORK"  # the re-executed script makes its own
-    exec unshare $flags -- bash "$0" "$@"
-  fi
-  ip link set lo up
-  ip link set lo multicast on
-  ip route add 224.0.0.0/4 dev lo 2>/dev/null || true
-}
+source "$(dirname "${BASH_SOURCE[0]}")/netns.sh"
 
 # Re-executes the calling script inside a private mount namespace, so the tmpfs it mounts
 # (a small disk to fill, a read-only one) is seen by nothing else and vanishes with it.

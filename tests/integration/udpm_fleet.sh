@@ -34,11 +34,12 @@ for i in 1 2; do
 done
 expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/fleet" --quiet
 cp "$WORK/stdout" "$WORK/fleet.json"
-# The work units (about 200 bytes an evaluation) went to the workers' own addresses; the
-# shared group carried the rest (results, requests, heartbeats, status).
+# The work units (about 200 bytes an evaluation) went to the workers' own addresses and the
+# results to the master's; the shared group carried the rest (requests, heartbeats, status).
 own=$(counted own) shared=$(counted shared)
 [ "$own" -gt $((30000 * 150)) ] && [ "$own" -gt $((3 * shared)) ] || fail "own addresses $own bytes, shared group $shared"
 [ "$(json_field "$WORK/fleet.json" evaluations)" = 30000 ] || fail "fleet evaluations: $(cat "$WORK/fleet.json")"
+[ "$(json_field "$WORK/fleet.json" results_via_reply_address)" -gt 0 ] || fail "no result came to the master's address"
 for p in "${PIDS[@]}"; do
   # Workers leave on the master's final status; give them a moment.
   for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
@@ -73,6 +74,25 @@ grep -qE "worker w[12] has not received the units sent to its own address" "$WOR
 [ "$(digest_of "$WORK/blocked/checkpoint.pb")" = "$a" ] || fail "the archive with own addresses blocked differs"
 nft delete table inet qdblock
 
+# A network that drops the results sent to the master's own address ("QD/R" at the start of
+# the channel name; LCM's self test passes): the workers' heartbeats report answers sent
+# there that never arrive, and after 3 s the master has them answer on the shared group,
+# with a warning; the same archive.
+nft add table inet qdblock
+nft add chain inet qdblock in '{ type filter hook input priority -10; }'
+nft add rule inet qdblock in ip daddr 239.255.128.0/17 @th,128,32 0x51442f52 drop
+PIDS=()
+for i in 1 2; do
+  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
+  PIDS+=("$!")
+done
+expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/no-replies" --no-plot
+for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
+grep -qE "the answers of worker w[12] to the master's own address do not arrive" "$WORK/stderr" \
+  || fail "no reply fallback warning: $(grep -i warning "$WORK/stderr" | head -3)"
+[ "$(digest_of "$WORK/no-replies/checkpoint.pb")" = "$a" ] || fail "the archive with replies blocked differs"
+nft delete table inet qdblock
+
 # A firewall that drops the own addresses altogether: the workers' LCM self test there
 # fails, and they hear their units on the shared group only, with a warning.
 nft add table inet qdblock
@@ -97,6 +117,7 @@ expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/shar
 for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
 # (The workers' LCM self tests, one small message each, are all that reach their addresses.)
 [ "$(counted own)" -lt 1000 ] || fail "--shared-group-only sent $(counted own) bytes to own addresses"
+[ "$(json_field "$WORK/stdout" results_via_reply_address)" = 0 ] || fail "--shared-group-only: results on the master's address"
 [ "$(digest_of "$WORK/shared/checkpoint.pb")" = "$a" ] || fail "the shared-group archive differs"
 
 # Null workers (the benchmarks' evaluator): the run spends its budget exactly, its archive is

@@ -74,5 +74,43 @@ TEST(RouteTable, SilentWorkersAreForgottenAndUseSharedMovesQuietly) {
   EXPECT_EQ(t.address_for("new"), "");
 }
 
+TEST(RouteTable, AnswersHeardOnTheReplyAddressKeepIt) {
+  RouteTable t(kRun);
+  t.heard("w", kA, kRun, 0, 0.0);
+  EXPECT_TRUE(t.replies_to_master("w"));
+  EXPECT_FALSE(t.heard_replies("w", 0, 0.0));
+  EXPECT_FALSE(t.heard_replies("w", 10, 1.0));  // sent, not heard yet: the clock starts
+  t.heard_reply("w");
+  EXPECT_FALSE(t.heard_replies("w", 50, 100.0));
+  EXPECT_TRUE(t.replies_to_master("w"));
+}
+
+TEST(RouteTable, AnswersNeverHeardMoveToTheSharedGroupOnce) {
+  RouteTable t(kRun);
+  t.heard("w", kA, kRun, 0, 0.0);
+  // Answers it sent for another master before this one heard of it do not count.
+  EXPECT_FALSE(t.heard_replies("w", 100, 0.0));
+  EXPECT_FALSE(t.heard_replies("w", 100 + RouteTable::kMinUnheardReplies - 1, 10.0));  // too few
+  EXPECT_FALSE(t.heard_replies("w", 100 + RouteTable::kMinUnheardReplies, 11.0));
+  EXPECT_FALSE(t.heard_replies("w", 120, 11.0 + RouteTable::kConfirmSeconds - 0.1));
+  EXPECT_TRUE(t.heard_replies("w", 130, 11.0 + RouteTable::kConfirmSeconds));
+  EXPECT_FALSE(t.replies_to_master("w"));
+  EXPECT_FALSE(t.heard_replies("w", 140, 20.0));  // said once
+  t.heard_reply("w");  // a late one does not bring it back
+  EXPECT_FALSE(t.replies_to_master("w"));
+  // Its units still go to its own address: the two directions are separate.
+  EXPECT_EQ(t.address_for("w"), kA);
+}
+
+TEST(RouteTable, AWorkerRestartedWithAnotherAddressStartsItsRepliesOver) {
+  RouteTable t(kRun);
+  t.heard("w", kA, kRun, 0, 0.0);
+  t.heard_replies("w", 0, 0.0);
+  t.heard_replies("w", 10, 1.0);
+  EXPECT_TRUE(t.heard_replies("w", 10, 1.0 + RouteTable::kConfirmSeconds));
+  t.heard("w", kB, kRun, 0, 5.0);
+  EXPECT_TRUE(t.replies_to_master("w"));
+}
+
 }  // namespace
 }  // namespace qdfleet

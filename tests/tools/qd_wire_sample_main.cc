@@ -43,8 +43,10 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, const std::string& h
   hb.pid = id == "w1" ? 4242 : 4343;
   hb.threads = 2;
   hb.run_id = 0x5eed;
+  hb.epoch = 0;
   hb.free_slots = 1;
   hb.last_seq_received = 7;
+  hb.replies_sent = 0;
   hb.units_received = 9;
   hb.units_done = 8;
   hb.evaluations_done = evals;
@@ -72,6 +74,7 @@ int main(int argc, char** argv) {
     req.utime = kStart + 2000;
     req.worker_id = "w1";
     req.run_id = 0x5eed;
+    req.epoch = 0;
     req.free_slots = 2;
     req.last_seq_received = 7;
     write(log, req.utime, "QD/REQUEST", qdfleet::encode_message(req));

@@ -248,6 +248,8 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, int64_t utime, int64
   hb.pid = 1234;
   hb.threads = 2;
   hb.run_id = 0xabc;
+  hb.epoch = 0;
+  hb.replies_sent = 0;
   hb.free_slots = 1;
   hb.last_seq_received = 5;
   hb.units_received = 10;

@@ -1,6 +1,7 @@
 // The work-unit format's exploration scales: written only once a candidate explores, zeros
 // for the candidates before it, and refused by well_formed() where they make no sense; and
-// the step counts every result of a task with episodes carries.
+// the step counts every result of a task with episodes carries; the reply address a unit
+// names.
 #include "common/wire/work_unit.h"
 
 #include <gtest/gtest.h>
@@ -58,6 +59,27 @@ TEST(WorkUnit, MalformedExplorationIsRefused) {
   qdwire::eval_batch_t no_trajectories = u;
   no_trajectories.trajectory_chunk_rows = 0;  // an exploring episode nobody records
   EXPECT_FALSE(well_formed(no_trajectories));
+}
+
+TEST(WorkUnit, UnitsNameTheReplyAddressSetBeforeTheyBegin) {
+  WorkUnitWriter w(1, 0, "", 1);
+  const float base[1] = {0};
+  w.set_reply_address("239.255.200.1:8123");
+  w.begin(1, 0, 0, 1);
+  w.add(0, base, 0, 0, 1);
+  qdwire::eval_batch_t u = w.unit();
+  EXPECT_EQ(u.reply_address, "239.255.200.1:8123");
+  EXPECT_TRUE(well_formed(u));
+  w.set_reply_address("");
+  w.begin(2, 0, 1, 2);
+  w.add(0, base, 0, 0, 2);
+  EXPECT_EQ(w.unit().reply_address, "");
+  EXPECT_TRUE(well_formed(w.unit()));
+  // Where a worker would send its answer: a multicast group and port, nothing else.
+  for (const char* bad : {"10.0.0.1:8000", "239.255.200.1", "239.255.200.1:0", "host:80", "239.255.200.1:8000x"}) {
+    u.reply_address = bad;
+    EXPECT_FALSE(well_formed(u)) << bad;
+  }
 }
 
 TEST(WorkUnit, ResultsWithoutTrajectoriesCarryStepCountsTheMasterChecks) {
