@@ -54,44 +54,33 @@ expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/embedded" --quiet
 a=$(digest_of "$WORK/fleet/checkpoint.pb")
 b=$(digest_of "$WORK/embedded/checkpoint.pb")
 [ "$a" = "$b" ] || fail "fleet archive $a differs from embedded archive $b"
-# A network that drops the work units sent to own addresses (a switch that forwards the
-# shared group only; LCM's self test, a message to itself, still passes): the master sees
-# the workers report none of the units sent there and sends them on the shared group, with
-# a warning; the run ends with the same archive. The rule matches "QD/W" at the start of
-# the LCM channel name (UDP payload byte 8).
-nft add table inet qdblock
-nft add chain inet qdblock in '{ type filter hook input priority -10; }'
-nft add rule inet qdblock in ip daddr 239.255.128.0/17 @th,128,32 0x51442f57 drop
-PIDS=()
-for i in 1 2; do
-  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
-  PIDS+=("$!")
-done
-expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/blocked" --no-plot
-for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
-grep -qE "worker w[12] has not received the units sent to its own address" "$WORK/stderr" \
-  || fail "no fallback warning: $(grep -i warning "$WORK/stderr" | head -3)"
-[ "$(digest_of "$WORK/blocked/checkpoint.pb")" = "$a" ] || fail "the archive with own addresses blocked differs"
-nft delete table inet qdblock
-
-# A network that drops the results sent to the master's own address ("QD/R" at the start of
-# the channel name; LCM's self test passes): the workers' heartbeats report answers sent
-# there that never arrive, and after 3 s the master has them answer on the shared group,
-# with a warning; the same archive.
-nft add table inet qdblock
-nft add chain inet qdblock in '{ type filter hook input priority -10; }'
-nft add rule inet qdblock in ip daddr 239.255.128.0/17 @th,128,32 0x51442f52 drop
-PIDS=()
-for i in 1 2; do
-  timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
-  PIDS+=("$!")
-done
-expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/no-replies" --no-plot
-for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
-grep -qE "the answers of worker w[12] to the master's own address do not arrive" "$WORK/stderr" \
-  || fail "no reply fallback warning: $(grep -i warning "$WORK/stderr" | head -3)"
-[ "$(digest_of "$WORK/no-replies/checkpoint.pb")" = "$a" ] || fail "the archive with replies blocked differs"
-nft delete table inet qdblock
+# dropping NAME PREFIX WARNING: a fleet run while nftables drops the datagrams to own
+# addresses whose LCM channel name starts with the 4 bytes PREFIX (UDP payload byte 8; LCM's
+# self test, a message to itself, still passes). The master must say WARNING (a regex) and
+# end with the archive of the run above.
+dropping() {
+  nft add table inet qdblock
+  nft add chain inet qdblock in '{ type filter hook input priority -10; }'
+  nft add rule inet qdblock in ip daddr 239.255.128.0/17 @th,128,32 "$2" drop
+  PIDS=()
+  for i in 1 2; do
+    timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "w$i" --exit-on-done --quiet &
+    PIDS+=("$!")
+  done
+  expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/$1" --no-plot
+  for p in "${PIDS[@]}"; do wait "$p" || fail "worker exit $?"; done
+  grep -qE "$3" "$WORK/stderr" || fail "$1: no fallback warning: $(grep -i warning "$WORK/stderr" | head -3)"
+  [ "$(digest_of "$WORK/$1/checkpoint.pb")" = "$a" ] || fail "the archive of $1 differs"
+  nft delete table inet qdblock
+}
+# The work units sent to own addresses ("QD/W"; a switch that forwards the shared group
+# only): the master sees the workers report none of the units sent there and sends them on
+# the shared group.
+dropping blocked 0x51442f57 "worker w[12] has not received the units sent to its own address"
+# The results and requests sent to the master's own address ("QD/R"): the workers'
+# heartbeats report answers sent there that never arrive, and after 3 s the master has them
+# answer on the shared group.
+dropping no-replies 0x51442f52 "the answers of worker w[12] to the master's own address do not arrive"
 
 # A firewall that drops the own addresses altogether: the workers' LCM self test there
 # fails, and they hear their units on the shared group only, with a warning.
