@@ -23,8 +23,9 @@ static int qd_worker(int argc, char** argv) {
                       {"exit-on-done", "", "exit when the master announces that its run completed (an interrupted master is waited for)"},
                       {"key-file", "FILE", "HMAC-SHA256 key shared with the master"},
                       {"quiet", "", "no log lines on stderr"},
-                      {"shared-group-only", "", "hear work on the shared group only, not on an address of its own "
-                                                "(where a firewall admits only the shared group)"},
+                      {"shared-group-only", "", "hear work and answer on the shared group only, not on its own "
+                                                "address and the master's (where a firewall admits only the "
+                                                "shared group)"},
                       {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
                                              "(a hash of the genotype) instead of running the task"},
                   });

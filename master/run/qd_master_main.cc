@@ -14,8 +14,9 @@ static int qd_master(int argc, char** argv) {
                      "LCM URL shared with the workers (default $LCM_DEFAULT_URL or "
                      "udpm://239.255.76.67:7667?ttl=0)"});
   options.push_back({"shared-group-only", "",
-                     "send work units on the shared group only, not to the workers' own addresses, so "
-                     "that lcm-logger on the shared URL records the whole run"});
+                     "send work units on the shared group only, not to the workers' own addresses, and "
+                     "have the answers come back there, not to the master's, so that lcm-logger on "
+                     "the shared URL records the whole run"});
   CommandLine cli("qd-master", "[CONFIG] [options]",
                   "Runs a Quality-Diversity experiment, sending work units to qd-worker "
                   "processes over LCM and keeping the archive.",
