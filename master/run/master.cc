@@ -548,8 +548,14 @@ void Master::update_warnings(double t) {
     if (t > known.conflict_until) w.clear("id:" + id);
 }
 
+void Master::report_transport_rejects() {
+  const uint64_t on_reply = reply_bus_ ? reply_bus_->auth_rejected() : 0;
+  reporter_.transport_rejects(bus_.auth_rejected() + on_reply, on_reply > 0 ? reply_bus_->last_auth_rejected_channel()
+                                                                            : bus_.last_auth_rejected_channel());
+}
+
 void Master::publish_status() {
-  reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
+  report_transport_rejects();
   bus_.publish_message(channels_.status(), reporter_.status(run_id_, state_));
 }
 
@@ -646,7 +652,7 @@ void Master::interrupt(int signal_number) {
 }
 
 RunSummary Master::summary() {
-  reporter_.transport_rejects(bus_.auth_rejected(), bus_.last_auth_rejected_channel());
+  report_transport_rejects();
   RunSummary s = reporter_.summary(loop_seconds() - loop_base_,
                                    state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
   if (variation_) s.variation = variation_->counts();

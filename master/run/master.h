@@ -72,6 +72,8 @@ class Master {
   // own addresses).
   void open_reply_bus();
   void on_result(const uint8_t* data, size_t size, bool via_reply);
+  // The messages both buses dropped for a missing or wrong HMAC tag, to the reporter.
+  void report_transport_rejects();
   void on_trajectory(const uint8_t* data, size_t size, bool via_reply);
   // Takes the OK result `r` of a unit in flight (with its trajectories when asked for).
   void accept_result(const qdwire::eval_result_t& r, size_t bytes, std::vector<Trajectory> trajectories);

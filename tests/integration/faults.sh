@@ -244,8 +244,13 @@ case "$case_name" in
     start_master "$cfg"
     wait_generation 10
     timeout 30 "$QD_INJECT" --lcm-url "$url" --seconds 2 --rate 3000 --forge >"$WORK/inject.out"
+    # The same forgeries, all of them to the master's own address, where the answers come.
+    timeout 30 "$QD_INJECT" --lcm-url "$url" --seconds 1 --rate 3000 --forge --to-master >"$WORK/inject2.out"
     wait_master
-    grep -q '"missing or wrong HMAC":[1-9]' "$WORK/fleet.json" || fail "forgeries not counted: $(cat "$WORK/fleet.json")" ;;
+    # Every forgery is counted, on both buses: the shared group's alone would be a third.
+    sent=$(( $(sed -n 's/.*sent \([0-9]*\) hostile.*/\1/p' "$WORK/inject.out") + $(sed -n 's/.*sent \([0-9]*\) hostile.*/\1/p' "$WORK/inject2.out") ))
+    counted=$(sed -n 's/.*"missing or wrong HMAC":\([0-9]*\).*/\1/p' "$WORK/fleet.json")
+    [ "${counted:-0}" -ge $(( sent * 6 / 10 )) ] || fail "$sent forgeries, ${counted:-0} counted: $(cat "$WORK/fleet.json")" ;;
   join_midrun)  # a worker started mid-run joins and takes work
     start_worker w1
     start_master "$cfg"

@@ -5,7 +5,9 @@
 //   work units with garbage task configs, negative counts and inconsistent sizes;
 //   heartbeats of a fake worker; random bytes; truncated and oversized messages.
 // With --forge it instead sends well-formed NaN results for the live unit ids (1..N),
-// which only an HMAC key (that the injector does not have) can keep out.
+// which only an HMAC key (that the injector does not have) can keep out. On udpm, every
+// other message (--to-master: every one) goes to the master's own address, where the
+// workers send their answers.
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
@@ -16,6 +18,7 @@
 
 #include "common/cli.h"
 #include "common/rng.h"
+#include "common/wire/own_address.h"
 #include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
@@ -54,6 +57,7 @@ int qd_inject(int argc, char** argv) {
                    {"seconds", "S", "how long to keep injecting (default 3)"},
                    {"rate", "N", "messages per second (default 2000)"},
                    {"forge", "", "send well-formed NaN results for unit ids 1..20000"},
+                   {"to-master", "", "send everything but work units to the master's own address (udpm)"},
                    {"descriptor-dim", "D", "descriptor size of the fleet's task (default 2)"},
                    {"seed", "N", "random seed (default 1)"}});
   if (!cli.parse(argc, argv)) return 0;
@@ -61,11 +65,20 @@ int qd_inject(int argc, char** argv) {
   const double seconds = cli.get_double("seconds", 3, 0.1, 600);
   const double rate = cli.get_double("rate", 2000, 1, 1e6);
   const bool forge = cli.has("forge");
+  const bool only_to_master = cli.has("to-master");
   const int descriptor_dim = static_cast<int>(cli.get_int("descriptor-dim", 2, 1, 64));
   Rng rng(derive_key(static_cast<uint64_t>(cli.get_int("seed", 1, 0, 1L << 40)), 0x1713));
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
+  // The master's own address (common/wire/own_address.h), when the fleet is on udpm.
+  const std::string master_address = own_address(bus.url(), ch.prefix + "/master");
+  std::unique_ptr<LcmBus> to_master;
+  if (!master_address.empty()) to_master = bus.companion(url_at(bus.url(), master_address), LcmBus::Mode::kSendOnly);
+  if (only_to_master && !to_master) {
+    std::cerr << "qd-inject: --to-master needs a udpm URL\n";
+    return 2;
+  }
   int64_t run_id = 0;
   int32_t epoch = 0;
   std::set<std::string> workers;
@@ -198,7 +211,9 @@ int qd_inject(int argc, char** argv) {
         }
       }
     }
-    bus.publish(channel, bytes.data(), bytes.size());
+    const bool master_bound = to_master && channel.rfind(ch.work(""), 0) != 0 && (only_to_master || rng.index(2));
+    LcmBus& out = master_bound ? *to_master : bus;
+    out.publish(channel, bytes.data(), bytes.size());
     ++sent;
   };
 
