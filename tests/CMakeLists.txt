@@ -42,6 +42,10 @@ qdfleet_add_test(wire/own_address_test.cc qdfleet_wire)
 add_executable(udpm_sender_test wire/udpm_sender_test.cc)
 target_include_directories(udpm_sender_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(udpm_sender_test PRIVATE qdfleet_wire GTest::gtest GTest::gtest_main)
+if(QDFLEET_SANITIZE)
+  # It subscribes with LCM's C++ API, whose header trips UBSan's vptr check (common/wire/CMakeLists.txt).
+  target_compile_options(udpm_sender_test PRIVATE -fno-sanitize=vptr)
+endif()
 add_test(NAME UdpmSender COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/in_netns.sh
          $<TARGET_FILE:udpm_sender_test>)
 set_tests_properties(UdpmSender PROPERTIES LABELS unit TIMEOUT 60 SKIP_RETURN_CODE 77)
