@@ -21,12 +21,13 @@ uint64_t hash_of(const std::string& s) {
   return mix64(h);
 }
 
-// A port of 1 to 5 digits; false otherwise.
-bool parse_port(const std::string& p, int& port) {
-  if (p.empty() || p.size() > 5 || p.find_first_not_of("0123456789") != std::string::npos) return false;
-  port = std::stoi(p);
+// A number of 1 to max_digits digits; false otherwise.
+bool parse_digits(const std::string& p, size_t max_digits, int& value) {
+  if (p.empty() || p.size() > max_digits || p.find_first_not_of("0123456789") != std::string::npos) return false;
+  value = std::stoi(p);
   return true;
 }
+bool parse_port(const std::string& p, int& port) { return parse_digits(p, 5, port); }
 
 // The group and port of a udpm URL ("udpm://A.B.C.D:PORT?options"); false otherwise.
 bool parse_udpm(const std::string& url, std::string& group, int& port, std::string& options) {
@@ -75,19 +76,23 @@ bool parse_udpm_endpoint(const std::string& url, UdpmEndpoint& out) {
       out.port > 65535)
     return false;
   out.ttl = 0;
-  const std::string key = "ttl=";
-  for (size_t at = 1; at < options.size();) {  // options: "?a=1&b=2"
-    const size_t end = std::min(options.find('&', at), options.size());
-    if (options.compare(at, key.size(), key) == 0) {
-      const std::string value = options.substr(at + key.size(), end - at - key.size());
-      if (value.empty() || value.size() > 3 || value.find_first_not_of("0123456789") != std::string::npos)
-        return false;
-      out.ttl = std::stoi(value);
-      if (out.ttl > 255) return false;
+  std::string ttl;
+  return !url_option(url, "ttl", ttl) || (parse_digits(ttl, 3, out.ttl) && out.ttl <= 255);
+}
+
+bool url_option(const std::string& url, const std::string& key, std::string& value) {
+  const size_t q = url.find('?');
+  if (q == std::string::npos) return false;
+  const std::string prefix = key + "=";
+  for (size_t at = q + 1; at < url.size();) {
+    const size_t end = std::min(url.find('&', at), url.size());
+    if (url.compare(at, prefix.size(), prefix) == 0) {
+      value = url.substr(at + prefix.size(), end - at - prefix.size());
+      return true;
     }
     at = end + 1;
   }
-  return true;
+  return false;
 }
 
 std::string url_at(const std::string& shared_url, const std::string& address) {

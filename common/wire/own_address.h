@@ -33,6 +33,9 @@ struct UdpmEndpoint {
   int ttl = 0;
 };
 bool parse_udpm_endpoint(const std::string& url, UdpmEndpoint& out);
+// The value of option `key` in a URL's query ("udpm://...?ttl=1&recv_buf_size=4194304"),
+// the first if repeated; false when it has none.
+bool url_option(const std::string& url, const std::string& key, std::string& value);
 
 // `shared_url` with its group and port replaced by `address` (its options, TTL and receive
 // buffer included, kept). "" when either is not valid.

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "common/wire/own_address.h"
+
 namespace qdfleet {
 
 struct LcmBus::Subscription {
@@ -50,16 +52,9 @@ std::string lcm_url_for(const std::string& url) {
 }
 
 int64_t requested_receive_buffer(const std::string& url) {
-  if (url.rfind("udpm://", 0) != 0) return 0;
-  const size_t q = url.find('?');
-  if (q == std::string::npos) return 0;
-  const std::string key = "recv_buf_size=";
-  for (size_t at = q + 1; at < url.size();) {
-    const size_t end = std::min(url.find('&', at), url.size());
-    if (url.compare(at, key.size(), key) == 0) return std::atoll(url.c_str() + at + key.size());
-    at = end + 1;
-  }
-  return 0;
+  std::string value;
+  if (url.rfind("udpm://", 0) != 0 || !url_option(url, "recv_buf_size", value)) return 0;
+  return std::atoll(value.c_str());
 }
 
 namespace {
