@@ -4,6 +4,7 @@ add_library(qdfleet_tasks STATIC
   task_spec.cc
   task_table.cc
   arm_task.cc
+  function_tasks.cc
   robot_tasks.cc
   policy_mlp.cc
 )

@@ -5,8 +5,10 @@
 namespace qdfleet {
 
 TaskSpec arm_task_spec(const config::TaskConfig& config) {
-  if (config.has_robot())
-    throw ConfigError("task.robot: options of the robot tasks; task 'arm' takes task.arm");
+  if (config.has_robot() || config.has_function())
+    throw ConfigError(std::string(config.has_robot() ? "task.robot: options of the robot tasks"
+                                                     : "task.function: options of the benchmark functions") +
+                      "; task 'arm' takes task.arm");
   const config::ArmTask& arm = config.arm();
   if (arm.dof() < 1 || arm.dof() > 100000)
     throw ConfigError("task.arm.dof must be in [1, 100000], got " + std::to_string(arm.dof()));

@@ -193,8 +193,10 @@ RobotTaskParams robot_task_params(const RobotTaskInfo& info, const config::TaskC
 TaskSpec robot_task_spec(const config::TaskConfig& config) {
   const RobotTaskInfo* info = find_robot_task(config.name());
   if (info == nullptr) throw ConfigError("unknown physics task '" + config.name() + "'");
-  if (config.has_arm())
-    throw ConfigError("task.arm: options of the arm; task '" + info->name + "' takes task.robot");
+  if (config.has_arm() || config.has_function())
+    throw ConfigError(std::string(config.has_arm() ? "task.arm: options of the arm"
+                                                   : "task.function: options of the benchmark functions") +
+                      "; task '" + info->name + "' takes task.robot");
   const RobotTaskParams p = robot_task_params(*info, config);
   TaskSpec spec;
   spec.name = info->name;

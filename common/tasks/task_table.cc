@@ -2,6 +2,7 @@
 
 #include "common/config_error.h"
 #include "common/tasks/arm_task.h"
+#include "common/tasks/function_tasks.h"
 #include "common/tasks/robot_tasks.h"
 
 namespace qdfleet {
@@ -11,6 +12,8 @@ namespace {
 std::vector<TaskRow> make_table() {
   std::vector<TaskRow> rows = {{"arm", TaskFamily::kArm, arm_task_spec}};
   for (const RobotTaskInfo& t : robot_tasks()) rows.push_back({t.name, TaskFamily::kRobot, robot_task_spec});
+  for (const FunctionTaskInfo& t : function_tasks())
+    rows.push_back({t.name, TaskFamily::kFunction, function_task_spec});
   return rows;
 }
 

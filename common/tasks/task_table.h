@@ -16,6 +16,7 @@ namespace qdfleet {
 enum class TaskFamily {
   kArm,    // the planar arm (arm_task.h; worker/evaluators/arm_evaluator.h)
   kRobot,  // Bullet robots (robot_tasks.h; worker/evaluators/robot_evaluator.h)
+  kFunction,  // benchmark functions (function_tasks.h; worker/evaluators/function_evaluator.h)
 };
 
 struct TaskRow {
@@ -25,7 +26,8 @@ struct TaskRow {
   TaskSpec (*spec)(const config::TaskConfig& config);
 };
 
-// Every task, the arm first, then the robot tasks in their table's order.
+// Every task: the arm, the robot tasks, then the benchmark functions, each in their table's
+// order.
 const std::vector<TaskRow>& task_table();
 
 // The row called `name`. Throws ConfigError naming the known tasks when there is none.

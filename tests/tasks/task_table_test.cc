@@ -3,20 +3,25 @@
 #include <set>
 
 #include "common/config_error.h"
+#include "common/tasks/function_tasks.h"
 #include "common/tasks/robot_tasks.h"
 #include "common/tasks/task_table.h"
 
 namespace qdfleet {
 namespace {
 
-TEST(TaskTable, HoldsTheArmAndEveryRobotTaskOnceInTheirOrder) {
+TEST(TaskTable, HoldsTheArmEveryRobotTaskAndEveryFunctionOnceInTheirOrder) {
   const std::vector<TaskRow>& rows = task_table();
-  ASSERT_EQ(rows.size(), 1 + robot_tasks().size());
+  ASSERT_EQ(rows.size(), 1 + robot_tasks().size() + function_tasks().size());
   EXPECT_EQ(rows[0].name, "arm");
   EXPECT_EQ(rows[0].family, TaskFamily::kArm);
   for (size_t i = 0; i < robot_tasks().size(); ++i) {
     EXPECT_EQ(rows[i + 1].name, robot_tasks()[i].name);
     EXPECT_EQ(rows[i + 1].family, TaskFamily::kRobot);
+  }
+  for (size_t i = 0; i < function_tasks().size(); ++i) {
+    EXPECT_EQ(rows[i + 1 + robot_tasks().size()].name, function_tasks()[i].name);
+    EXPECT_EQ(rows[i + 1 + robot_tasks().size()].family, TaskFamily::kFunction);
   }
   std::set<std::string> names;
   for (const TaskRow& row : rows) EXPECT_TRUE(names.insert(row.name).second) << row.name;

@@ -3,6 +3,7 @@
 add_library(qdfleet_evaluators STATIC
   evaluator_registry.cc
   arm_evaluator.cc
+  function_evaluator.cc
   robot_evaluator.cc
   null_evaluator.cc
 )

@@ -4,6 +4,7 @@
 
 #include "common/tasks/task_table.h"
 #include "worker/evaluators/arm_evaluator.h"
+#include "worker/evaluators/function_evaluator.h"
 #include "worker/evaluators/null_evaluator.h"
 #include "worker/evaluators/robot_evaluator.h"
 
@@ -15,6 +16,7 @@ std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
   switch (task.family) {
     case TaskFamily::kArm: return std::make_unique<ArmEvaluator>(config.arm());
     case TaskFamily::kRobot: return std::make_unique<RobotEvaluator>(config);
+    case TaskFamily::kFunction: return std::make_unique<FunctionEvaluator>(config);
   }
   throw std::logic_error("make_evaluator: task family without an evaluator");
 }
