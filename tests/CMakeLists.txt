@@ -57,6 +57,7 @@ qdfleet_add_test(archive/parent_references_test.cc qdfleet_emitters qdfleet_wire
 qdfleet_add_test(emitters/emitter_test.cc qdfleet_emitters)
 qdfleet_add_test(emitters/isoline_test.cc qdfleet_emitters)
 qdfleet_add_test(emitters/cma_es_test.cc qdfleet_emitters)
+qdfleet_add_test(emitters/cma_me_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/mutation_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/es_optimizer_test.cc qdfleet_emitters)
 qdfleet_add_test(emitters/novelty_archive_test.cc qdfleet_emitters)

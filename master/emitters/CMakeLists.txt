@@ -6,6 +6,7 @@ add_library(qdfleet_emitters STATIC
   me_sampling.cc
   es_optimizer.cc
   cma_es.cc
+  cma_me.cc
   novelty_archive.cc
   es_member.cc
   es_family.cc

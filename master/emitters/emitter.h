@@ -65,6 +65,9 @@ struct EmitterFootprint {
   // False when its saved state leaves out what a resumed run needs (PBT's replay buffers too
   // large for a checkpoint): such a checkpoint keeps the archive but cannot be resumed.
   bool resumable = true;
+  // What to change when the state does not fit the machine (CMA-ME: the separable
+  // variant); empty for the general advice.
+  std::string memory_advice;
 };
 
 class Emitter {

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "common/config_error.h"
+#include "master/emitters/cma_me.h"
 #include "master/emitters/es_family.h"
 #include "master/emitters/map_elites.h"
 #include "master/emitters/me_es.h"
@@ -26,6 +27,7 @@ EmitterRegistry::EmitterRegistry() {
   add(emitter_row<QdPgEmitter>("qd_pg"));
   add(emitter_row<PbtMeEmitter>("pbt_me"));
   add(emitter_row<PbtEmitter>("pbt"));
+  add(emitter_row<CmaMeEmitter>("cma_me"));
 }
 
 EmitterRegistry& EmitterRegistry::instance() {

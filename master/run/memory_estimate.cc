@@ -82,11 +82,13 @@ MemoryEstimate estimate_memory(const config::ExperimentConfig& config, const Tas
   // fitness and descriptors back.
   e.batch_bytes = add(mul(f.candidates, mul(4, 4 * g)), mul(f.candidates, mul(2, 8 * (d + 2))));
   e.emitter_bytes = add(f.state_bytes, mul(e.cells, f.bytes_per_elite));
+  e.emitter_advice = f.memory_advice;
   if (config.output().checkpoint_every() > 0) {
     e.unresumable_checkpoints = !f.resumable;
     const uint64_t saved = add(f.saved_state_bytes, mul(e.cells, f.saved_bytes_per_elite));
     e.checkpoint_message_bytes = add(mul(e.cells, 4 + 8 + 8 * d + 4 * g), saved);
-    e.checkpoint_bytes = add(e.checkpoint_bytes, mul(2, saved));  // the state, then the file's bytes
+    e.emitter_checkpoint_bytes = mul(2, saved);  // the state, then the file's bytes
+    e.checkpoint_bytes = add(e.checkpoint_bytes, e.emitter_checkpoint_bytes);
   }
   return e;
 }
@@ -102,13 +104,17 @@ uint64_t machine_memory_bytes() {
 void check_memory(const MemoryEstimate& estimate, uint64_t limit_bytes) {
   const bool machine = limit_bytes == 0;
   if (machine) limit_bytes = machine_memory_bytes();
+  // The emitter's advice when the rest would fit.
+  const uint64_t emitter = add(estimate.emitter_bytes, estimate.emitter_checkpoint_bytes);
+  const bool advise_emitter = !estimate.emitter_advice.empty() &&
+                              (emitter >= estimate.peak_bytes() || estimate.peak_bytes() - emitter <= limit_bytes);
   if (limit_bytes > 0 && estimate.peak_bytes() > limit_bytes)
     throw ConfigError("config: needs about " + format_bytes(estimate.peak_bytes()) + " of memory (" +
                     estimate.describe() + "), more than " +
                     (machine ? "this machine's " + format_bytes(limit_bytes) +
                                    " (give --max-memory to set another limit)"
                              : "--max-memory " + format_bytes(limit_bytes)) +
-                    "; use fewer cells, samples or candidates a generation");
+                    "; " + (advise_emitter ? estimate.emitter_advice : "use fewer cells, samples or candidates a generation"));
   if (estimate.unresumable_checkpoints)
     throw ConfigError("config: the agents' replay buffers are too large for a checkpoint, so periodic "
                       "checkpoints could not resume the run; set output { checkpoint_every: 0 } (the final "

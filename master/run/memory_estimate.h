@@ -25,6 +25,11 @@ struct MemoryEstimate {
   uint64_t checkpoint_message_bytes = 0;
   // Periodic checkpoints that could not be resumed (EmitterFootprint::resumable).
   bool unresumable_checkpoints = false;
+  // The emitter's state in checkpoint_bytes.
+  uint64_t emitter_checkpoint_bytes = 0;
+  // The emitter's own advice (EmitterFootprint::memory_advice), given when the estimate
+  // would fit without the emitter's state.
+  std::string emitter_advice;
   // The most held at once: the CVT set-up, or the run itself.
   uint64_t peak_bytes() const;
   // "archive 1.2 GB (... cells), checkpoint ..., ...": the parts that matter.

@@ -204,6 +204,8 @@ inline const char* const kPbt =
     "pbt { agents { kind: TD3 population: 5 training_steps: 5 exploration_episodes: 1 transitions_batch_size: 16 "
     "critic_hidden: [16, 16] replay_buffer_size: 300 } worst_fraction: 0.4 best_fraction: 0.2 }";
 inline const char* const kMapElites = "map_elites { batch_size: 32 }";
+inline const char* const kCmaMe = "cma_me { pool_size: 3 batch_size: 8 }";
+inline const char* const kCmaMae = "cma_me { pool_size: 3 batch_size: 8 archive_learning_rate: 0.1 min_threshold: -0.5 }";
 
 }  // namespace fixture
 }  // namespace qdfleet

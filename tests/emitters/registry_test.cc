@@ -126,7 +126,7 @@ TEST(EmitterRegistry, AConfigNamesExactlyOneAlgorithm) {
 TEST(EmitterCheckpoints, EveryEmitterResumesExactly) {
   const std::vector<const char*> emitters = {kMapElites, kEs,    kNsEs,     kNsrEs,     kNsraEs,
                                              kMeEs,      kMemes, kMemesAll, kMeSampling, kPgaMe,
-                                             kQdPg,      kPbtMe, kPbt};
+                                             kQdPg,      kPbtMe, kPbt,      kCmaMe,     kCmaMae};
   std::set<const google::protobuf::FieldDescriptor*> covered;
   for (const char* emitter : emitters) {
     Experiment straight = make(emitter);

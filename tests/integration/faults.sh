@@ -3,7 +3,7 @@
 # processes in a private network namespace. Every case must complete with the exact
 # evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: faults.sh [pga_me_|qd_pg_|pbt_me_][workers_]CASE}
+case_name=${1:?usage: faults.sh [pga_me_|qd_pg_|pbt_me_|cma_me_][workers_]CASE}
 enter_private_netns "$@"
 : "${QD_INJECT:?}"
 
@@ -35,6 +35,22 @@ scheduler { unit_size: 4 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=1500
+elif [[ $case_name == cma_me_* ]]; then
+  # The same case for CMA-MAE: dense genotypes from a pool of CMA-ES emitters; (kill_master)
+  # their distributions, turns and the cells' thresholds through a checkpoint. The digest
+  # holds the emitter state.
+  case_name=${case_name#cma_me_}
+  cat >"$cfg" <<'CFG'
+name: "faults_cma_me"
+seed: 21
+task { name: "sphere" function { dimensions: 20 } }
+archive { grid { shape: [20, 20] } }
+emitter { cma_me { pool_size: 4 batch_size: 12 emitters_per_generation: 3 archive_learning_rate: 0.1 min_threshold: 0 } }
+budget { max_evaluations: 7200 }
+scheduler { worker_timeout_s: 1.2 }
+output { checkpoint_every: 20 progress_period_s: 0.2 }
+CFG
+  budget=7200
 elif [[ $case_name == pga_me_* || $case_name == qd_pg_* ]]; then
   # The same case for the policy-gradient emitters: units that ask for trajectories, chunks
   # that get lost or come from a dead worker's unit, learners that must end as the
