@@ -1,6 +1,6 @@
 // Master-side throughput: everything the master does per generation except the
 // evaluations themselves (selection, isoline variation, batch insertion), the CVT
-// locator's costs, and a CMA-ES generation (ask + tell).
+// locator's costs, a CMA-ES generation (ask + tell) and a CMA-ME pool's.
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -9,7 +9,9 @@
 #include "common/rng.h"
 #include "master/archive/archive.h"
 #include "master/archive/cell_locator.h"
+#include "common/tasks/function_tasks.h"
 #include "master/emitters/cma_es.h"
+#include "master/emitters/cma_me.h"
 #include "master/emitters/isoline.h"
 #include "master/emitters/novelty_archive.h"
 
@@ -150,6 +152,40 @@ void BM_CmaGeneration(benchmark::State& state) {
 }
 BENCHMARK(BM_CmaGeneration)->Args({100, 0})->Args({1000, 0})->Args({100, 1})->Args({1000, 1})
     ->Unit(benchmark::kMicrosecond);
+
+// One CMA-ME generation of the papers' pool (15 emitters x 36 candidates) on the sphere
+// with linear-projection descriptors, 100 x 100 grid: ask, the archive's batch insertion and
+// every emitter's ranking and update (the sphere is scored here, outside the timing).
+// Arguments: dimension, separable (0/1). Items are generations.
+void BM_CmaMeGeneration(benchmark::State& state) {
+  config::TaskConfig task;
+  task.set_name("sphere");
+  task.mutable_function()->set_dimensions(static_cast<uint32_t>(state.range(0)));
+  const TaskSpec spec = function_task_spec(task);
+  config::CmaMe settings;
+  settings.set_separable(state.range(1) != 0);
+  CmaMeEmitter emitter(settings, spec, kSeed);
+  Archive archive(std::make_shared<GridLocator>(std::vector<uint32_t>{100, 100}, spec.descriptor_lower,
+                                                spec.descriptor_upper),
+                  spec.genotype_dim);
+  const FunctionTaskInfo& sphere = *find_function_task("sphere");
+  uint64_t generation = 0;
+  for (auto _ : state) {
+    const CandidateBatch batch = emitter.ask(generation, archive);
+    state.PauseTiming();
+    const Eigen::MatrixXf x = batch.genotypes();
+    Evaluations e;
+    e.fitness.resize(batch.size());
+    e.descriptors.resize(2, batch.size());
+    e.valid.assign(batch.size(), 1);
+    for (int i = 0; i < batch.size(); ++i) e.fitness[i] = sphere.evaluate(x.col(i).data(), spec.genotype_dim, e.descriptors.col(i).data());
+    state.ResumeTiming();
+    emitter.tell(generation++, batch, e, archive);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_CmaMeGeneration)->Args({100, 0})->Args({1000, 0})->Args({100, 1})->Args({1000, 1})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace qdfleet
