@@ -156,7 +156,8 @@ BENCHMARK(BM_CmaGeneration)->Args({100, 0})->Args({1000, 0})->Args({100, 1})->Ar
 // One CMA-ME generation of the papers' pool (15 emitters x 36 candidates) on the sphere
 // with linear-projection descriptors, 100 x 100 grid: ask, the archive's batch insertion and
 // every emitter's ranking and update (the sphere is scored here, outside the timing).
-// Arguments: dimension, separable (0/1). Items are generations.
+// Arguments: dimension, separable (0/1). Items are generations. At 1000 genes the full
+// covariances' eigendecompositions fall due every 5th generation: 20 generations hold four.
 void BM_CmaMeGeneration(benchmark::State& state) {
   config::TaskConfig task;
   task.set_name("sphere");
@@ -184,8 +185,8 @@ void BM_CmaMeGeneration(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_CmaMeGeneration)->Args({100, 0})->Args({1000, 0})->Args({100, 1})->Args({1000, 1})
-    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CmaMeGeneration)->Args({100, 0})->Args({100, 1})->Args({1000, 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CmaMeGeneration)->Args({1000, 0})->Iterations(20)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace qdfleet
