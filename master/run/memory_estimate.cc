@@ -83,13 +83,12 @@ MemoryEstimate estimate_memory(const config::ExperimentConfig& config, const Tas
   e.batch_bytes = add(mul(f.candidates, mul(4, 4 * g)), mul(f.candidates, mul(2, 8 * (d + 2))));
   e.emitter_bytes = add(f.state_bytes, mul(e.cells, f.bytes_per_elite));
   e.emitter_advice = f.memory_advice;
-  if (config.output().checkpoint_every() > 0) {
-    e.unresumable_checkpoints = !f.resumable;
-    const uint64_t saved = add(f.saved_state_bytes, mul(e.cells, f.saved_bytes_per_elite));
-    e.checkpoint_message_bytes = add(mul(e.cells, 4 + 8 + 8 * d + 4 * g), saved);
-    e.emitter_checkpoint_bytes = mul(2, saved);  // the state, then the file's bytes
-    e.checkpoint_bytes = add(e.checkpoint_bytes, e.emitter_checkpoint_bytes);
-  }
+  // The final checkpoint, and the periodic ones of checkpoint_every.
+  e.unresumable_checkpoints = config.output().checkpoint_every() > 0 && !f.resumable;
+  const uint64_t saved = add(f.saved_state_bytes, mul(e.cells, f.saved_bytes_per_elite));
+  e.checkpoint_message_bytes = add(mul(e.cells, 4 + 8 + 8 * d + 4 * g), saved);
+  e.emitter_checkpoint_bytes = mul(2, saved);  // the state, then the file's bytes
+  e.checkpoint_bytes = add(e.checkpoint_bytes, e.emitter_checkpoint_bytes);
   return e;
 }
 
@@ -124,8 +123,9 @@ void check_memory(const MemoryEstimate& estimate, uint64_t limit_bytes) {
     throw ConfigError("config: a checkpoint would hold about " + format_bytes(estimate.checkpoint_message_bytes) +
                       " (the archive and the emitter's state, replay buffers included), more than the " +
                       format_bytes(kMaxCheckpointMessageBytes) +
-                      " a checkpoint can hold; use fewer agents or a smaller replay_buffer_size, or "
-                      "output { checkpoint_every: 0 } to run without checkpoints");
+                      " a checkpoint can hold (every run writes one at its end); " +
+                      (estimate.emitter_advice.empty() ? "use fewer agents or a smaller replay_buffer_size"
+                                                       : estimate.emitter_advice));
 }
 
 uint64_t parse_bytes(const std::string& text, const std::string& option) {

@@ -20,15 +20,15 @@ struct MemoryEstimate {
   uint64_t cvt_setup_bytes = 0;   // k-means, freed before the archive is allocated
   uint64_t batch_bytes = 0;       // a generation's candidates, units, messages and results
   uint64_t emitter_bytes = 0;
-  // The largest checkpoint message (archive and emitter state), when the config writes
-  // checkpoints; 0 otherwise.
+  // The largest checkpoint message (archive and emitter state); every run writes one at
+  // its end, whatever checkpoint_every says.
   uint64_t checkpoint_message_bytes = 0;
   // Periodic checkpoints that could not be resumed (EmitterFootprint::resumable).
   bool unresumable_checkpoints = false;
   // The emitter's state in checkpoint_bytes.
   uint64_t emitter_checkpoint_bytes = 0;
   // The emitter's own advice (EmitterFootprint::memory_advice), given when the estimate
-  // would fit without the emitter's state.
+  // would fit without the emitter's state, and for a checkpoint too large.
   std::string emitter_advice;
   // The most held at once: the CVT set-up, or the run itself.
   uint64_t peak_bytes() const;

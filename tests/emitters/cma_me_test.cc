@@ -212,6 +212,23 @@ TEST(CmaMe, AFullCovarianceTooLargeForTheMachineIsRefusedWithTheSeparableAdvice)
   EXPECT_NO_THROW(check_memory(estimate_memory(separable, make_task_spec(c.task())), 64ull << 30));
 }
 
+TEST(CmaMe, CovariancesTooLargeForACheckpointAreRefusedWithTheSeparableAdvice) {
+  // 15 x 2 x 3000^2 doubles: 2.2 GB of state fits 64 GiB, but not a checkpoint's 2 GiB.
+  const config::ExperimentConfig c = parse_config_text(
+      "name: \"big\" task { name: \"sphere\" function { dimensions: 3000 } } archive { grid { shape: [10, 10] } } "
+      "emitter { cma_me { } } budget { max_evaluations: 1000 } output { checkpoint_every: 10 }",
+      "test");
+  try {
+    check_memory(estimate_memory(c, make_task_spec(c.task())), 64ull << 30);
+    FAIL() << "accepted";
+  } catch (const ConfigError& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("a checkpoint can hold"), std::string::npos) << what;
+    EXPECT_NE(what.find("separable: true"), std::string::npos) << what;
+    EXPECT_EQ(what.find("replay_buffer_size"), std::string::npos) << what;
+  }
+}
+
 // QDax's CMA-ME test on the sphere (cmame_test.py: 20 genes, 50 x 50 grid, pool 3 of 36,
 // sigma 0.5, 2,000 generations), with the bars it sets: coverage above 25 %, the best
 // fitness above 95 and a QD score above 50,000 (fitness normalised to [0, 100], as here).

@@ -84,12 +84,15 @@ TEST(MemoryEstimate, CheckpointsTooLargeForOneMessageAreRefusedBeforeTheRun) {
     }
     return std::string();
   };
-  // A PGA-ME buffer of 1e7 Humanoid transitions (4.4 GB) cannot be checkpointed at all.
+  // A PGA-ME buffer of 1e7 Humanoid transitions (4.4 GB) cannot be checkpointed at all, not
+  // even in the final checkpoint of a run without periodic ones.
   const std::string big_buffer = "pga_me { replay_buffer_size: 10000000 }";
-  config::ExperimentConfig pga = humanoid(big_buffer, "output { checkpoint_every: 10 }");
-  pga.mutable_task()->mutable_robot()->clear_policy_head();
-  EXPECT_NE(refusal_of(pga).find("a checkpoint would hold about"), std::string::npos) << refusal_of(pga);
-  EXPECT_NE(refusal_of(pga).find("checkpoint_every: 0"), std::string::npos);
+  for (const char* output : {"output { checkpoint_every: 10 }", "output { checkpoint_every: 0 }"}) {
+    config::ExperimentConfig pga = humanoid(big_buffer, output);
+    pga.mutable_task()->mutable_robot()->clear_policy_head();
+    EXPECT_NE(refusal_of(pga).find("a checkpoint would hold about"), std::string::npos) << output << refusal_of(pga);
+    EXPECT_NE(refusal_of(pga).find("replay_buffer_size"), std::string::npos) << refusal_of(pga);
+  }
   // 80 SAC agents with buffers of 1e5 Humanoid transitions (3.5 GB of buffers): checkpoints
   // would hold them without their buffers, so periodic ones are refused; the final one
   // (checkpoint_every 0) keeps the archive.
