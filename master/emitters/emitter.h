@@ -67,7 +67,7 @@ struct EmitterFootprint {
   bool resumable = true;
   // What to change when the state does not fit the machine (CMA-ME: the separable
   // variant); empty for the general advice.
-  std::string memory_advice;
+  std::string memory_advice{};
 };
 
 class Emitter {
