@@ -51,6 +51,7 @@ add_test(NAME UdpmSender COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/in
 set_tests_properties(UdpmSender PROPERTIES LABELS unit TIMEOUT 60 SKIP_RETURN_CODE 77)
 qdfleet_add_test(archive/archive_test.cc qdfleet_archive)
 qdfleet_add_test(archive/cell_locator_test.cc qdfleet_archive)
+qdfleet_add_test(archive/cvt_cache_test.cc qdfleet_archive)
 qdfleet_add_test(archive/metrics_test.cc qdfleet_archive)
 qdfleet_add_test(archive/candidate_batch_test.cc qdfleet_archive)
 qdfleet_add_test(archive/parent_references_test.cc qdfleet_emitters qdfleet_wire)

@@ -1,6 +1,7 @@
 add_library(qdfleet_archive STATIC
   archive.cc
   cell_locator.cc
+  cvt_cache.cc
   metrics.cc
   candidate_batch.cc
 )

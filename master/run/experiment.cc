@@ -7,6 +7,7 @@
 #include "common/clock.h"
 #include "common/config_error.h"
 #include "common/rng.h"
+#include "master/archive/cvt_cache.h"
 #include "master/emitters/registry.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
@@ -26,8 +27,7 @@ void check_budget(const config::ExperimentConfig& config, const TaskSpec& spec) 
 }  // namespace
 
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
-                                                const TaskSpec& spec,
-                                                const CvtLocator::Progress& progress) {
+                                                const TaskSpec& spec, const SetupOptions& setup) {
   const config::ArchiveConfig& a = config.archive();
   if (a.has_grid()) {
     const std::vector<uint32_t> shape(a.grid().shape().begin(), a.grid().shape().end());
@@ -39,10 +39,15 @@ std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& 
   }
   if (a.has_cvt()) {
     const uint64_t key = derive_key(config.seed(), static_cast<uint64_t>(Stream::kCvt));
-    return std::make_shared<CvtLocator>(static_cast<int>(a.cvt().cells()),
-                                        static_cast<int>(a.cvt().samples()),
-                                        static_cast<int>(a.cvt().max_iterations()),
-                                        spec.descriptor_lower, spec.descriptor_upper, key, progress);
+    const int cells = static_cast<int>(a.cvt().cells()), samples = static_cast<int>(a.cvt().samples()),
+              iterations = static_cast<int>(a.cvt().max_iterations());
+    if (setup.cvt_cache_dir.empty())
+      return std::make_shared<CvtLocator>(cells, samples, iterations, spec.descriptor_lower, spec.descriptor_upper,
+                                          key, setup.progress);
+    CvtCacheResult cached = cached_cvt(setup.cvt_cache_dir, cells, samples, iterations, spec.descriptor_lower,
+                                       spec.descriptor_upper, key, setup.progress);
+    if (!cached.warning.empty() && setup.warning) setup.warning(cached.warning);
+    return cached.locator;
   }
   throw ConfigError("config: archive needs 'grid' or 'cvt'");
 }
@@ -55,7 +60,7 @@ Experiment Experiment::create(const config::ExperimentConfig& config, const Setu
   e.spec = make_task_spec(config.task());
   check_budget(config, e.spec);
   check_memory(estimate_memory(config, e.spec), setup.memory_limit);
-  e.archive = std::make_unique<Archive>(make_locator(config, e.spec, setup.progress), e.spec.genotype_dim);
+  e.archive = std::make_unique<Archive>(make_locator(config, e.spec, setup), e.spec.genotype_dim);
   e.emitter = make_emitter(config.emitter(), e.spec, config.seed());
   e.setup_seconds = seconds_since(t0);
   return e;

@@ -2,6 +2,7 @@
 // Built fresh from a config, or restored from a checkpoint.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -21,6 +22,11 @@ struct SetupOptions {
   uint64_t memory_limit = 0;
   // Hears the long set-up steps (CVT k-means), if set.
   CvtLocator::Progress progress;
+  // CVT centroids are kept in and reused from this directory (master/archive/cvt_cache.h);
+  // empty: computed every time.
+  std::string cvt_cache_dir;
+  // Hears what went wrong without stopping the set-up (a damaged cache file), if set.
+  std::function<void(const std::string&)> warning;
 };
 
 struct Experiment {
@@ -54,10 +60,9 @@ struct Experiment {
   checkpoint::Checkpoint to_checkpoint() const;
 };
 
-// Archive shape implied by the config and task (grid shape vs descriptor dimension, ...).
-// Throws ConfigError.
+// Archive shape implied by the config and task (grid shape vs descriptor dimension, ...);
+// CVT centroids from setup's cache when it names one. Throws ConfigError.
 std::shared_ptr<const CellLocator> make_locator(const config::ExperimentConfig& config,
-                                                const TaskSpec& spec,
-                                                const CvtLocator::Progress& progress = {});
+                                                const TaskSpec& spec, const SetupOptions& setup = {});
 
 }  // namespace qdfleet

@@ -38,6 +38,8 @@ std::vector<CliOption> experiment_cli_options() {
                                "the run goes on from the re-evaluated elites"},
       {"max-memory", "BYTES", "refuse a config whose estimated memory exceeds BYTES, e.g. 8G "
                               "(default: this machine's memory)"},
+      {"cvt-cache", "DIR", "keep CVT centroids in DIR, one file per set of inputs that determines "
+                           "them, and reuse them: a repeated experiment skips k-means (default: none)"},
       {"print-config", "", "print the effective config with all defaults and exit"},
       {"quiet", "", "no progress line on stderr"},
       {"no-plot", "", "do not draw archive.png at the end"},
@@ -131,6 +133,11 @@ void finish_reevaluation(const Reevaluation& r, const ReevaluationReport& report
 SetupOptions setup_options(const CommandLine& cli) {
   SetupOptions s;
   if (cli.has("max-memory")) s.memory_limit = parse_bytes(cli.get("max-memory"), "--max-memory");
+  if (cli.has("cvt-cache")) {
+    s.cvt_cache_dir = cli.get("cvt-cache");
+    if (s.cvt_cache_dir.empty()) throw ConfigError("--cvt-cache: expected a directory");
+  }
+  s.warning = [](const std::string& text) { std::cerr << "warning: " << text << "\n"; };
   if (!cli.has("quiet")) {
     // Quick set-ups say nothing; long ones a line every few seconds.
     const auto start = std::chrono::steady_clock::now();

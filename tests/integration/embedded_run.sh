@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# qd-run end to end: exact budget, outputs, SIGINT checkpoint and --resume to the same archive.
+# qd-run end to end: exact budget, outputs, SIGINT checkpoint and --resume to the same archive,
+# and the CVT cache (the same archive whether the centroids were computed or loaded).
 source "$(dirname "$0")/lib.sh"
 
 cfg="$WORK/arm.pbtxt"
@@ -25,6 +26,15 @@ rows=$(($(wc -l <"$WORK/full/metrics.csv") - 1))
 head -1 "$WORK/full/metrics.csv" | grep -q "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness" \
   || fail "metrics.csv header"
 "$QD_ARCHIVE" info "$WORK/full/checkpoint.pb" | grep -q "^evaluations: 20000$" || fail "checkpoint evaluations"
+
+# --cvt-cache: the first run writes the centroids, the second loads them; both archives are
+# the run's without a cache.
+for run in cached1 cached2; do
+  expect_exit 0 "$QD_RUN" "$cfg" --workers 2 --out "$WORK/$run" --quiet --no-plot --cvt-cache "$WORK/cvt"
+  [ "$(digest_of "$WORK/$run/checkpoint.pb")" = "$(digest_of "$WORK/full/checkpoint.pb")" ] \
+    || fail "$run: the archive differs from the run without a cache"
+done
+[ "$(ls "$WORK/cvt" | wc -l)" = 1 ] || fail "want one cache file: $(ls "$WORK/cvt")"
 
 # Interrupt a slower copy of the run (one thread, bigger budget) with SIGINT, then resume it.
 "$QD_RUN" "$cfg" --workers 1 --out "$WORK/part" --quiet \
