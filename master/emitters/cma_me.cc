@@ -97,7 +97,6 @@ CmaMeEmitter::CmaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t 
       descriptor_range_(spec.descriptor_upper - spec.descriptor_lower),
       seed_(seed),
       min_threshold_(config.has_min_threshold() ? config.min_threshold() : -kInf) {
-  validate(config, "emitter.cma_me");
   CmaParameters p;
   p.population = population_of(config);
   p.sigma = config.sigma();
@@ -182,9 +181,12 @@ InsertStats CmaMeEmitter::do_tell(uint64_t generation, const CandidateBatch& can
     }
   }
 
-  // Each proposer's update, from its own candidates' ranking.
+  // Each proposer's update, from its own candidates' ranking (each writes only its own
+  // candidates' stages and values).
   std::vector<int> told;
   std::vector<uint8_t> any_entered, flat;
+  std::vector<int> stage(n, 0);
+  std::vector<double> value(n, 0);
   int first = 0;
   for (int m : proposers()) {
     CmaEs& cma = members_[m];
@@ -192,8 +194,6 @@ InsertStats CmaMeEmitter::do_tell(uint64_t generation, const CandidateBatch& can
     if (first + lambda > n) break;  // the budget cut this emitter's population: no update
     std::vector<int> own(lambda);
     std::iota(own.begin(), own.end(), first);
-    std::vector<int> stage(n, 0);
-    std::vector<double> value(n, 0);
     for (int i : own) {
       if (!valid[i]) continue;
       switch (config_.ranking()) {
