@@ -63,6 +63,7 @@ add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(master)
 add_subdirectory(worker)
+add_subdirectory(deploy/examples/task_plugin)
 
 if(QDFLEET_BUILD_TESTS)
   enable_testing()

@@ -18,3 +18,7 @@ target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen PRIVATE OpenSSL::Crypt
 
 add_subdirectory(wire)
 add_subdirectory(tasks)
+
+# The C API of task plugins (include/qdfleet/task.h): all a plugin needs from qdfleet.
+add_library(qdfleet_task_api INTERFACE)
+target_include_directories(qdfleet_task_api INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -86,6 +86,12 @@ qdfleet_add_test(run/memory_estimate_test.cc qdfleet_run)
 qdfleet_add_test(run/es_over_the_wire_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(tasks/task_table_test.cc qdfleet_tasks)
 qdfleet_add_test(tasks/function_tasks_test.cc qdfleet_tasks qdfleet_evaluators)
+# Task plugins: the example and the misbehaving test plugins, loaded from the build tree.
+add_subdirectory(plugins)
+qdfleet_add_test(tasks/task_plugin_test.cc qdfleet_evaluators)
+add_dependencies(task_plugin_test example_rastrigin_task faulty_task faulty_task_other_abi faulty_task_named_arm
+                 faulty_task_no_entry)
+target_compile_definitions(task_plugin_test PRIVATE QD_BINARY_DIR="${PROJECT_BINARY_DIR}")
 qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
 qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
 qdfleet_add_test(learning/state_archive_test.cc qdfleet_learning)

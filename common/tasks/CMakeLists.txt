@@ -1,5 +1,5 @@
 # What master and workers both know of a task: its spec (shapes, bounds, offset), the robot
-# task table and the policy network layout.
+# task table, the policy network layout and the loader of task plugins.
 add_library(qdfleet_tasks STATIC
   task_spec.cc
   task_table.cc
@@ -7,5 +7,6 @@ add_library(qdfleet_tasks STATIC
   function_tasks.cc
   robot_tasks.cc
   policy_mlp.cc
+  task_plugin.cc
 )
-target_link_libraries(qdfleet_tasks PUBLIC qdfleet_common qdfleet_proto)
+target_link_libraries(qdfleet_tasks PUBLIC qdfleet_common qdfleet_proto PRIVATE ${CMAKE_DL_LIBS})

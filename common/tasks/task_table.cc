@@ -1,5 +1,8 @@
 #include "common/tasks/task_table.h"
 
+#include <deque>
+#include <mutex>
+
 #include "common/config_error.h"
 #include "common/tasks/arm_task.h"
 #include "common/tasks/function_tasks.h"
@@ -17,19 +20,63 @@ std::vector<TaskRow> make_table() {
   return rows;
 }
 
-}  // namespace
-
-const std::vector<TaskRow>& task_table() {
+const std::vector<TaskRow>& built_in_rows() {
   static const std::vector<TaskRow> rows = make_table();
   return rows;
 }
 
+// Plugin rows are added at start-up and read by every evaluation thread; a deque keeps the
+// references find_task hands out valid as rows are added.
+struct PluginRows {
+  std::mutex mutex;
+  std::deque<TaskRow> rows;
+};
+
+PluginRows& plugin_rows() {
+  static PluginRows rows;
+  return rows;
+}
+
+}  // namespace
+
+std::vector<TaskRow> task_table() {
+  std::vector<TaskRow> rows = built_in_rows();
+  PluginRows& plugins = plugin_rows();
+  std::lock_guard<std::mutex> lock(plugins.mutex);
+  rows.insert(rows.end(), plugins.rows.begin(), plugins.rows.end());
+  return rows;
+}
+
 const TaskRow& find_task(const std::string& name) {
-  for (const TaskRow& row : task_table())
+  for (const TaskRow& row : built_in_rows())
     if (row.name == name) return row;
+  {
+    PluginRows& plugins = plugin_rows();
+    std::lock_guard<std::mutex> lock(plugins.mutex);
+    for (const TaskRow& row : plugins.rows)
+      if (row.name == name) return row;
+  }
   std::string known;
   for (const TaskRow& row : task_table()) known += (known.empty() ? "" : ", ") + row.name;
-  throw ConfigError("unknown task '" + name + "' (known: " + known + ")");
+  throw ConfigError("unknown task '" + name + "' (known: " + known +
+                    "; a plugin's task is known once --plugin LIB loads it)");
+}
+
+void add_plugin_task_row(TaskRow row) {
+  const auto taken = [&](const char* as) {
+    return ConfigError("task '" + row.name + "' exists already " + as + ": a plugin's task needs a name of its own");
+  };
+  for (const TaskRow& known : built_in_rows())
+    if (known.name == row.name) throw taken("as a built-in task");
+  PluginRows& plugins = plugin_rows();
+  std::lock_guard<std::mutex> lock(plugins.mutex);
+  for (const TaskRow& known : plugins.rows)
+    if (known.name == row.name) throw taken("in another plugin");
+  plugins.rows.push_back(std::move(row));
+}
+
+std::string task_key(const TaskRow& row) {
+  return row.version.empty() ? row.name : row.name + "@" + row.version;
 }
 
 }  // namespace qdfleet

@@ -13,6 +13,7 @@
 #include "common/clock.h"
 #include "common/durable_file.h"
 #include "common/progress.h"
+#include "common/tasks/task_plugin.h"
 #include "master/plot/curves_plot.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
@@ -40,6 +41,8 @@ std::vector<CliOption> experiment_cli_options() {
                               "(default: this machine's memory)"},
       {"cvt-cache", "DIR", "keep CVT centroids in DIR, one file per set of inputs that determines "
                            "them, and reuse them: a repeated experiment skips k-means (default: none)"},
+      {"plugin", "LIB", "load the task plugin LIB (a shared library implementing qdfleet/task.h): "
+                        "its task can then be named in the config; give the workers the same LIB", true},
       {"print-config", "", "print the effective config with all defaults and exit"},
       {"quiet", "", "no progress line on stderr"},
       {"no-plot", "", "do not draw archive.png at the end"},
@@ -161,6 +164,7 @@ std::string Launch::description() const {
 }
 
 Launch load_launch(const CommandLine& cli) {
+  load_task_plugins(cli.all("plugin"));
   Launch launch;
   if (!cli.has("reevaluate")) {
     launch.experiment = load_experiment(cli, &launch.resumed_from);

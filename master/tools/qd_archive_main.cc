@@ -18,6 +18,7 @@
 #include "common/cli.h"
 #include "common/config_error.h"
 #include "common/sha256.h"
+#include "common/tasks/task_plugin.h"
 #include "master/archive/metrics.h"
 #include "master/plot/archive_plot.h"
 #include "master/plot/curves_plot.h"
@@ -194,8 +195,10 @@ int qd_archive(int argc, char** argv) {
       {{"out", "FILE", "output file (default archive.png for plot, curves.png for curves, archive.csv or "
                        "archive.npy for export; '-' writes CSV to stdout)"},
        {"format", "csv|npy", "export format (default csv)"},
-       {"genotypes", "", "export: include the genotype columns"}});
+       {"genotypes", "", "export: include the genotype columns"},
+       {"plugin", "LIB", "the task plugin of a checkpoint whose task is a plugin's (as the run had it)", true}});
   if (!cli.parse(argc, argv)) return 0;
+  load_task_plugins(cli.all("plugin"));
   const auto& pos = cli.positionals();
   if (pos.size() == 2 && pos[0] == "info") return info(pos[1]);
   if (pos.size() == 2 && pos[0] == "export") return export_archive(pos[1], cli);

@@ -6,5 +6,6 @@ add_library(qdfleet_evaluators STATIC
   function_evaluator.cc
   robot_evaluator.cc
   null_evaluator.cc
+  plugin_evaluator.cc
 )
 target_link_libraries(qdfleet_evaluators PUBLIC qdfleet_tasks qdfleet_physics)

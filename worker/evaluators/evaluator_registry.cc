@@ -6,6 +6,7 @@
 #include "worker/evaluators/arm_evaluator.h"
 #include "worker/evaluators/function_evaluator.h"
 #include "worker/evaluators/null_evaluator.h"
+#include "worker/evaluators/plugin_evaluator.h"
 #include "worker/evaluators/robot_evaluator.h"
 
 namespace qdfleet {
@@ -17,6 +18,7 @@ std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
     case TaskFamily::kArm: return std::make_unique<ArmEvaluator>(config.arm());
     case TaskFamily::kRobot: return std::make_unique<RobotEvaluator>(config);
     case TaskFamily::kFunction: return std::make_unique<FunctionEvaluator>(config);
+    case TaskFamily::kPlugin: return std::make_unique<PluginEvaluator>(config);
   }
   throw std::logic_error("make_evaluator: task family without an evaluator");
 }

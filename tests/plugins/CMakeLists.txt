@@ -1,0 +1,12 @@
+# Task plugins for the tests: the misbehaving one and the variants a host must refuse.
+function(faulty_plugin target)
+  add_library(${target} MODULE faulty_task_plugin.cc)
+  target_link_libraries(${target} PRIVATE qdfleet_task_api)
+  target_compile_definitions(${target} PRIVATE ${ARGN})
+  set_target_properties(${target} PROPERTIES PREFIX lib LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/test_plugins)
+endfunction()
+faulty_plugin(faulty_task)
+faulty_plugin(faulty_task_v2 FAULTY_VERSION="2")
+faulty_plugin(faulty_task_other_abi FAULTY_ABI=999)
+faulty_plugin(faulty_task_named_arm FAULTY_NAME="arm")
+faulty_plugin(faulty_task_no_entry FAULTY_NO_ENTRY)
