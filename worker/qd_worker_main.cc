@@ -7,6 +7,7 @@
 #include "common/cli.h"
 #include "common/config_error.h"
 #include "common/memory_tuning.h"
+#include "common/tasks/task_plugin.h"
 #include "worker/worker.h"
 
 using namespace qdfleet;
@@ -28,12 +29,17 @@ static int qd_worker(int argc, char** argv) {
                                                 "shared group)"},
                       {"parent-cache-mb", "MB", "memory for the parent genotypes units name by reference "
                                                 "(default 1024; about the archive's cells x 4 bytes a gene; a parent it lacks is asked for again)"},
+                      {"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: "
+                                                  "the worker exits with code 3 for its supervisor to restart it "
+                                                  "(default 600; 0: never)"},
+                      {"plugin", "LIB", "load the task plugin LIB (qdfleet/task.h) and serve its task too", true},
                       {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
                                              "(a hash of the genotype) instead of running the task"},
                   });
   if (!cli.parse(argc, argv)) return 0;
   if (!cli.positionals().empty())
     throw qdfleet::ConfigError("unexpected argument '" + cli.positionals().front() + "'");
+  load_task_plugins(cli.all("plugin"));
   WorkerOptions wo;
   wo.threads = static_cast<int>(cli.get_int("threads", 1, 1, 4096));
   wo.id = cli.get("id", default_worker_id());
@@ -43,6 +49,7 @@ static int qd_worker(int argc, char** argv) {
   wo.quiet = cli.has("quiet");
   wo.null_evaluator = cli.has("null-evaluator");
   wo.own_address = !cli.has("shared-group-only");
+  wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.parent_cache_bytes = static_cast<size_t>(cli.get_int("parent-cache-mb", 1024, 1, 1 << 20)) << 20;
 
   boost::asio::io_context io;

@@ -7,12 +7,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
 
 #include "common/config_error.h"
 #include "common/nn/policy_improvement.h"
 #include "common/tasks/task_spec.h"
+#include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
 #include "common/wire/variation_unit.h"
 #include "common/wire/work_unit.h"
@@ -55,6 +58,7 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
   if (options_.threads < 1) throw std::invalid_argument("worker needs at least one thread");
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
   if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
+  for (const TaskRow& row : task_table()) served_tasks_.push_back(task_key(row));
 }
 
 Worker::~Worker() { stop(); }
@@ -131,6 +135,7 @@ void Worker::stop() {
 Worker::Credit Worker::credit() {
   std::lock_guard<std::mutex> lock(mutex_);
   const int held = static_cast<int>(queue_.size()) + running_units_;
+  reported_seq_ = last_seq_;
   return {std::max(0, options_.threads * options_.slots_per_thread - held), seq_run_id_, seq_epoch_, last_seq_,
           request_address_};
 }
@@ -154,6 +159,7 @@ void Worker::on_work(const uint8_t* data, size_t size) {
       seq_run_id_ = unit.run_id;
       seq_epoch_ = unit.epoch;
       last_seq_ = 0;
+      reported_seq_ = 0;
     }
     if (unit.epoch == seq_epoch_) {
       last_seq_ = std::max(last_seq_, unit.worker_seq);
@@ -231,6 +237,7 @@ void Worker::thread_main() {
   std::unique_ptr<Evaluator> evaluator;
   for (;;) {
     qdwire::eval_batch_t unit;
+    bool unreported = false;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       cv_.wait(lock, [this] { return stopping_ || !queue_.empty() || !variation_queue_.empty(); });
@@ -246,11 +253,23 @@ void Worker::thread_main() {
       unit = std::move(queue_.front());
       queue_.pop_front();
       ++running_units_;
+      Running& running = running_[std::this_thread::get_id()];
+      running.since = std::chrono::steady_clock::now();
+      running.unit.run_id = unit.run_id;
+      running.unit.epoch = unit.epoch;
+      running.unit.unit_id = unit.unit_id;
+      running.unit.reply_address = unit.reply_address;
+      unreported = unit.worker_seq > reported_seq_;
     }
+    // The master must know a unit arrived before it runs: should the task kill this process,
+    // the unit's attempt is then spent (a poison unit is quarantined), not taken for lost.
+    // on_work acknowledges every unit, but a free thread may take it before that.
+    if (unreported) send_request();
     evaluate_unit(unit, last_task, evaluator);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       --running_units_;
+      running_.erase(std::this_thread::get_id());
     }
     send_request();
     boost::asio::post(io_, [this] { start_idle_requests(); });
@@ -676,7 +695,36 @@ void Worker::update_warnings() {
   if (silent < 1.0) warnings_.clear("signed");
 }
 
+void Worker::check_hung_units() {
+  if (options_.unit_timeout_s <= 0) return;
+  const auto now = std::chrono::steady_clock::now();
+  qdwire::eval_batch_t unit{};
+  double seconds = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [thread, r] : running_) {
+      const double s = std::chrono::duration<double>(now - r.since).count();
+      if (s > options_.unit_timeout_s && s > seconds) unit = r.unit, seconds = s;
+    }
+  }
+  if (seconds == 0) return;
+  std::ostringstream hung;
+  hung << "worker " << options_.id << ": unit " << unit.unit_id << " has been evaluating for "
+       << static_cast<int64_t>(seconds) << " s, more than --unit-timeout " << options_.unit_timeout_s
+       << " s (a task that hangs?)";
+  // Its failure, so that the master spends the unit's attempt: a unit that hangs every
+  // worker ends in quarantine.
+  WorkResult failure(unit, options_.id);
+  failure.fail(false, hung.str());
+  answer_bus(unit.reply_address).publish_message(channels_.result(), failure.message());
+  if (on_hung) return on_hung(hung.str());
+  // The thread cannot be stopped or joined: end the process, for its supervisor to restart.
+  std::cerr << hung.str() << ": exiting with code 3; the master sends the unit to another worker\n" << std::flush;
+  std::_Exit(3);
+}
+
 void Worker::send_heartbeat() {
+  check_hung_units();
   update_warnings();
   qdwire::worker_heartbeat_t hb;
   hb.utime = utime_now();
@@ -698,6 +746,8 @@ void Worker::send_heartbeat() {
   hb.busy_seconds = static_cast<double>(busy_us_) * 1e-6;
   hb.warnings = warnings_.texts();
   hb.n_warnings = static_cast<int32_t>(hb.warnings.size());
+  hb.tasks = served_tasks_;
+  hb.n_tasks = static_cast<int32_t>(hb.tasks.size());
   bus_.publish_message(channels_.heartbeat(), hb);
 }
 

@@ -50,6 +50,11 @@ struct WorkerOptions {
   size_t parent_cache_bytes = size_t{1} << 30;
   // How long a unit waits for the parents it names before the worker gives up on it.
   double parent_wait_s = 5.0;
+  // A unit still being evaluated after this long means a hung task (a plugin's endless
+  // loop): the worker cannot stop the thread, so it calls on_hung, whose default ends the
+  // process with exit code 3 for its supervisor to restart it (the master counts the unit's
+  // attempt and sends it elsewhere). 0: never.
+  double unit_timeout_s = 600.0;
 };
 
 class Worker {
@@ -65,6 +70,9 @@ class Worker {
   // Called on the io thread when a master's STATUS says its run completed (only with
   // exit_on_done; an interrupted run is left to be resumed).
   std::function<void()> on_done;
+  // Called on the io thread with a description when a unit outlives unit_timeout_s; unset,
+  // the worker prints it and ends the process with exit code 3.
+  std::function<void(const std::string&)> on_hung;
 
   const std::string& id() const { return options_.id; }
   // Where it also hears its units ("" when only on the shared bus).
@@ -144,6 +152,9 @@ class Worker {
   WorkerOptions options_;
   Channels channels_;
   std::string host_;
+  // Every task it can evaluate (task_key), announced in its heartbeats; the plugins are
+  // loaded before a Worker is made.
+  std::vector<std::string> served_tasks_;
   boost::asio::steady_timer heartbeat_timer_;
   boost::asio::steady_timer idle_timer_;
   double idle_backoff_s_ = 0;
@@ -153,6 +164,14 @@ class Worker {
   std::deque<qdwire::eval_batch_t> queue_;
   std::deque<qdwire::variation_unit_t> variation_queue_;  // served first
   int running_units_ = 0;
+  // The unit each pool thread is evaluating and since when (the hung-task watchdog).
+  struct Running {
+    std::chrono::steady_clock::time_point since;
+    qdwire::eval_batch_t unit;  // its header only: what a failure report needs
+  };
+  std::map<std::thread::id, Running> running_;
+  // On a heartbeat: calls on_hung when a unit has run longer than unit_timeout_s.
+  void check_hung_units();
   bool stopping_ = false;
   std::vector<std::thread> pool_;
 
@@ -187,6 +206,7 @@ class Worker {
   int32_t seq_epoch_ = 0;
   std::string request_address_;  // guarded by mutex_: the newest unit's reply address
   int64_t last_seq_ = 0;
+  int64_t reported_seq_ = 0;  // last_seq_ as the last request or heartbeat said
 };
 
 // "host-pid", the default worker id.

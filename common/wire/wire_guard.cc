@@ -73,7 +73,8 @@ const char* wire_layout(const std::string& type_name) {
        "string own_address; int64_t replies_sent; "
        "int64_t units_received; "
        "int64_t units_done; int64_t evaluations_done; int64_t units_rejected; "
-       "double busy_seconds; int32_t n_warnings; string warnings[n_warnings];"},
+       "double busy_seconds; int32_t n_warnings; string warnings[n_warnings]; int32_t n_tasks; "
+       "string tasks[n_tasks];"},
   };
   const auto it = layouts.find(type_name);
   return it == layouts.end() ? nullptr : it->second;

@@ -1,5 +1,6 @@
 // qd-run: the embedded mode. Master and N worker threads in one process, over an
 // in-process LCM bus (memq://): the same code paths as qd-master + qd-worker, no network.
+#include <cstdlib>
 #include <iostream>
 
 #include "common/memory_tuning.h"
@@ -13,6 +14,8 @@ static int qd_run(int argc, char** argv) {
   const auto process_start = std::chrono::steady_clock::now();
   std::vector<CliOption> options = experiment_cli_options();
   options.push_back({"workers", "N", "evaluation threads (default: number of CPU cores)"});
+  options.push_back({"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: the "
+                                                "run stops with exit code 3 (default 600; 0: never)"});
   CommandLine cli("qd-run", "[CONFIG] [options]",
                   "Runs a Quality-Diversity experiment in one process: the master and N worker "
                   "threads share an in-process LCM bus.",
@@ -35,8 +38,17 @@ static int qd_run(int argc, char** argv) {
   WorkerOptions wo;
   wo.id = "embedded";
   wo.threads = workers;
+  wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.channel_prefix = experiment.config.channel_prefix();
   Worker worker(io, bus, wo);
+  // A hung task cannot be stopped in this process: the run ends where its last checkpoint
+  // left it.
+  worker.on_hung = [&](const std::string& what) {
+    std::cerr << "qd-run: error: " << what << ": stopping; the run resumes from its last checkpoint in "
+              << launch.out_dir << " (--continue) once the task is fixed\n"
+              << std::flush;
+    std::_Exit(3);
+  };
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
     std::cerr << "qd-run: " << launch.description() << " with " << workers

@@ -1,5 +1,6 @@
 #include "master/run/master.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <unistd.h>
@@ -8,6 +9,7 @@
 #include <iostream>
 
 #include "common/rng.h"
+#include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
 #include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
@@ -182,6 +184,8 @@ void Master::on_request(const uint8_t* data, size_t size, bool via_reply) {
     return reporter_.reject("request with an invalid own address");
   const int64_t seq_run = sequence_run(req.run_id, req.epoch);
   heard_route(req.worker_id, req.own_address, seq_run, req.last_seq_received);
+  // Units go to a worker once a heartbeat has said it serves the run's task.
+  if (identities_.count(req.worker_id) == 0) scheduler_.set_serves_task(req.worker_id, false);
   scheduler_.on_credit(req.worker_id, seq_run, req.free_slots, req.last_seq_received, -1, now());
   if (req.n_missing > 0 && parents_) {
     // To the asking worker's own address: the others have these.
@@ -215,17 +219,51 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
   WorkerIdentity& known = identities_[hb.worker_id];
   if (!known.identity.empty() && known.identity != identity &&
       t - known.seen < exp_.config.scheduler().worker_timeout_s()) {
-    reporter_.warnings().set("id:" + hb.worker_id,
-                             "worker id '" + hb.worker_id + "' is used by two processes (" +
-                                 known.identity + ", " + identity +
-                                 "): give each worker its own --id");
-    known.conflict_until = t + 2 * exp_.config.scheduler().worker_timeout_s();
+    if (identity == known.previous_identity || t < known.conflict_until) {
+      reporter_.warnings().set("id:" + hb.worker_id,
+                               "worker id '" + hb.worker_id + "' is used by two processes (" +
+                                   known.identity + ", " + identity +
+                                   "): give each worker its own --id");
+      known.conflict_until = t + 2 * exp_.config.scheduler().worker_timeout_s();
+    } else {
+      // A new process under the id of one heard a moment ago: a restart (a crash, a task
+      // that hung). The old one's units are lost now, not after worker_timeout_s, and those
+      // it had received spend an attempt, so that a unit that kills its workers ends in
+      // quarantine.
+      const int requeued = scheduler_.on_restart(hb.worker_id);
+      drop_quarantined();
+      reporter_.warn("restart:" + hb.worker_id, "worker " + hb.worker_id + " restarted (" + known.identity + " -> " +
+                                                   identity + "): " + std::to_string(requeued) +
+                                                   " of its units sent again");
+    }
+    known.previous_identity = known.identity;
   }
   known.identity = identity;
   known.seen = t;
+  check_served_task(hb.worker_id, hb.tasks, known);
   for (const std::string& w : hb.warnings) reporter_.warn("worker:" + hb.worker_id + w, "worker " + hb.worker_id + ": " + w);
   scheduler_.on_credit(hb.worker_id, seq_run, hb.free_slots, hb.last_seq_received, hb.threads, t);
   dispatch();
+}
+
+void Master::check_served_task(const std::string& worker_id, const std::vector<std::string>& tasks,
+                               WorkerIdentity& known) {
+  if (task_key_.empty()) task_key_ = task_key(find_task(exp_.config.task().name()));
+  const bool serves = std::find(tasks.begin(), tasks.end(), task_key_) != tasks.end();
+  scheduler_.set_serves_task(worker_id, serves);
+  known.lacks_task = !serves;
+  if (serves) return reporter_.warnings().clear("task:" + worker_id);
+  // Another build of the same plugin, or no such task at all.
+  const std::string name = exp_.config.task().name();
+  std::string other;
+  for (const std::string& k : tasks)
+    if (k.compare(0, name.size() + 1, name + "@") == 0) other = k;
+  reporter_.warnings().set(
+      "task:" + worker_id,
+      "worker " + worker_id + " cannot evaluate this run's task '" + task_key_ + "'" +
+          (other.empty() ? std::string(" (start it with the --plugin that provides it)")
+                         : " (it has '" + other + "': give it the same build of the plugin)") +
+          ": it gets no units");
 }
 
 int64_t Master::sequence_run(int64_t run_id, int32_t epoch) const {
@@ -494,8 +532,9 @@ void Master::dispatch() {
   }
 }
 
-void Master::drop_quarantined() {
-  for (const UnitSpan& u : scheduler_.take_quarantined()) {
+bool Master::drop_quarantined() {
+  const std::vector<UnitSpan> quarantined = scheduler_.take_quarantined();
+  for (const UnitSpan& u : quarantined) {
     // Its candidates stay invalid (never inserted) and are counted, never silently lost.
     reporter_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" +
                                      std::to_string(u.count) + " candidates) failed " +
@@ -505,6 +544,7 @@ void Master::drop_quarantined() {
     const auto ref = units_.find(u.unit_id);
     if (ref != units_.end()) account(ref->second.batch, u.count);
   }
+  return !quarantined.empty();
 }
 
 void Master::complete_batch(uint64_t index) {
@@ -547,10 +587,9 @@ void Master::tick() {
   tick_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec || finished_) return;
     const double t = now();
-    if (scheduler_.expire(t) > 0) {
-      drop_quarantined();
-      dispatch();
-    }
+    // A dead worker's units may be quarantined without any being re-queued.
+    const int requeued = scheduler_.expire(t);
+    if (drop_quarantined() || requeued > 0) dispatch();
     if (t >= next_progress_) {
       reporter_.progress(t);
       next_progress_ = t + exp_.config.output().progress_period_s();
@@ -573,8 +612,13 @@ void Master::update_warnings(double t) {
   else
     w.clear("no-worker");
   if (t > other_master_until_) w.clear("other-master");
-  for (auto& [id, known] : identities_)
+  for (auto& [id, known] : identities_) {
     if (t > known.conflict_until) w.clear("id:" + id);
+    if (known.lacks_task && t - known.seen > exp_.config.scheduler().worker_timeout_s()) {
+      known.lacks_task = false;  // gone
+      w.clear("task:" + id);
+    }
+  }
 }
 
 void Master::report_transport_rejects() {

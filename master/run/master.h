@@ -93,8 +93,8 @@ class Master {
   // `count` candidates of batch `index` are back (or given up on).
   void account(uint64_t index, int count);
   void complete_batch(uint64_t index);
-  // Accounts for units the scheduler gave up on.
-  void drop_quarantined();
+  // Accounts for units the scheduler gave up on; true when there were any.
+  bool drop_quarantined();
   void dispatch();
   // Sets backup_timer_ for the scheduler's next backup copy (scheduler.h).
   void arm_backup_timer();
@@ -180,9 +180,17 @@ class Master {
   double other_master_until_ = 0;
   struct WorkerIdentity {
     std::string identity;      // "host pid N" of its last heartbeat
+    std::string previous_identity;  // of the process before, when the id changed hands
     double seen = 0;
     double conflict_until = 0;  // the duplicate-id warning holds until then
+    bool lacks_task = false;    // its last heartbeat did not list the run's task
   };
+  // The run's task as workers announce the tasks they serve (task_key).
+  std::string task_key_;
+  // Records whether a worker whose heartbeat lists `tasks` serves the run's task; warns
+  // while it does not.
+  void check_served_task(const std::string& worker_id, const std::vector<std::string>& tasks,
+                         WorkerIdentity& known);
   std::map<std::string, WorkerIdentity> identities_;
   bool checkpoint_due_ = false;
   uint64_t checkpoint_generation_ = 0;  // of the last checkpoint written by this process

@@ -166,6 +166,8 @@ void RunReporter::progress(double now) {
                 eta.c_str());
   std::string line = buf;
   if (scheduler_.workers_alive() == 0) line += " (waiting for workers)";
+  if (const int lacking = scheduler_.workers_without_task())
+    line += " (" + std::to_string(lacking) + " without this run's task: no units)";
   progress_.update(line);
 }
 

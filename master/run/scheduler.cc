@@ -24,6 +24,7 @@ Scheduler::Scheduler(SchedulerOptions options, int64_t run_id)
     : options_(options), run_id_(run_id) {}
 
 int Scheduler::WorkerState::available() const {
+  if (!serves_task) return 0;
   const int64_t in_transit = std::max<int64_t>(0, last_seq_sent - last_seq_received);
   return static_cast<int>(std::max<int64_t>(0, free_slots - in_transit));
 }
@@ -40,6 +41,16 @@ void Scheduler::enqueue(const std::vector<UnitSpan>& units) {
 
 void Scheduler::on_seen(const std::string& worker_id, double now) {
   workers_[worker_id].last_seen = now;
+}
+
+void Scheduler::set_serves_task(const std::string& worker_id, bool serves) {
+  workers_[worker_id].serves_task = serves;
+}
+
+int Scheduler::workers_without_task() const {
+  int n = 0;
+  for (const auto& [id, w] : workers_) n += w.serves_task ? 0 : 1;
+  return n;
 }
 
 void Scheduler::on_credit(const std::string& worker_id, int64_t run_id, int free_slots,
@@ -151,6 +162,7 @@ Scheduler::Outcome Scheduler::on_result(int64_t unit_id, const std::string& work
   }
   on_seen(worker_id, now);
   open_units_.erase(open);
+  expired_copies_.erase(unit_id);
   // The round trip of the answer: from the answering worker's newest copy, presumed lost or
   // not. Answers to copies a backup round presumed lost must count, or a fleet slower than
   // its last measurement would never measure itself again and back up every unit (a
@@ -200,13 +212,37 @@ void Scheduler::record_round_trip(double seconds) {
   round_trip_p90_ = sorted[k];
 }
 
+bool Scheduler::take_dropped_copy(int64_t unit_id, const std::string& worker_id) {
+  const auto holds = [&](const Lease& c) { return c.worker_id == worker_id; };
+  if (const auto lost = presumed_lost_.find(unit_id); lost != presumed_lost_.end()) {
+    const auto mine = std::find_if(lost->second.begin(), lost->second.end(), holds);
+    if (mine != lost->second.end()) {
+      lost->second.erase(mine);
+      return true;
+    }
+  }
+  if (const auto expired = expired_copies_.find(unit_id); expired != expired_copies_.end()) {
+    const auto mine = std::find(expired->second.begin(), expired->second.end(), worker_id);
+    if (mine != expired->second.end()) {
+      expired->second.erase(mine);
+      return true;
+    }
+  }
+  return false;
+}
+
 void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
   const auto lease = leases_.find(unit_id);
-  if (lease == leases_.end()) return;
+  const auto holds = [&](const Lease& c) { return c.worker_id == worker_id; };
+  if (lease == leases_.end() || std::none_of(lease->second.begin(), lease->second.end(), holds)) {
+    // The failure of a copy no longer out (its lease ran out, or a backup round presumed
+    // it lost): a unit that hung its worker until the worker gave up on it still spends
+    // its attempt. Once per copy: a duplicated report finds it taken.
+    if (open_units_.count(unit_id) > 0 && take_dropped_copy(unit_id, worker_id)) spend_attempt(unit_id);
+    return;
+  }
   std::vector<Lease>& copies = lease->second;
-  const auto mine = std::find_if(copies.begin(), copies.end(), [&](const Lease& c) { return c.worker_id == worker_id; });
-  if (mine == copies.end()) return;
-  copies.erase(mine);
+  copies.erase(std::find_if(copies.begin(), copies.end(), holds));
   if (copies.empty()) {
     leases_.erase(lease);
     requeue_front(unit_id, true);
@@ -224,6 +260,7 @@ bool Scheduler::spend_attempt(int64_t unit_id) {
   open_units_.erase(open);
   leases_.erase(unit_id);
   presumed_lost_.erase(unit_id);
+  expired_copies_.erase(unit_id);
   const auto q = std::find(queue_.begin(), queue_.end(), unit_id);
   if (q != queue_.end()) queue_.erase(q);
   return false;
@@ -249,40 +286,61 @@ std::vector<UnitSpan> Scheduler::take_quarantined() {
   return out;
 }
 
-int Scheduler::expire(double now) {
+void Scheduler::drop_worker(std::map<std::string, WorkerState>::iterator worker,
+                            std::vector<std::pair<int64_t, bool>>& lost, std::vector<int64_t>& poisoned) {
+  for (auto l = leases_.begin(); l != leases_.end();) {
+    std::vector<Lease>& copies = l->second;
+    bool acknowledged = false, held = false;
+    for (auto c = copies.begin(); c != copies.end();) {
+      if (c->worker_id == worker->first) {
+        held = true;
+        acknowledged = acknowledged || c->worker_seq <= worker->second.last_seq_received;
+        c = copies.erase(c);
+      } else {
+        ++c;
+      }
+    }
+    if (held && copies.empty()) {
+      lost.emplace_back(l->first, acknowledged);
+      l = leases_.erase(l);
+      continue;
+    }
+    if (held && acknowledged) poisoned.push_back(l->first);
+    ++l;
+  }
+  workers_.erase(worker);
+  ++workers_lost_;
+}
+
+int Scheduler::requeue_lost(std::vector<std::pair<int64_t, bool>>& lost) {
+  // Re-queue in descending id order at the front: the lowest id ends up first.
+  std::sort(lost.rbegin(), lost.rend());
   int requeued = 0;
+  for (const auto& [id, acknowledged] : lost) requeued += requeue_front(id, acknowledged);
+  reissued_worker_lost_ += static_cast<uint64_t>(requeued);
+  return requeued;
+}
+
+int Scheduler::on_restart(const std::string& worker_id) {
+  const auto worker = workers_.find(worker_id);
+  if (worker == workers_.end()) return 0;
+  std::vector<std::pair<int64_t, bool>> lost;
+  std::vector<int64_t> poisoned;
+  drop_worker(worker, lost, poisoned);
+  for (int64_t id : poisoned) spend_attempt(id);
+  return requeue_lost(lost);
+}
+
+int Scheduler::expire(double now) {
   // Units whose last copy was held by a worker that went silent; `true` when the worker had
   // acknowledged the unit, so that its death counts against the unit (a poison unit), not
   // just against the network.
   std::vector<std::pair<int64_t, bool>> lost;
   std::vector<int64_t> poisoned;  // ... acknowledged by a dead worker, other copies still out
   for (auto it = workers_.begin(); it != workers_.end();) {
-    if (now - it->second.last_seen > options_.worker_timeout_s) {
-      for (auto l = leases_.begin(); l != leases_.end();) {
-        std::vector<Lease>& copies = l->second;
-        bool acknowledged = false, held = false;
-        for (auto c = copies.begin(); c != copies.end();) {
-          if (c->worker_id == it->first) {
-            held = true;
-            acknowledged = acknowledged || c->worker_seq <= it->second.last_seq_received;
-            c = copies.erase(c);
-          } else {
-            ++c;
-          }
-        }
-        if (held && copies.empty()) {
-          lost.emplace_back(l->first, acknowledged);
-          l = leases_.erase(l);
-          continue;
-        }
-        if (held && acknowledged) poisoned.push_back(l->first);
-        ++l;
-      }
-      it = workers_.erase(it);
-      ++workers_lost_;
-    } else {
-      ++it;
-    }
+    const auto next = std::next(it);
+    if (now - it->second.last_seen > options_.worker_timeout_s) drop_worker(it, lost, poisoned);
+    it = next;
   }
   for (int64_t id : poisoned) spend_attempt(id);
   std::vector<int64_t> expired;  // units whose last copy's lease ran out
@@ -291,6 +349,7 @@ int Scheduler::expire(double now) {
     for (auto c = copies.begin(); c != copies.end();) {
       if (c->deadline < now) {
         settle_transit(*c);
+        expired_copies_[l->first].push_back(c->worker_id);
         c = copies.erase(c);
       } else {
         ++c;
@@ -303,13 +362,8 @@ int Scheduler::expire(double now) {
       ++l;
     }
   }
-  // Re-queue in descending id order at the front: the lowest id ends up first.
-  std::sort(lost.rbegin(), lost.rend());
+  int requeued = requeue_lost(lost);
   std::sort(expired.rbegin(), expired.rend());
-  for (const auto& [id, acknowledged] : lost) {
-    reissued_worker_lost_ += requeue_front(id, acknowledged);
-    ++requeued;
-  }
   for (int64_t id : expired) {
     reissued_lease_expired_ += requeue_front(id, false);
     ++requeued;
@@ -319,13 +373,14 @@ int Scheduler::expire(double now) {
 
 int Scheduler::total_threads() const {
   int n = 0;
-  for (const auto& [id, w] : workers_) n += w.threads;
+  for (const auto& [id, w] : workers_) n += w.serves_task ? w.threads : 0;
   return n;
 }
 
 std::vector<std::pair<std::string, int>> Scheduler::live_workers() const {
   std::vector<std::pair<std::string, int>> live;
-  for (const auto& [id, w] : workers_) live.emplace_back(id, std::max(1, w.threads));
+  for (const auto& [id, w] : workers_)
+    if (w.serves_task) live.emplace_back(id, std::max(1, w.threads));
   return live;
 }
 

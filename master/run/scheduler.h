@@ -67,6 +67,11 @@ class Scheduler {
                  int64_t last_seq_received, int threads, double now);
   // Any valid message from the worker proves it alive.
   void on_seen(const std::string& worker_id, double now);
+  // Whether the worker can evaluate the run's task, as its heartbeats say (a worker not yet
+  // heard is taken to). One that cannot gets no unit and counts no threads, but is alive.
+  void set_serves_task(const std::string& worker_id, bool serves);
+  // Live workers that cannot evaluate the run's task.
+  int workers_without_task() const;
 
   // Queued units matched to workers with credit, round-robin over workers; then, once the
   // queue is empty, backup copies of late units to workers with credit left.
@@ -78,13 +83,17 @@ class Scheduler {
   Outcome on_result(int64_t unit_id, const std::string& worker_id, double eval_seconds,
                     double now);
   // A worker could not evaluate the unit: its copy is dropped and one attempt spent; the
-  // unit goes back to the queue unless another copy is still out.
+  // unit goes back to the queue unless another copy is still out. The failure of a copy
+  // whose lease expired, or that a backup round presumed lost, spends an attempt too (once).
   void on_failure(int64_t unit_id, const std::string& worker_id);
 
   // Drops copies whose lease expired and forgets silent workers (their copies are dropped
   // at once; one attempt spent when the worker had acknowledged the unit); a unit left
   // without copies is re-queued. Returns the number of units re-queued.
   int expire(double now);
+  // The worker's process was replaced by another of the same id (a supervisor restarted
+  // it): the old one is lost as if it had gone silent. Returns the units re-queued.
+  int on_restart(const std::string& worker_id);
 
   // The master could not listen for `seconds` (a long emitter call on its thread): what the
   // workers sent meanwhile waits unread, so their silence and the leases' clocks are moved
@@ -131,6 +140,7 @@ class Scheduler {
     int64_t last_seq_sent = 0;
     int threads = 1;
     double last_seen = 0;
+    bool serves_task = true;
     int available() const;
   };
   struct Lease {  // one copy of a unit, out at one worker
@@ -141,6 +151,14 @@ class Scheduler {
   };
   // When the latest of a unit's copies went out.
   static double newest_sent(const std::vector<Lease>& copies);
+  // Forgets `worker` and drops its copies: units left without a copy go to `lost` (with
+  // whether it had acknowledged them), those it had acknowledged with other copies still out
+  // to `poisoned`.
+  void drop_worker(std::map<std::string, WorkerState>::iterator worker, std::vector<std::pair<int64_t, bool>>& lost,
+                   std::vector<int64_t>& poisoned);
+  // Re-queues `lost` (from drop_worker) at the front, spending an attempt of those the
+  // worker had acknowledged; returns how many went back (not quarantined).
+  int requeue_lost(std::vector<std::pair<int64_t, bool>>& lost);
   // Sends a copy of unit_id to worker `id`.
   void send_copy(int64_t unit_id, const std::string& id, double now, std::vector<Assignment>& out);
   // The units whose every copy is older than the backup delay, oldest first; their copies
@@ -178,6 +196,12 @@ class Scheduler {
   std::unordered_map<int64_t, std::vector<Lease>> leases_;  // the copies out, by unit
   // Copies a backup round presumed lost, by unit until it is done: a late answer's round trip.
   std::unordered_map<int64_t, std::vector<Lease>> presumed_lost_;
+  // The workers whose copy of a unit expired, by unit until it is done: a late failure
+  // report (a hung evaluation given up) from one of them still spends an attempt.
+  std::unordered_map<int64_t, std::vector<std::string>> expired_copies_;
+  // Takes worker_id's copy of unit_id out of presumed_lost_ or expired_copies_; false when
+  // it has none there.
+  bool take_dropped_copy(int64_t unit_id, const std::string& worker_id);
   int64_t last_unit_id_ = 0;
   double mean_unit_seconds_ = 0;
   uint64_t results_seen_ = 0;

@@ -6,6 +6,10 @@ add_executable(qd-inject qd_inject_main.cc)
 target_link_libraries(qd-inject PRIVATE qdfleet_wire qdfleet_proto)
 
 set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_INJECT=$<TARGET_FILE:qd-inject>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# The example task plugin and the test plugins (tests/plugins/).
+list(APPEND QD_BIN_ENV "QD_EXAMPLE_PLUGIN=$<TARGET_FILE:example_rastrigin_task>"
+     "QD_FAULTY_PLUGIN=$<TARGET_FILE:faulty_task>" "QD_FAULTY_PLUGIN_V2=$<TARGET_FILE:faulty_task_v2>"
+     "QD_PLUGIN_DIR=${PROJECT_BINARY_DIR}/test_plugins")
 foreach(script cli_errors embedded_run udpm_fleet physics_fleet)
   add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}.sh)
   set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
@@ -24,6 +28,13 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
              cma_me_kill_one_worker cma_me_kill_master)
   add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh ${case})
   set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
+                       LABELS "integration;faults" SKIP_RETURN_CODE 77)
+endforeach()
+
+# Task plugins loaded by the master and the workers (plugin_fleet.sh lists the cases).
+foreach(case fleet wrong_worker crash hang error)
+  add_test(NAME plugin_fleet_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plugin_fleet.sh ${case})
+  set_tests_properties(plugin_fleet_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)
 endforeach()
 

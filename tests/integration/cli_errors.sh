@@ -31,6 +31,39 @@ expect_stderr "unknown task 'nope'"
 expect_exit 2 "$QD_MASTER" "$cfg" --set 'archive { grid { shape: [8, 8, 8] } }' --out "$WORK/o"
 expect_stderr "descriptor dimensions"
 
+# Task plugins: a missing file, a library that is not a plugin or speaks another ABI, a
+# plugin's task without --plugin, parameters the plugin refuses; a task that hangs.
+: "${QD_FAULTY_PLUGIN:?}" "${QD_PLUGIN_DIR:?}"
+printf 'task { name: "faulty" plugin { parameters: "fault=none" } }\narchive { grid { shape: [4, 4] } }\nemitter { map_elites { batch_size: 16 } }\nbudget { max_evaluations: 64 }\n' >"$WORK/plugin.pbtxt"
+for bin in "$QD_RUN" "$QD_MASTER"; do
+  expect_exit 2 "$bin" "$WORK/plugin.pbtxt" --plugin "$WORK/nope.so" --out "$WORK/o"
+  expect_stderr "--plugin $WORK/nope.so: no such file"
+  expect_exit 2 "$bin" "$WORK/plugin.pbtxt" --plugin "$QD_PLUGIN_DIR/libfaulty_task_other_abi.so" --out "$WORK/o"
+  expect_stderr "built for task plugin ABI version 999, this program speaks version 1"
+  expect_exit 2 "$bin" "$WORK/plugin.pbtxt" --out "$WORK/o"
+  expect_stderr "unknown task 'faulty'"
+  expect_stderr "a plugin's task is known once --plugin LIB loads it"
+  expect_exit 2 "$bin" "$WORK/plugin.pbtxt" --plugin "$QD_FAULTY_PLUGIN" \
+    --set 'task { plugin { parameters: "fault=sometimes" } }' --out "$WORK/o"
+  expect_stderr "refuses task.plugin.parameters \"fault=sometimes\": bad parameter 'fault=sometimes'"
+done
+# A plugin task's checkpoint resumes only with the build of the plugin that wrote it.
+: "${QD_FAULTY_PLUGIN_V2:?}"
+expect_exit 0 "$QD_RUN" "$WORK/plugin.pbtxt" --plugin "$QD_FAULTY_PLUGIN" --out "$WORK/plugin_run" --quiet --no-plot
+expect_exit 2 "$QD_RUN" --resume "$WORK/plugin_run/checkpoint.pb" --plugin "$QD_FAULTY_PLUGIN_V2" --out "$WORK/o2"
+expect_stderr "written with task 'faulty@1', this program has 'faulty@2': resume with the build of the plugin that made it"
+expect_exit 2 "$QD_ARCHIVE" info "$WORK/plugin_run/checkpoint.pb"
+expect_stderr "unknown task 'faulty'"
+expect_exit 0 "$QD_ARCHIVE" info "$WORK/plugin_run/checkpoint.pb" --plugin "$QD_FAULTY_PLUGIN"
+expect_exit 2 "$QD_WORKER" --plugin "$QD_PLUGIN_DIR/libfaulty_task_no_entry.so"
+expect_stderr "not a qdfleet task plugin"
+expect_exit 2 "$QD_WORKER" --plugin "$QD_SOURCE_DIR/README.md"
+expect_stderr "cannot load it as a shared library"
+expect_exit 3 "$QD_RUN" "$WORK/plugin.pbtxt" --plugin "$QD_FAULTY_PLUGIN" --set 'task { plugin { parameters: "fault=hang" } }' \
+  --unit-timeout 1 --out "$WORK/hang" --quiet
+expect_stderr "more than --unit-timeout 1"
+expect_stderr "the run resumes from its last checkpoint"
+
 # The deep-RL emitters need a Markov decision process: not the arm, not the open-loop hexapod.
 for bin in "$QD_RUN" "$QD_MASTER"; do
   expect_exit 2 "$bin" "$QD_SOURCE_DIR/deploy/configs/arm.pbtxt" --set 'emitter { pga_me { } }' --out "$WORK/o"

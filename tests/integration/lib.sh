@@ -97,10 +97,10 @@ json_field() {
   sed -n "s/.*\"$2\":\([^,}]*\).*/\1/p" "$1"
 }
 
-# digest_of CHECKPOINT: the state digest (archive, emitter state, counters): two runs that
+# digest_of CHECKPOINT [--plugin LIB]: the state digest (archive, emitter state, counters): two runs that
 # compare equal by it will also go on identically.
 digest_of() {
-  "$QD_ARCHIVE" info "$1" | sed -n 's/^state digest: //p'
+  "$QD_ARCHIVE" info "$@" | sed -n 's/^state digest: //p'
 }
 
 # rows CSV: data rows of a CSV file with a header.

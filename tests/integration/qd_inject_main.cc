@@ -192,6 +192,8 @@ int qd_inject(int argc, char** argv) {
           h.host = "nowhere";
           h.threads = 1;
           h.free_slots = static_cast<int32_t>(rng.index(2)) ? -5 : 3;
+          h.tasks = {"arm"};  // claims the task of the fault suite's runs, so that it gets units
+          h.n_tasks = 1;
           channel = ch.heartbeat();
           bytes = encode_message(h);
           break;

@@ -221,6 +221,61 @@ TEST(Scheduler, DeathOfTheHolderAfterItsAcknowledgementSpendsAnAttempt) {
   EXPECT_TRUE(s.generation_done());
 }
 
+TEST(Scheduler, ARestartedWorkerIsLostAtOnceAndTheUnitsItHadAcknowledgedSpendAnAttempt) {
+  Scheduler s({100.0, 10.0, 100.0, 1}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 2, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 2u);
+  s.on_credit("a", kRun, 0, 1, 1, 0.1);  // acknowledged seq 1 (unit 1), not unit 2 yet
+  EXPECT_EQ(s.on_restart("a"), 1);        // unit 2 back in the queue; unit 1 quarantined
+  EXPECT_EQ(s.workers_lost(), 1u);
+  const auto q = s.take_quarantined();
+  ASSERT_EQ(q.size(), 1u);
+  EXPECT_EQ(q[0].unit_id, 1);
+  EXPECT_EQ(s.queued(), 1);
+  EXPECT_EQ(s.on_restart("nobody"), 0);
+  // The new process starts from scratch: its first unit is unit 2.
+  s.on_credit("a", 0, 1, 0, 1, 0.2);
+  const auto a = s.assign(0.2);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].unit.unit_id, 2);
+}
+
+TEST(Scheduler, TheFailureOfACopyWhoseLeaseRanOutSpendsAnAttemptOnce) {
+  Scheduler s({1.0, 10.0, 100.0, 2}, kRun);
+  s.enqueue(units(1, 1));
+  s.on_credit("a", 0, 1, 0, 1, 0.0);
+  ASSERT_EQ(s.assign(0.0).size(), 1u);
+  s.on_credit("a", kRun, 0, 1, 1, 0.5);
+  EXPECT_EQ(s.expire(1.5), 1);  // a hung evaluation: the lease runs out, no attempt spent
+  s.on_failure(1, "b");         // no copy of "b" ever: nothing
+  s.on_failure(1, "a");         // "a" gives up on it: one attempt
+  s.on_failure(1, "a");         // the same report again: nothing
+  EXPECT_TRUE(s.take_quarantined().empty());
+  s.on_credit("b", 0, 1, 0, 1, 1.6);
+  ASSERT_EQ(s.assign(1.6).size(), 1u);
+  s.on_failure(1, "b");         // the second attempt: quarantined
+  EXPECT_EQ(s.take_quarantined().size(), 1u);
+}
+
+TEST(Scheduler, AWorkerWithoutTheRunsTaskGetsNoUnitAndCountsNoThreads) {
+  Scheduler s({100.0, 10.0, 100.0, 3}, kRun);
+  s.enqueue(units(1, 2));
+  s.on_credit("a", 0, 4, 0, 4, 0.0);
+  s.on_credit("b", 0, 4, 0, 2, 0.0);
+  s.set_serves_task("a", false);
+  EXPECT_EQ(s.workers_without_task(), 1);
+  EXPECT_EQ(s.total_threads(), 2);
+  EXPECT_EQ(s.workers_alive(), 2);
+  ASSERT_EQ(s.live_workers().size(), 1u);
+  const auto given = s.assign(0.0);
+  EXPECT_EQ(given.size(), 2u);
+  for (const auto& a : given) EXPECT_EQ(a.worker_id, "b");
+  s.set_serves_task("a", true);
+  EXPECT_EQ(s.workers_without_task(), 0);
+  EXPECT_EQ(s.total_threads(), 6);
+}
+
 TEST(Scheduler, DeathOfAWorkerThatNeverAcknowledgedSpendsNoAttempt) {
   Scheduler s({100.0, 10.0, 1.0, 1}, kRun);
   s.enqueue(units(1, 1));

@@ -37,7 +37,7 @@ void write(lcm::LogFile& log, int64_t t, const std::string& channel, std::vector
 
 qdwire::worker_heartbeat_t heartbeat(const std::string& id, const std::string& host, int64_t t, int64_t evals,
                                      double busy) {
-  qdwire::worker_heartbeat_t hb;
+  qdwire::worker_heartbeat_t hb{};
   hb.utime = t;
   hb.worker_id = id;
   hb.host = host;
@@ -54,6 +54,8 @@ qdwire::worker_heartbeat_t heartbeat(const std::string& id, const std::string& h
   hb.units_rejected = 0;
   hb.busy_seconds = busy;
   hb.n_warnings = 0;
+  hb.tasks = {"arm", "example_rastrigin@1"};
+  hb.n_tasks = 2;
   return hb;
 }
 

@@ -241,7 +241,7 @@ qdwire::master_status_t status(int64_t evaluations) {
 }
 
 qdwire::worker_heartbeat_t heartbeat(const std::string& id, int64_t utime, int64_t evals, double busy) {
-  qdwire::worker_heartbeat_t hb;
+  qdwire::worker_heartbeat_t hb{};
   hb.utime = utime;
   hb.worker_id = id;
   hb.host = "host-" + id;
