@@ -22,3 +22,4 @@ add_subdirectory(tasks)
 # The C API of task plugins (include/qdfleet/task.h): all a plugin needs from qdfleet.
 add_library(qdfleet_task_api INTERFACE)
 target_include_directories(qdfleet_task_api INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+install(FILES include/qdfleet/task.h DESTINATION include/qdfleet)
