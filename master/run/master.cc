@@ -82,6 +82,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
+  task_key_ = task_key(find_task(exp_.config.task().name()));
   if (exp_.emitter->wants_trajectories()) {
     const TaskSpec::Mdp& mdp = exp_.spec.mdp;
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
@@ -248,7 +249,6 @@ void Master::on_heartbeat(const uint8_t* data, size_t size) {
 
 void Master::check_served_task(const std::string& worker_id, const std::vector<std::string>& tasks,
                                WorkerIdentity& known) {
-  if (task_key_.empty()) task_key_ = task_key(find_task(exp_.config.task().name()));
   const bool serves = std::find(tasks.begin(), tasks.end(), task_key_) != tasks.end();
   scheduler_.set_serves_task(worker_id, serves);
   known.lacks_task = !serves;

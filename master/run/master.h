@@ -185,7 +185,7 @@ class Master {
     double conflict_until = 0;  // the duplicate-id warning holds until then
     bool lacks_task = false;    // its last heartbeat did not list the run's task
   };
-  // The run's task as workers announce the tasks they serve (task_key).
+  // The run's task as workers announce the tasks they serve (task_key; set at construction).
   std::string task_key_;
   // Records whether a worker whose heartbeat lists `tasks` serves the run's task; warns
   // while it does not.

@@ -212,10 +212,18 @@ void Scheduler::record_round_trip(double seconds) {
   round_trip_p90_ = sorted[k];
 }
 
+namespace {
+
+// Whether a copy is held by `worker_id`.
+auto held_by(const std::string& worker_id) {
+  return [&worker_id](const auto& copy) { return copy.worker_id == worker_id; };
+}
+
+}  // namespace
+
 bool Scheduler::take_dropped_copy(int64_t unit_id, const std::string& worker_id) {
-  const auto holds = [&](const Lease& c) { return c.worker_id == worker_id; };
   if (const auto lost = presumed_lost_.find(unit_id); lost != presumed_lost_.end()) {
-    const auto mine = std::find_if(lost->second.begin(), lost->second.end(), holds);
+    const auto mine = std::find_if(lost->second.begin(), lost->second.end(), held_by(worker_id));
     if (mine != lost->second.end()) {
       lost->second.erase(mine);
       return true;
@@ -233,8 +241,7 @@ bool Scheduler::take_dropped_copy(int64_t unit_id, const std::string& worker_id)
 
 void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
   const auto lease = leases_.find(unit_id);
-  const auto holds = [&](const Lease& c) { return c.worker_id == worker_id; };
-  if (lease == leases_.end() || std::none_of(lease->second.begin(), lease->second.end(), holds)) {
+  if (lease == leases_.end() || std::none_of(lease->second.begin(), lease->second.end(), held_by(worker_id))) {
     // The failure of a copy no longer out (its lease ran out, or a backup round presumed
     // it lost): a unit that hung its worker until the worker gave up on it still spends
     // its attempt. Once per copy: a duplicated report finds it taken.
@@ -242,7 +249,7 @@ void Scheduler::on_failure(int64_t unit_id, const std::string& worker_id) {
     return;
   }
   std::vector<Lease>& copies = lease->second;
-  copies.erase(std::find_if(copies.begin(), copies.end(), holds));
+  copies.erase(std::find_if(copies.begin(), copies.end(), held_by(worker_id)));
   if (copies.empty()) {
     leases_.erase(lease);
     requeue_front(unit_id, true);
