@@ -92,6 +92,7 @@ qdfleet_add_test(tasks/task_plugin_test.cc qdfleet_evaluators)
 add_dependencies(task_plugin_test example_rastrigin_task faulty_task faulty_task_other_abi faulty_task_named_arm
                  faulty_task_no_entry)
 target_compile_definitions(task_plugin_test PRIVATE QD_BINARY_DIR="${PROJECT_BINARY_DIR}")
+qdfleet_add_test(tasks/external_task_test.cc qdfleet_evaluators)
 qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
 qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
 qdfleet_add_test(learning/state_archive_test.cc qdfleet_learning)

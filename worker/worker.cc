@@ -28,6 +28,7 @@
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 #include "worker/evaluators/evaluator_registry.h"
+#include "worker/evaluators/external_evaluator.h"
 
 namespace qdfleet {
 
@@ -59,6 +60,7 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
   if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
   for (const TaskRow& row : task_table()) served_tasks_.push_back(task_key(row));
+  for (const std::string& key : external_task_keys()) served_tasks_.push_back(key);
 }
 
 Worker::~Worker() { stop(); }

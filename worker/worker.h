@@ -153,7 +153,7 @@ class Worker {
   Channels channels_;
   std::string host_;
   // Every task it can evaluate (task_key), announced in its heartbeats; the plugins are
-  // loaded before a Worker is made.
+  // loaded, and external evaluators registered, before a Worker is made.
   std::vector<std::string> served_tasks_;
   boost::asio::steady_timer heartbeat_timer_;
   boost::asio::steady_timer idle_timer_;

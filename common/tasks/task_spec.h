@@ -40,7 +40,8 @@ struct TaskSpec {
   bool is_mdp() const { return mdp.obs_dim > 0; }
 };
 
-// Builds the spec of config.name() from its row of the task table (task_table.h), with
+// Builds the spec of config.name() from its row of the task table (task_table.h), or of
+// the external task config declares (task.external: external_task.h), with
 // config.qd_offset() when set. Throws ConfigError for an unknown task or bad parameters.
 TaskSpec make_task_spec(const config::TaskConfig& config);
 

@@ -47,19 +47,23 @@ std::vector<TaskRow> task_table() {
   return rows;
 }
 
-const TaskRow& find_task(const std::string& name) {
+const TaskRow* lookup_task(const std::string& name) {
   for (const TaskRow& row : built_in_rows())
-    if (row.name == name) return row;
-  {
-    PluginRows& plugins = plugin_rows();
-    std::lock_guard<std::mutex> lock(plugins.mutex);
-    for (const TaskRow& row : plugins.rows)
-      if (row.name == name) return row;
-  }
+    if (row.name == name) return &row;
+  PluginRows& plugins = plugin_rows();
+  std::lock_guard<std::mutex> lock(plugins.mutex);
+  for (const TaskRow& row : plugins.rows)
+    if (row.name == name) return &row;
+  return nullptr;
+}
+
+const TaskRow& find_task(const std::string& name) {
+  if (const TaskRow* row = lookup_task(name)) return *row;
   std::string known;
   for (const TaskRow& row : task_table()) known += (known.empty() ? "" : ", ") + row.name;
   throw ConfigError("unknown task '" + name + "' (known: " + known +
-                    "; a plugin's task is known once --plugin LIB loads it)");
+                    "; a plugin's task is known once --plugin LIB loads it; a task evaluated "
+                    "elsewhere, e.g. in Python, declares its shape in task.external)");
 }
 
 void add_plugin_task_row(TaskRow row) {
@@ -77,6 +81,11 @@ void add_plugin_task_row(TaskRow row) {
 
 std::string task_key(const TaskRow& row) {
   return row.version.empty() ? row.name : row.name + "@" + row.version;
+}
+
+std::string task_key(const config::TaskConfig& config) {
+  if (config.has_external()) return config.name() + "@" + config.external().version();
+  return task_key(find_task(config.name()));
 }
 
 }  // namespace qdfleet

@@ -3,7 +3,8 @@
 // (make_task_spec) and the worker's evaluator registry (make_evaluator) both read this
 // table, so no task can be known to one side and not to the other. The robot tasks add one
 // row each from their own table (robot_tasks.h): a new robot task is one entry there. Task
-// plugins (task_plugin.h) add a row each when a program loads them.
+// plugins (task_plugin.h) add a row each when a program loads them. An external task
+// (external_task.h) has no row: its config declares its shape.
 #pragma once
 
 #include <string>
@@ -36,6 +37,8 @@ std::vector<TaskRow> task_table();
 
 // The row called `name`. Throws ConfigError naming the known tasks when there is none.
 const TaskRow& find_task(const std::string& name);
+// The row called `name`, or null.
+const TaskRow* lookup_task(const std::string& name);
 
 // Adds a plugin's row. Throws ConfigError when a task of that name exists.
 void add_plugin_task_row(TaskRow row);
@@ -43,5 +46,8 @@ void add_plugin_task_row(TaskRow row);
 // What a worker announces for a task it serves and a master looks for: the name of a
 // built-in task, "name@version" for a plugin's (two builds of a plugin may differ).
 std::string task_key(const TaskRow& row);
+// The key of a config's task: its row's, or "name@version" for an external task
+// (task.external, external_task.h). Throws ConfigError for an unknown task.
+std::string task_key(const config::TaskConfig& config);
 
 }  // namespace qdfleet

@@ -86,9 +86,8 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
         "(only budget, scheduler and output)");
   validate_config(merged);
 
-  const TaskRow& task = find_task(merged.task().name());
-  if (cp.has_task_key() && cp.task_key() != task_key(task))
-    throw ConfigError("checkpoint: written with task '" + cp.task_key() + "', this program has '" + task_key(task) +
+  if (cp.has_task_key() && cp.task_key() != task_key(merged.task()))
+    throw ConfigError("checkpoint: written with task '" + cp.task_key() + "', this program has '" + task_key(merged.task()) +
                       "': resume with the build of the plugin that made it (--plugin)");
   Experiment e;
   e.config = merged;
@@ -158,7 +157,7 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   cp.set_evaluations(evaluations);
   cp.set_paper_evaluations(paper_evaluations);
   cp.set_environment_steps(environment_steps);
-  if (const TaskRow& task = find_task(config.task().name()); !task.version.empty()) cp.set_task_key(task_key(task));
+  if (const std::string key = task_key(config.task()); key != config.task().name()) cp.set_task_key(key);
   cp.set_loop_seconds(loop_seconds);
   cp.set_emitter_state(emitter->save_state());
   checkpoint::Archive* a = cp.mutable_archive();

@@ -82,7 +82,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
-  task_key_ = task_key(find_task(exp_.config.task().name()));
+  task_key_ = task_key(exp_.config.task());
   if (exp_.emitter->wants_trajectories()) {
     const TaskSpec::Mdp& mdp = exp_.spec.mdp;
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
@@ -261,8 +261,10 @@ void Master::check_served_task(const std::string& worker_id, const std::vector<s
   reporter_.warnings().set(
       "task:" + worker_id,
       "worker " + worker_id + " cannot evaluate this run's task '" + task_key_ + "'" +
-          (other.empty() ? std::string(" (start it with the --plugin that provides it)")
-                         : " (it has '" + other + "': give it the same build of the plugin)") +
+          (!other.empty() ? " (it has '" + other + "': give it the same build of the " +
+                                (exp_.config.task().has_external() ? "function)" : "plugin)")
+           : exp_.config.task().has_external() ? std::string(" (an external task: serve it with qdfleet.serve)")
+                                               : std::string(" (start it with the --plugin that provides it)")) +
           ": it gets no units");
 }
 

@@ -7,5 +7,6 @@ add_library(qdfleet_evaluators STATIC
   robot_evaluator.cc
   null_evaluator.cc
   plugin_evaluator.cc
+  external_evaluator.cc
 )
 target_link_libraries(qdfleet_evaluators PUBLIC qdfleet_tasks qdfleet_physics)

@@ -4,6 +4,7 @@
 
 #include "common/tasks/task_table.h"
 #include "worker/evaluators/arm_evaluator.h"
+#include "worker/evaluators/external_evaluator.h"
 #include "worker/evaluators/function_evaluator.h"
 #include "worker/evaluators/null_evaluator.h"
 #include "worker/evaluators/plugin_evaluator.h"
@@ -12,6 +13,7 @@
 namespace qdfleet {
 
 std::unique_ptr<Evaluator> make_evaluator(const config::TaskConfig& config) {
+  if (config.has_external()) return make_external_evaluator(config);
   const TaskRow& task = find_task(config.name());
   make_task_spec(config);
   switch (task.family) {
