@@ -114,7 +114,7 @@ std::string CommandLine::help_text() const {
   return os.str();
 }
 
-int run_cli(const std::string& program, int (*body)(int, char**), int argc, char** argv) {
+int run_cli(const std::string& program, const std::function<int(int, char**)>& body, int argc, char** argv) {
   try {
     return body(argc, argv);
   } catch (const ConfigError& e) {

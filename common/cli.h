@@ -2,6 +2,7 @@
 // repeatable flags, positionals, generated --help. Bad usage throws ConfigError (exit 2).
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -45,6 +46,6 @@ class CommandLine {
 
 // Runs `body` and maps exceptions to the CLI exit codes: ConfigError -> 2 (bad input),
 // anything else -> 1 (internal failure), with "program: error: ..." on stderr.
-int run_cli(const std::string& program, int (*body)(int, char**), int argc, char** argv);
+int run_cli(const std::string& program, const std::function<int(int, char**)>& body, int argc, char** argv);
 
 }  // namespace qdfleet

@@ -3,7 +3,7 @@
 add_subdirectory(physics)
 add_subdirectory(evaluators)
 
-add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc)
+add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc worker_program.cc)
 target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks)
 
 add_executable(qd-worker qd_worker_main.cc)

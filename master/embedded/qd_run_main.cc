@@ -1,66 +1,10 @@
 // qd-run: the embedded mode. Master and N worker threads in one process, over an
 // in-process LCM bus (memq://): the same code paths as qd-master + qd-worker, no network.
-#include <cstdlib>
-#include <iostream>
-
+#include "common/cli.h"
 #include "common/memory_tuning.h"
-#include "master/run/experiment_config.h"
-#include "master/run/launch.h"
-#include "worker/worker.h"
-
-using namespace qdfleet;
-
-static int qd_run(int argc, char** argv) {
-  const auto process_start = std::chrono::steady_clock::now();
-  std::vector<CliOption> options = experiment_cli_options();
-  options.push_back({"workers", "N", "evaluation threads (default: number of CPU cores)"});
-  options.push_back({"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: the "
-                                                "run stops with exit code 3 (default 600; 0: never)"});
-  CommandLine cli("qd-run", "[CONFIG] [options]",
-                  "Runs a Quality-Diversity experiment in one process: the master and N worker "
-                  "threads share an in-process LCM bus.",
-                  options);
-  if (!cli.parse(argc, argv)) return 0;
-  const long cores = std::max(1u, std::thread::hardware_concurrency());
-  const int workers = static_cast<int>(cli.get_int("workers", cores, 1, 4096));
-  Launch launch = load_launch(cli);
-  if (print_config_requested(cli, launch.source())) return 0;
-  MasterOptions mo = master_options(cli, launch, process_start);
-  // The only worker shares this process's bus and hears the end at once: no repeats (a
-  // fleet's master repeats its final STATUS for a second, for workers that miss one).
-  mo.final_status_repeats = 0;
-  Experiment& experiment = launch.master_experiment();
-
-  boost::asio::io_context io;
-  LcmBus bus(io, "memq://");
-  bus.set_faults(FaultInjector::from_environment());
-  apply_key_file(cli, bus);
-  WorkerOptions wo;
-  wo.id = "embedded";
-  wo.threads = workers;
-  wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
-  wo.channel_prefix = experiment.config.channel_prefix();
-  Worker worker(io, bus, wo);
-  // A hung task cannot be stopped in this process: the run ends where its last checkpoint
-  // left it.
-  worker.on_hung = [&](const std::string& what) {
-    std::cerr << "qd-run: error: " << what << ": stopping; the run resumes from its last checkpoint in "
-              << launch.out_dir << " (--continue) once the task is fixed\n"
-              << std::flush;
-    std::_Exit(3);
-  };
-  Master master(io, bus, experiment, mo);
-  if (!mo.quiet)
-    std::cerr << "qd-run: " << launch.description() << " with " << workers
-              << " worker thread(s), output in " << launch.out_dir << "\n";
-  bus.start();
-  worker.start();
-  const int code = run_master(io, master, launch, cli);
-  worker.stop();
-  return code;
-}
+#include "master/embedded/qd_run.h"
 
 int main(int argc, char** argv) {
   qdfleet::keep_large_buffers_in_the_heap();
-  return qdfleet::run_cli("qd-run", qd_run, argc, argv);
+  return qdfleet::run_cli("qd-run", [](int c, char** v) { return qdfleet::qd_run_program(c, v); }, argc, argv);
 }

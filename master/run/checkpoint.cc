@@ -106,4 +106,7 @@ void validate_checkpoint(const checkpoint::Checkpoint& cp, const std::string& pa
   if (!std::isfinite(cp.loop_seconds()) || cp.loop_seconds() < 0) throw bad("invalid loop time");
   if (filled > cp.evaluations()) throw bad("more elites than evaluations");
 }
+
+std::string archive_digest(const checkpoint::Checkpoint& cp) { return hex(sha256(cp.archive().SerializeAsString()), 8); }
+
 }  // namespace qdfleet

@@ -30,4 +30,9 @@ checkpoint::Checkpoint read_checkpoint(const std::string& path);
 // falls in its cell, and that the sizes match the task, is Experiment::resume's check.)
 void validate_checkpoint(const checkpoint::Checkpoint& cp, const std::string& path);
 
+// The archive's digest: the first 64 bits of the SHA-256 of its stored message, in hex. Two
+// archives are bit for bit the same exactly when their digests are (packed arrays serialize
+// one way only).
+std::string archive_digest(const checkpoint::Checkpoint& cp);
+
 }  // namespace qdfleet

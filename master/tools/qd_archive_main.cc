@@ -33,8 +33,7 @@ int info(const std::string& path) {
   const checkpoint::Checkpoint cp = read_checkpoint(path);
   const Experiment e = Experiment::resume(cp, config::ExperimentConfig());
   const Metrics m = compute_metrics(*e.archive, e.spec.qd_offset);
-  // The stored archive message holds all of it (packed arrays serialize one way only).
-  const std::string digest = hex(sha256(cp.archive().SerializeAsString()), 8);
+  const std::string digest = archive_digest(cp);
   checkpoint::Checkpoint state;
   *state.mutable_archive() = cp.archive();
   state.set_emitter_state(cp.emitter_state());

@@ -1,0 +1,67 @@
+#include "master/embedded/qd_run.h"
+
+#include <cstdlib>
+#include <iostream>
+
+#include "master/run/experiment_config.h"
+#include "master/run/launch.h"
+#include "worker/evaluators/external_evaluator.h"
+#include "worker/worker.h"
+
+namespace qdfleet {
+
+int qd_run_program(int argc, char** argv, std::string* out_dir) {
+  const auto process_start = std::chrono::steady_clock::now();
+  std::vector<CliOption> options = experiment_cli_options();
+  options.push_back({"workers", "N", "evaluation threads (default: number of CPU cores)"});
+  options.push_back({"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: the "
+                                                "run stops with exit code 3 (default 600; 0: never)"});
+  CommandLine cli("qd-run", "[CONFIG] [options]",
+                  "Runs a Quality-Diversity experiment in one process: the master and N worker "
+                  "threads share an in-process LCM bus.",
+                  options);
+  if (!cli.parse(argc, argv)) return 0;
+  const long cores = std::max(1u, std::thread::hardware_concurrency());
+  const int workers = static_cast<int>(cli.get_int("workers", cores, 1, 4096));
+  Launch launch = load_launch(cli);
+  if (print_config_requested(cli, launch.source())) return 0;
+  Experiment& experiment = launch.master_experiment();
+  // A task this process evaluates with a function of its embedder's (qdfleet.run): one
+  // that returns the wrong shapes is bad input, said before the run touches its output.
+  if (experiment.config.task().has_external()) check_external_evaluator(experiment.config.task());
+  MasterOptions mo = master_options(cli, launch, process_start);
+  // The only worker shares this process's bus and hears the end at once: no repeats (a
+  // fleet's master repeats its final STATUS for a second, for workers that miss one).
+  mo.final_status_repeats = 0;
+  if (out_dir != nullptr) *out_dir = launch.out_dir;
+
+  boost::asio::io_context io;
+  LcmBus bus(io, "memq://");
+  bus.set_faults(FaultInjector::from_environment());
+  apply_key_file(cli, bus);
+  WorkerOptions wo;
+  wo.id = "embedded";
+  wo.threads = workers;
+  wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
+  wo.channel_prefix = experiment.config.channel_prefix();
+  Worker worker(io, bus, wo);
+  // A hung task cannot be stopped in this process: the run ends where its last checkpoint
+  // left it.
+  worker.on_hung = [&](const std::string& what) {
+    std::cerr << "qd-run: error: " << what << ": stopping; the run resumes from its last checkpoint in "
+              << launch.out_dir << " (--continue) once the task is fixed\n"
+              << std::flush;
+    std::_Exit(3);
+  };
+  Master master(io, bus, experiment, mo);
+  if (!mo.quiet)
+    std::cerr << "qd-run: " << launch.description() << " with " << workers
+              << " worker thread(s), output in " << launch.out_dir << "\n";
+  bus.start();
+  worker.start();
+  const int code = run_master(io, master, launch, cli);
+  worker.stop();
+  return code;
+}
+
+}  // namespace qdfleet
