@@ -19,6 +19,18 @@ option(QDFLEET_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 # learners run 2.4-3.2x faster, qd-bench-learner). Results are the same on every machine
 # built at the same level and differ from another level's: build master and workers alike.
 set(QDFLEET_ISA "" CACHE STRING "Instruction-set level for -march (empty: the compiler's default, x86-64)")
+# The Python package (deploy/python: pybind11 and Debian's /usr/bin/python3 with numpy). Not in
+# sanitizer builds, whose runtime the interpreter does not load.
+if(QDFLEET_SANITIZE OR QDFLEET_TSAN)
+  set(QDFLEET_PYTHON_DEFAULT OFF)
+else()
+  set(QDFLEET_PYTHON_DEFAULT ON)
+endif()
+option(QDFLEET_PYTHON "Build the qdfleet Python package" ${QDFLEET_PYTHON_DEFAULT})
+if(QDFLEET_PYTHON)
+  # The libraries are linked into the Python extension module too.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 # All programs land in the build root: build/qd-run, build/qd-master, ...
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
@@ -58,12 +70,24 @@ find_package(Protobuf REQUIRED)
 find_package(Boost 1.70 REQUIRED)
 find_package(Threads REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED)
+if(QDFLEET_PYTHON)
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    # Debian's interpreter, which has numpy (a python3 earlier on PATH may not).
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+endif()
 
 add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(master)
 add_subdirectory(worker)
 add_subdirectory(deploy/examples/task_plugin)
+if(QDFLEET_PYTHON)
+  add_subdirectory(deploy/python)
+endif()
 
 if(QDFLEET_BUILD_TESTS)
   enable_testing()

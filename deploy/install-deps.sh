@@ -13,6 +13,7 @@ packages=(
   libcairo2-dev libssl-dev libnanoflann-dev
   iproute2 util-linux nftables protobuf-compiler
   liblcm-java libjchart2d-java default-jdk-headless xvfb python3-numpy
+  pybind11-dev python3-dev python3-pandas
 )
 
 missing=()

@@ -93,6 +93,18 @@ add_dependencies(task_plugin_test example_rastrigin_task faulty_task faulty_task
                  faulty_task_no_entry)
 target_compile_definitions(task_plugin_test PRIVATE QD_BINARY_DIR="${PROJECT_BINARY_DIR}")
 qdfleet_add_test(tasks/external_task_test.cc qdfleet_evaluators)
+# The Python SDK in one process (tests/python/test_sdk.py), one test a class.
+if(QDFLEET_PYTHON)
+  foreach(suite Run Checkpoints)
+    add_test(NAME python_sdk.${suite} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_sdk.${suite})
+    set_tests_properties(python_sdk.${suite} PROPERTIES LABELS "unit;python" TIMEOUT 300 ENVIRONMENT
+      "PYTHONPATH=${PROJECT_BINARY_DIR}/python:${CMAKE_CURRENT_SOURCE_DIR}/python;QD_ARCHIVE=$<TARGET_FILE:qd-archive>")
+  endforeach()
+  # The example of the README, in a scratch directory.
+  add_test(NAME python_example COMMAND bash -c "d=$(mktemp -d) && trap 'rm -rf $d' EXIT && ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/deploy/examples/python/rastrigin.py $d/out")
+  set_tests_properties(python_example PROPERTIES LABELS "integration;python" TIMEOUT 300
+                       ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+endif()
 qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
 qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
 qdfleet_add_test(learning/state_archive_test.cc qdfleet_learning)

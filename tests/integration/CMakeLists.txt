@@ -38,6 +38,16 @@ foreach(case fleet wrong_worker crash hang error)
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)
 endforeach()
 
+# Python tasks served by Python worker processes (python_fleet.sh lists the cases).
+if(QDFLEET_PYTHON)
+  foreach(case fleet raising errors)
+    add_test(NAME python_fleet_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python_fleet.sh ${case})
+    set_tests_properties(python_fleet_${case} PROPERTIES ENVIRONMENT
+                         "${QD_BIN_ENV};QD_PYTHON=${Python3_EXECUTABLE};QD_PYTHON_PATH=${PROJECT_BINARY_DIR}/python"
+                         TIMEOUT 300 LABELS "integration;python" SKIP_RETURN_CODE 77)
+  endforeach()
+endif()
+
 # Corrected metrics (--reevaluate): qd-run, and qd-master with qd-worker processes over udpm.
 foreach(case embedded udpm)
   add_test(NAME reevaluate_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reevaluate.sh ${case})
