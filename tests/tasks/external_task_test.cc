@@ -11,6 +11,7 @@
 #include "common/config_error.h"
 #include "common/tasks/task_spec.h"
 #include "common/tasks/task_table.h"
+#include "tests/tasks/config_error_message.h"
 #include "worker/evaluators/evaluator_registry.h"
 #include "worker/evaluators/external_evaluator.h"
 
@@ -26,16 +27,6 @@ config::TaskConfig task(const std::string& text) {
 const char* kSphere =
     R"(name: "py_sphere" external { genotype_dim: 3 genotype_lower: -5 genotype_upper: 5
        descriptor_lower: [0, 0] descriptor_upper: [1, 2] })";
-
-template <class F>
-std::string config_error(F f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(ExternalTask, TheConfigDeclaresTheShape) {
   const TaskSpec s = make_task_spec(task(kSphere));

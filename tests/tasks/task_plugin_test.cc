@@ -10,6 +10,7 @@
 #include "common/config_error.h"
 #include "common/tasks/task_plugin.h"
 #include "common/tasks/task_table.h"
+#include "tests/tasks/config_error_message.h"
 #include "worker/evaluators/evaluator_registry.h"
 
 namespace qdfleet {
@@ -23,17 +24,6 @@ config::TaskConfig plugin_task(const std::string& name, const std::string& param
   c.set_name(name);
   c.mutable_plugin()->set_parameters(parameters);
   return c;
-}
-
-// The message of the ConfigError `f` throws ("" when it throws none).
-template <class F>
-std::string config_error(F f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 struct Results {
