@@ -1,6 +1,6 @@
 # What master and workers both know of a task: its spec (shapes, bounds, offset), the robot
-# task table, the policy network layout and the loader of task plugins
-# and the shape of external tasks.
+# task table, the policy network layout, the loader of task plugins and the shape of
+# external tasks.
 add_library(qdfleet_tasks STATIC
   task_spec.cc
   task_table.cc
