@@ -3,6 +3,7 @@ the archive and checkpoints it gives back, and the errors of bad functions and i
 Run by ctest as python_sdk.<Test>.<case>, with PYTHONPATH=build/python:tests/python."""
 
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -135,6 +136,25 @@ class Run(unittest.TestCase):
                                set=["budget { max_evaluations: 3000 }"], out=None)
         self.assertEqual(resumed["evaluations"], 3000)
         self.assertEqual(resumed["digest"], whole["digest"])
+
+
+    def test_ctrl_c_stops_the_run_at_a_checkpoint_and_gives_python_its_handler_back(self):
+        calls = []
+
+        def interrupted(genotypes):  # SIGINT once the run's loop is well under way
+            calls.append(len(genotypes))
+            if len(calls) == 20:
+                os.kill(os.getpid(), signal.SIGINT)
+            return sdk_tasks.sphere(genotypes)
+
+        with self.assertRaises(KeyboardInterrupt):
+            self.run_sdk(interrupted, config=config(10_000_000), set=["scheduler { unit_size: 10 }"])
+        stopped = qdfleet.read_checkpoint(os.path.join(self.out, "checkpoint.pb"))
+        self.assertLess(stopped["evaluations"], 10_000_000)
+        self.assertIs(signal.getsignal(signal.SIGINT), signal.default_int_handler)
+        resumed = self.run_sdk(sdk_tasks.sphere, config=None, resume=os.path.join(self.out, "checkpoint.pb"),
+                               set=[f"budget {{ max_evaluations: {stopped['evaluations'] + 1000} }}"], out=None)
+        self.assertEqual(resumed["evaluations"], stopped["evaluations"] + 1000)
 
 
 class Checkpoints(unittest.TestCase):

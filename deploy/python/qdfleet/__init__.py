@@ -164,8 +164,9 @@ def run(config=None, evaluate=None, *, set=(), **options):
     of the config's external task (checked on 4 genotypes first: ConfigError when it returns
     the wrong shapes); None for a built-in or plugin task. set: --set fragments. options:
     qd-run's (workers, out, quiet, no_plot, plugin, resume, continue_, unit_timeout, ...).
-    Raises ConfigError on bad input, RunError when the run fails or is interrupted (its
-    checkpoint stays resumable).
+    Raises ConfigError on bad input, KeyboardInterrupt on SIGINT (Ctrl-C) and RunError on
+    another signal or a failure; an interrupted run's checkpoint stays resumable
+    (continue_=True, or resume=CHECKPOINT).
     """
     if "continue_" in options:  # "continue" is a Python keyword
         options["continue"] = options.pop("continue_")
@@ -177,6 +178,8 @@ def run(config=None, evaluate=None, *, set=(), **options):
             with open(path, "w") as f:
                 f.write(os.fspath(config))
         code, out_dir = run_program(path, evaluate, args)
+    if code == 130:  # SIGINT: the run stopped at a checkpoint it can resume from
+        raise KeyboardInterrupt
     if code != 0:
         raise RunError("qd-run", code)
     result = read_checkpoint(os.path.join(out_dir, "checkpoint.pb"))
