@@ -25,7 +25,7 @@ Eigen::VectorXf per_gene(const google::protobuf::RepeatedField<float>& values, i
 
 TaskSpec external_task_spec(const config::TaskConfig& config) {
   const std::string& name = config.name();
-  if (name.empty()) throw ConfigError("task.name: an external task needs a name");
+  if (!config.has_name() || name.empty()) throw ConfigError("task.name: an external task needs a name of its own");
   if (name.find('@') != std::string::npos)
     throw ConfigError("task.name '" + name + "': '@' separates a task's name from its version; give the version in "
                       "task.external.version");
@@ -59,7 +59,8 @@ TaskSpec external_task_spec(const config::TaskConfig& config) {
     if (std::isnan(lo) || std::isnan(hi) || !(lo < hi))
       throw ConfigError("task.external: genotype bounds [" + std::to_string(lo) + ", " + std::to_string(hi) +
                         "] of gene " + std::to_string(j) + " (lower < upper)");
-    if (!std::isfinite(init_lo) || !std::isfinite(init_hi) || !(init_lo <= init_hi) || init_lo < lo || init_hi > hi)
+    if (!std::isfinite(init_lo) || !std::isfinite(init_hi) || !(init_lo <= init_hi) || init_lo < lo || init_hi > hi ||
+        !std::isfinite(init_hi - init_lo))
       throw ConfigError("task.external: initial range [" + std::to_string(init_lo) + ", " + std::to_string(init_hi) +
                         "] of gene " + std::to_string(j) +
                         " (finite, within the genotype bounds; give init_lower and init_upper when the genotype "
@@ -71,7 +72,7 @@ TaskSpec external_task_spec(const config::TaskConfig& config) {
                       "each (" + std::to_string(d) + " and " + std::to_string(t.descriptor_upper_size()) + " given)");
   for (int k = 0; k < d; ++k)
     if (!std::isfinite(t.descriptor_lower(k)) || !std::isfinite(t.descriptor_upper(k)) ||
-        !(t.descriptor_lower(k) < t.descriptor_upper(k)))
+        !(t.descriptor_lower(k) < t.descriptor_upper(k)) || !std::isfinite(t.descriptor_upper(k) - t.descriptor_lower(k)))
       throw ConfigError("task.external: descriptor bounds [" + std::to_string(t.descriptor_lower(k)) + ", " +
                         std::to_string(t.descriptor_upper(k)) + "] in dimension " + std::to_string(k) +
                         " (finite, lower < upper)");

@@ -6,12 +6,14 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstring>
 #include <functional>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/cli.h"
@@ -40,6 +42,10 @@ struct PythonFunction {
   py::object callable;
   bool takes_seeds;
   ~PythonFunction() {
+    if (!Py_IsInitialized()) {  // dropped after the interpreter ended (at exit): leak it
+      callable.release();
+      return;
+    }
     py::gil_scoped_acquire gil;
     callable = py::object();
   }
@@ -71,16 +77,26 @@ py::array_t<T, py::array::c_style> checked(const py::handle& value, const char* 
     expected += shape.size() == 1 ? ",)" : ")";
     throw std::runtime_error(std::string(what) + " has shape " + shape_text(a) + ", expected " + expected);
   }
-  return py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(a);
+  auto converted = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(a);
+  if (!converted) throw std::runtime_error(std::string(what) + " cannot be read as " + kind_text);
+  return converted;
 }
 
 // Evaluates a unit by calling the Python function once with all its genotypes (a float32
 // array, one row a candidate): evaluate(genotypes[, seeds]) -> (fitness, descriptors,
 // valid[, steps]). Anything else it returns, or raises, fails the unit with the reason.
+// Its worker thread keeps one Python thread state from the first call to the evaluator's
+// end, so the function's threading.local data (a simulator per thread) lives that long.
 class PythonEvaluator final : public Evaluator {
  public:
   PythonEvaluator(std::shared_ptr<PythonFunction> function, const TaskSpec& spec)
       : function_(std::move(function)), spec_(spec) {}
+  ~PythonEvaluator() override {
+    if (kept_thread_state_ && std::this_thread::get_id() == thread_ && Py_IsInitialized()) {
+      py::gil_scoped_acquire gil;
+      gil.dec_ref();  // the reference the first call took: the thread state ends with this scope
+    }
+  }
   int genotype_dim() const override { return spec_.genotype_dim; }
   int descriptor_dim() const override { return spec_.descriptor_dim; }
   bool runs_episodes() const override { return spec_.episode_length > 0; }
@@ -90,6 +106,11 @@ class PythonEvaluator final : public Evaluator {
     const int g = spec_.genotype_dim, d = spec_.descriptor_dim;
     const bool episodes = spec_.episode_length > 0;
     py::gil_scoped_acquire gil;
+    if (!kept_thread_state_) {
+      gil.inc_ref();
+      kept_thread_state_ = true;
+      thread_ = std::this_thread::get_id();
+    }
     try {
       py::array_t<float> x({static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(g)});
       std::memcpy(x.mutable_data(), genotypes, sizeof(float) * static_cast<size_t>(count) * g);
@@ -112,10 +133,17 @@ class PythonEvaluator final : public Evaluator {
       const py::ssize_t n = count;
       const auto f = checked<double>(t[0], "fitness", {n}, "fiu", "real numbers");
       const auto b = checked<double>(t[1], "descriptors", {n, d}, "fiu", "real numbers");
-      const auto v = checked<uint8_t>(t[2], "valid", {n}, "biu", "booleans (or 0/1)");
+      // Booleans, or integers read as non-zero (never narrowed first: 256 is valid).
+      const bool boolean = py::array::ensure(t[2]) && py::array::ensure(t[2]).dtype().kind() == 'b';
       std::memcpy(fitness, f.data(), sizeof(double) * count);
       std::memcpy(descriptors, b.data(), sizeof(double) * static_cast<size_t>(count) * d);
-      for (int i = 0; i < count; ++i) valid[i] = v.data()[i] != 0;
+      if (boolean) {
+        const auto v = checked<uint8_t>(t[2], "valid", {n}, "b", "booleans");
+        for (int i = 0; i < count; ++i) valid[i] = v.data()[i] != 0;
+      } else {
+        const auto v = checked<int64_t>(t[2], "valid", {n}, "iu", "booleans (or integers: non-zero is valid)");
+        for (int i = 0; i < count; ++i) valid[i] = v.data()[i] != 0;
+      }
       if (episodes) {
         const auto k = checked<int64_t>(t[3], "steps", {n}, "iu", "integers");
         for (int i = 0; i < count; ++i) {
@@ -138,6 +166,8 @@ class PythonEvaluator final : public Evaluator {
  private:
   std::shared_ptr<PythonFunction> function_;
   TaskSpec spec_;
+  bool kept_thread_state_ = false;
+  std::thread::id thread_;
 };
 
 // C++ strings as the argv of a program.
@@ -156,6 +186,14 @@ struct Argv {
 // interpreter back its own SIGINT and SIGTERM handlers, which the program's replace. Its
 // ConfigError and OutputError reach Python as qdfleet.ConfigError and qdfleet.OutputError.
 int run_program(const std::function<int(int, char**)>& body, std::vector<std::string> args) {
+  // The signal handlers are the process's: one program at a time saves and restores them.
+  static std::atomic<bool> running{false};
+  if (running.exchange(true))
+    throw ConfigError("another qdfleet.run or qdfleet.serve is running in this process: start one at a time (or "
+                      "another process)");
+  struct Done {
+    ~Done() { running = false; }
+  } done;
   Argv argv(std::move(args));
   struct Handlers {
     struct sigaction on_int {}, on_term {};

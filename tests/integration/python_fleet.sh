@@ -52,14 +52,19 @@ case "$case_name" in
       "$WORK/fleet.err" || fail "no warning about worker cpp: $(cat "$WORK/fleet.err")"
     wait_pids 10 "${PIDS[@]}"
     grep -q "qd-worker cpp: 0 units, 0 evaluations" "$WORK/cpp.err" || fail "worker cpp evaluated: $(cat "$WORK/cpp.err")"
-    for w in py1 py2; do
-      grep -q "qd-worker $w: [1-9][0-9]* units" "$WORK/$w.err" || fail "worker $w did nothing: $(cat "$WORK/$w.err")"
-    done
+    # Every evaluation was a Python worker's (one may have joined after the other took it all).
+    evaluated=$(sed -n 's/^qd-worker py[12]: [0-9]* units, \([0-9]*\) evaluations.*/\1/p' "$WORK"/py1.err "$WORK"/py2.err |
+      awk '{ s += $1 } END { print s + 0 }')
+    [ "$evaluated" -ge 8000 ] || fail "the Python workers evaluated $evaluated: $(cat "$WORK"/py*.err)"
     expect_exit 0 "$QD_PYTHON" -m qdfleet run "$cfg" "$tasks:sphere" --workers 2 --out "$WORK/embedded" --quiet --no-plot
     a=$(digest_of "$WORK/fleet/checkpoint.pb")
     b=$(digest_of "$WORK/embedded/checkpoint.pb")
     [ -n "$a" ] && [ "$a" = "$b" ] || fail "fleet archive $a differs from embedded archive $b"
-    echo "python_fleet/fleet: state digest $a, the embedded run's" ;;
+    echo "python_fleet/fleet: state digest $a, the embedded run's"
+    # The fleet's run goes on embedded from its checkpoint (no CONFIG: the checkpoint's).
+    expect_exit 0 "$QD_PYTHON" -m qdfleet run --resume "$WORK/fleet/checkpoint.pb" "$tasks:sphere" \
+      --set 'budget { max_evaluations: 9000 }' --quiet --no-plot
+    [ "$(json_field "$WORK/stdout" evaluations)" = 9000 ] || fail "resumed: $(cat "$WORK/stdout")" ;;
 
   raising)
     for i in 1 2 3; do start_python_worker "py$i" refuses_some; done
@@ -89,6 +94,9 @@ case "$case_name" in
     grep -qF "missing.py': no such file" "$WORK/stderr" || fail "missing file: $(cat "$WORK/stderr")"
     expect_exit 2 "$QD_PYTHON" -m qdfleet serve "$tasks:no_such_function" --task sdk_sphere
     grep -qF "has no function 'no_such_function'" "$WORK/stderr" || fail "missing function: $(cat "$WORK/stderr")"
+    printf 'def evaluate(x:\n' >"$WORK/broken.py"
+    expect_exit 2 "$QD_PYTHON" -m qdfleet serve "$WORK/broken.py:evaluate" --task sdk_sphere
+    grep -qF "cannot load '$WORK/broken.py': SyntaxError" "$WORK/stderr" || fail "syntax error: $(cat "$WORK/stderr")"
     expect_exit 2 "$QD_PYTHON" -m qdfleet serve "$tasks:sphere"
     grep -qF "name the task" "$WORK/stderr" || fail "no task: $(cat "$WORK/stderr")"
     expect_exit 2 "$QD_PYTHON" -m qdfleet serve "$tasks:sphere" --task sdk_sphere --no-such-option

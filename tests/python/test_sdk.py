@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import unittest
 
 import numpy as np
@@ -82,6 +83,60 @@ class Run(unittest.TestCase):
         self.assertTrue(all(dtype == np.int64 and shape == (n,) for dtype, shape, n in seen))
         b = self.run_sdk(sdk_tasks.noisy_sphere, out=self.out + "b")
         self.assertEqual(a["digest"], b["digest"])
+
+    def test_seeds_go_to_a_second_required_parameter_or_one_named_seeds(self):
+        received = {}
+
+        def with_option(genotypes, scale=1.0):  # an option with a default gets no seeds
+            received["scale"] = scale
+            return sdk_tasks.sphere(genotypes)
+
+        def named(genotypes, seeds=None):
+            received["seeds"] = seeds
+            return sdk_tasks.sphere(genotypes)
+
+        self.run_sdk(with_option, config=config(200))
+        self.run_sdk(named, config=config(200), out=self.out + "n")
+        self.assertEqual(received["scale"], 1.0)
+        self.assertEqual(received["seeds"].dtype, np.int64)
+
+    def test_integer_validity_is_non_zero_never_narrowed(self):
+        def by_integers(genotypes):
+            fitness, descriptors, _ = sdk_tasks.sphere(genotypes)
+            return fitness, descriptors, np.where(genotypes[:, 0] >= 0, 256, 0)
+
+        a = self.run_sdk(by_integers)
+        self.assertGreater(a["filled"], 0)
+        self.assertTrue(np.all(a["genotypes"][:, 0] >= 0))
+
+    def test_one_program_at_a_time(self):
+        inner = {}
+
+        def nested(genotypes):
+            if "error" not in inner:
+                try:
+                    built_in = 'task { name: "sphere_qdax" function { dimensions: 6 } }'
+                    qdfleet.run(config(), None, set=[built_in], out=self.out + "inner")
+                except qdfleet.ConfigError as e:
+                    inner["error"] = str(e)
+            return sdk_tasks.sphere(genotypes)
+
+        self.run_sdk(nested, config=config(200))
+        self.assertIn("another qdfleet.run or qdfleet.serve is running in this process", inner["error"])
+
+    def test_threading_local_state_lives_as_long_as_the_worker_thread(self):
+        local = threading.local()
+        made = []
+
+        def cached(genotypes):
+            if not hasattr(local, "simulator"):  # built once per evaluation thread
+                local.simulator = object()
+                made.append(threading.get_ident())
+            return sdk_tasks.sphere(genotypes)
+
+        self.run_sdk(cached, workers=2, set=["scheduler { unit_size: 10 }"])
+        # The start-up check's thread and at most the 2 evaluation threads.
+        self.assertLessEqual(len(made), 3)
 
     def test_an_episodic_task_counts_the_steps_the_function_reports(self):
         a = self.run_sdk(sdk_tasks.walker, config=config(extra="episode_length: 10"))

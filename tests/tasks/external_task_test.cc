@@ -71,6 +71,13 @@ TEST(ExternalTask, AnImpossibleShapeIsRefusedByField) {
   EXPECT_NE(refusal("genotype_dim: 2 genotype_lower: 0 genotype_upper: 1 descriptor_lower: 0 descriptor_upper: inf")
                 .find("finite, lower < upper"),
             std::string::npos);
+  // Finite bounds whose width is not: no uniform draw or cell width exists.
+  EXPECT_NE(refusal("genotype_dim: 1 genotype_lower: -3e38 genotype_upper: 3e38" + box).find("initial range"),
+            std::string::npos);
+  EXPECT_NE(refusal("genotype_dim: 1 genotype_lower: 0 genotype_upper: 1 descriptor_lower: -1e308 "
+                    "descriptor_upper: 1e308")
+                .find("finite, lower < upper"),
+            std::string::npos);
   EXPECT_NE(refusal("version: \"\" genotype_dim: 1 genotype_lower: 0 genotype_upper: 1" + box).find("version"),
             std::string::npos);
   EXPECT_NE(refusal("genotype_dim: 1 genotype_lower: 0 genotype_upper: 1 episode_length: -1" + box)
@@ -86,6 +93,8 @@ TEST(ExternalTask, ItNeedsANameOfItsOwnAndNoOtherTasksOptions) {
   EXPECT_NE(config_error([&] { make_task_spec(task("name: \"x\" arm { }" + shape)); }).find("set only task.external"),
             std::string::npos);
   EXPECT_NE(config_error([&] { make_task_spec(task("name: \"x@2\"" + shape)); }).find("task.external.version"),
+            std::string::npos);
+  EXPECT_NE(config_error([&] { make_task_spec(task(shape)); }).find("task.name: an external task needs a name"),
             std::string::npos);
 }
 

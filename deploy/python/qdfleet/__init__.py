@@ -9,8 +9,8 @@ that serve it. The function takes a whole work unit at once::
         ...
         return fitness, descriptors, valid   # shapes (n,), (n, descriptor_dim), (n,)
 
-A function with a second parameter also gets each candidate's episode seed (int64, (n,)),
-from which a stochastic task draws all its randomness; a task with ``episode_length > 0``
+A function with a second required parameter (or one named ``seeds``) also gets each
+candidate's episode seed (int64, (n,)), from which a stochastic task draws all its randomness; a task with ``episode_length > 0``
 returns a fourth array, the steps each candidate's episode ran.
 
 * ``serve(evaluate, task=..., lcm_url=...)`` is a worker process (qd-worker's leases,
@@ -63,20 +63,19 @@ def _options(options):
 
 
 def _takes_seeds(evaluate):
-    """Whether evaluate takes a second positional argument (the episode seeds)."""
+    """Whether evaluate gets the episode seeds: it has a second required positional
+    parameter, or a second one named seeds. (*args alone: genotypes only.)"""
     if not callable(evaluate):
         raise ConfigError(f"evaluate must be callable, got {type(evaluate).__name__}")
     try:
-        params = inspect.signature(evaluate).parameters.values()
+        params = list(inspect.signature(evaluate).parameters.values())
     except (TypeError, ValueError):  # a builtin without a signature: genotypes only
         return False
     positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-    if any(p.kind == p.VAR_POSITIONAL for p in params):
-        return True
     required = [p for p in positional if p.default is p.empty]
-    if not positional or len(required) > 2:
+    if len(required) > 2 or (not positional and not any(p.kind == p.VAR_POSITIONAL for p in params)):
         raise ConfigError("evaluate must take (genotypes) or (genotypes, seeds)")
-    return len(positional) >= 2
+    return len(required) == 2 or (len(positional) >= 2 and positional[1].name == "seeds")
 
 
 def _task_key(task):
@@ -101,6 +100,8 @@ class _Registered:
 
 
 def _sets(value):
+    if value is None:
+        return []
     return list(value) if isinstance(value, (list, tuple)) else [value]
 
 
@@ -110,6 +111,8 @@ def serve_program(evaluate, task, config, sets, worker_args):
         key = _qdfleet.config_task_key(os.fspath(config), sets)
         if task is not None and _task_key(task) != key:
             raise ConfigError(f"task '{_task_key(task)}' is not the config's task '{key}'")
+    elif sets:
+        raise ConfigError("serve: set= (--set) overlays the config; give config= too")
     elif task is not None:
         key = _task_key(task)
     else:
@@ -121,9 +124,17 @@ def serve_program(evaluate, task, config, sets, worker_args):
 
 
 def _values(args, flag):
-    """The values of every `flag VALUE` and `flag=VALUE` in a list of arguments."""
-    values = [args[i + 1] for i in range(len(args) - 1) if args[i] == flag]
-    return values + [a[len(flag) + 1:] for a in args if a.startswith(flag + "=")]
+    """The values of every `flag VALUE` and `flag=VALUE` in a list of arguments, in order."""
+    values, i = [], 0
+    while i < len(args):
+        if args[i] == flag and i + 1 < len(args):
+            values.append(args[i + 1])
+            i += 2
+            continue
+        if args[i].startswith(flag + "="):
+            values.append(args[i][len(flag) + 1:])
+        i += 1
+    return values
 
 
 def run_program(config_path, evaluate, run_args):
@@ -160,7 +171,8 @@ def run(config=None, evaluate=None, *, set=(), **options):
     """Runs an experiment in this process (qd-run) and returns its archive: the dict
     read_checkpoint gives of the run's final checkpoint, plus "out_dir".
 
-    config: a config file, or its text; None with resume=CHECKPOINT. evaluate: the function
+    config: a config file, or its text; None with resume=CHECKPOINT (qd-run takes one or
+    the other). evaluate: the function
     of the config's external task (checked on 4 genotypes first: ConfigError when it returns
     the wrong shapes); None for a built-in or plugin task. set: --set fragments. options:
     qd-run's (workers, out, quiet, no_plot, plugin, resume, continue_, unit_timeout, ...).
@@ -173,7 +185,8 @@ def run(config=None, evaluate=None, *, set=(), **options):
     args = _options({"set": _sets(set)}) + _options(options)
     with tempfile.TemporaryDirectory(prefix="qdfleet-") as scratch:
         path = None if config is None else os.fspath(config)
-        if path is not None and not os.path.exists(path) and ("{" in path or "\n" in path):
+        # Not a file, and reads as text format ("name: ...", "task { ... }"): the config's text.
+        if path is not None and not os.path.exists(path) and any(c in path for c in "{:\n"):
             path = os.path.join(scratch, "config.pbtxt")
             with open(path, "w") as f:
                 f.write(os.fspath(config))
@@ -182,6 +195,8 @@ def run(config=None, evaluate=None, *, set=(), **options):
         raise KeyboardInterrupt
     if code != 0:
         raise RunError("qd-run", code)
+    if not out_dir:  # help=True or print_config=True: nothing ran
+        return None
     result = read_checkpoint(os.path.join(out_dir, "checkpoint.pb"))
     result["out_dir"] = out_dir
     return result

@@ -1,7 +1,7 @@
 """python3 -m qdfleet: a Python evaluation function as a qd-worker or qd-run process.
 
   python3 -m qdfleet serve FUNCTION (--task NAME[@VERSION] | --config CONFIG [--set TEXT]...) [qd-worker options]
-  python3 -m qdfleet run CONFIG FUNCTION [qd-run options]
+  python3 -m qdfleet run (CONFIG | --resume CHECKPOINT) FUNCTION [qd-run options]
 
 FUNCTION is module:function (imported from PYTHONPATH) or path/to/file.py:function. The
 exit codes are the programs' own: 0 done, 1 failure, 2 bad input (said on stderr), 3 a hung
@@ -23,17 +23,24 @@ def load_function(spec):
     module_name, sep, function_name = spec.rpartition(":")
     if not sep or not module_name or not function_name:
         raise ConfigError(f"'{spec}': name the function as module:function or path/to/file.py:function")
-    if module_name.endswith(".py"):
-        if not os.path.isfile(module_name):
-            raise ConfigError(f"'{module_name}': no such file")
-        loader = importlib.util.spec_from_file_location(os.path.basename(module_name)[:-3], module_name)
-        module = importlib.util.module_from_spec(loader)
-        loader.loader.exec_module(module)
-    else:
-        try:
+    try:
+        if module_name.endswith(".py"):
+            if not os.path.isfile(module_name):
+                raise ConfigError(f"'{module_name}': no such file")
+            # As `python3 FILE.py` would: its directory first on the path, the module in
+            # sys.modules (dataclasses and pickling look it up there).
+            name = os.path.basename(module_name)[:-3]
+            sys.path.insert(0, os.path.dirname(os.path.abspath(module_name)))
+            loader = importlib.util.spec_from_file_location(name, module_name)
+            module = importlib.util.module_from_spec(loader)
+            sys.modules[name] = module
+            loader.loader.exec_module(module)
+        else:
             module = importlib.import_module(module_name)
-        except ImportError as e:
-            raise ConfigError(f"cannot import '{module_name}': {e}") from e
+    except ConfigError:
+        raise
+    except Exception as e:  # an import error, a syntax error, an exception at import
+        raise ConfigError(f"cannot load '{module_name}': {type(e).__name__}: {e}") from e
     function = getattr(module, function_name, None)
     if not callable(function):
         raise ConfigError(f"'{module_name}' has no function '{function_name}'")
@@ -74,9 +81,12 @@ def main(argv):
             if len(tasks) > 1 or len(configs) > 1:
                 raise ConfigError("serve: one --task or --config")
             return serve_program(function, tasks[0] if tasks else None, configs[0] if configs else None, sets, args)
-        if len(args) < 2:
-            raise ConfigError("run: CONFIG FUNCTION [qd-run options]")
-        config = args.pop(0)
+        if args[:1] == ["--resume"] and len(args) >= 3:  # no CONFIG: the checkpoint's
+            config, args = None, [args[2]] + args[:2] + args[3:]
+        elif len(args) >= 2:
+            config = args.pop(0)
+        else:
+            raise ConfigError("run: (CONFIG | --resume CHECKPOINT) FUNCTION [qd-run options]")
         code, _ = run_program(config, load_function(args.pop(0)), args)
         return code
     except ConfigError as e:
