@@ -133,13 +133,13 @@ class PythonEvaluator final : public Evaluator {
       const py::ssize_t n = count;
       const auto f = checked<double>(t[0], "fitness", {n}, "fiu", "real numbers");
       const auto b = checked<double>(t[1], "descriptors", {n, d}, "fiu", "real numbers");
-      // Booleans, or integers read as non-zero (never narrowed first: 256 is valid).
-      const bool boolean = py::array::ensure(t[2]) && py::array::ensure(t[2]).dtype().kind() == 'b';
       std::memcpy(fitness, f.data(), sizeof(double) * count);
       std::memcpy(descriptors, b.data(), sizeof(double) * static_cast<size_t>(count) * d);
-      if (boolean) {
-        const auto v = checked<uint8_t>(t[2], "valid", {n}, "b", "booleans");
-        for (int i = 0; i < count; ++i) valid[i] = v.data()[i] != 0;
+      // Booleans, or integers read as non-zero (never narrowed first: 256 is valid).
+      const py::array given_valid = py::array::ensure(t[2]);
+      if (given_valid && given_valid.dtype().kind() == 'b') {
+        const auto v = checked<uint8_t>(given_valid, "valid", {n}, "b", "booleans");
+        std::copy_n(v.data(), count, valid);
       } else {
         const auto v = checked<int64_t>(t[2], "valid", {n}, "iu", "booleans (or integers: non-zero is valid)");
         for (int i = 0; i < count; ++i) valid[i] = v.data()[i] != 0;
@@ -210,10 +210,10 @@ int run_program(const std::function<int(int, char**)>& body, std::vector<std::st
   return body(argv.argc(), argv.argv());
 }
 
-// The config file at `path` with each --set fragment overlaid, validated.
+// The config file at `path` with its --set fragments overlaid, validated.
 config::ExperimentConfig config_with(const std::string& path, const std::vector<std::string>& sets) {
   config::ExperimentConfig config = load_config(path);
-  for (const std::string& fragment : sets) overlay_config(parse_config_text(fragment, "--set"), config);
+  overlay_config(set_fragments(sets), config);
   validate_config(config);
   return config;
 }

@@ -86,8 +86,8 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
         "(only budget, scheduler and output)");
   validate_config(merged);
 
-  if (cp.has_task_key() && cp.task_key() != task_key(merged.task()))
-    throw ConfigError("checkpoint: written with task '" + cp.task_key() + "', this program has '" + task_key(merged.task()) +
+  if (const std::string key = task_key(merged.task()); cp.has_task_key() && cp.task_key() != key)
+    throw ConfigError("checkpoint: written with task '" + cp.task_key() + "', this program has '" + key +
                       "': resume with the build of the plugin that made it (--plugin)");
   Experiment e;
   e.config = merged;

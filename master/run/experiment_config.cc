@@ -108,6 +108,14 @@ void overlay_config(const config::ExperimentConfig& fragment, config::Experiment
   overlay_message(fragment, target);
 }
 
+config::ExperimentConfig set_fragments(const std::vector<std::string>& fragments) {
+  config::ExperimentConfig overlay;
+  int index = 0;
+  for (const std::string& fragment : fragments)
+    overlay_config(parse_config_text(fragment, "--set #" + std::to_string(++index)), overlay);
+  return overlay;
+}
+
 void validate_config(const config::ExperimentConfig& c) {
   require(c.has_task(), "config: 'task' is missing (e.g. task { name: \"arm\" })");
   require(c.has_archive() && c.archive().kind_case() != config::ArchiveConfig::KIND_NOT_SET,

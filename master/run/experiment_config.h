@@ -22,6 +22,10 @@ config::ExperimentConfig parse_config_text(const std::string& text, const std::s
 // setting one member of a oneof clears the others.
 void overlay_config(const config::ExperimentConfig& fragment, config::ExperimentConfig& target);
 
+// The --set fragments, in order, as one overlay (for overlay_config); each named "--set #N"
+// in error messages.
+config::ExperimentConfig set_fragments(const std::vector<std::string>& fragments);
+
 // Checks everything that does not need the task spec: emitter present, budget set, sane
 // scheduler values, and so on. Throws ConfigError naming the field.
 void validate_config(const config::ExperimentConfig& config);

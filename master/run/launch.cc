@@ -56,14 +56,6 @@ std::vector<CliOption> experiment_cli_options() {
 
 namespace {
 
-config::ExperimentConfig cli_overlay(const CommandLine& cli) {
-  config::ExperimentConfig overlay;
-  int index = 0;
-  for (const std::string& fragment : cli.all("set"))
-    overlay_config(parse_config_text(fragment, "--set #" + std::to_string(++index)), overlay);
-  return overlay;
-}
-
 std::string parent_dir(const std::string& path) {
   const std::string::size_type slash = path.find_last_of('/');
   if (slash == std::string::npos) return ".";
@@ -176,7 +168,7 @@ Launch load_launch(const CommandLine& cli) {
                       "re-evaluated)");
   if (!cli.positionals().empty() || cli.has("config"))
     throw ConfigError("--reevaluate takes its config from the checkpoint; drop CONFIG/--config");
-  const config::ExperimentConfig overlay = cli_overlay(cli);
+  const config::ExperimentConfig overlay = set_fragments(cli.all("set"));
   if (overlay.has_budget())
     throw ConfigError("--reevaluate: the budget is elites x R evaluations; drop --set 'budget ...'");
   const std::string path = cli.get("resume");
@@ -210,7 +202,7 @@ Experiment load_experiment(const CommandLine& cli, std::string* resumed_from) {
   if (!pos.empty() && cli.has("config")) throw ConfigError("give CONFIG or --config, not both");
   const std::string path = pos.empty() ? cli.get("config") : pos.front();
 
-  const config::ExperimentConfig overlay = cli_overlay(cli);
+  const config::ExperimentConfig overlay = set_fragments(cli.all("set"));
 
   if (cli.has("resume")) {
     if (!path.empty()) throw ConfigError("--resume takes its config from the checkpoint; drop CONFIG");

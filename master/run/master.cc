@@ -258,14 +258,14 @@ void Master::check_served_task(const std::string& worker_id, const std::vector<s
   std::string other;
   for (const std::string& k : tasks)
     if (k.compare(0, name.size() + 1, name + "@") == 0) other = k;
-  reporter_.warnings().set(
-      "task:" + worker_id,
-      "worker " + worker_id + " cannot evaluate this run's task '" + task_key_ + "'" +
-          (!other.empty() ? " (it has '" + other + "': give it the same build of the " +
-                                (exp_.config.task().has_external() ? "function)" : "plugin)")
-           : exp_.config.task().has_external() ? std::string(" (an external task: serve it with qdfleet.serve)")
-                                               : std::string(" (start it with the --plugin that provides it)")) +
-          ": it gets no units");
+  const bool external = exp_.config.task().has_external();
+  std::string hint;
+  if (!other.empty())
+    hint = "it has '" + other + "': give it the same build of the " + (external ? "function" : "plugin");
+  else
+    hint = external ? "an external task: serve it with qdfleet.serve" : "start it with the --plugin that provides it";
+  reporter_.warnings().set("task:" + worker_id, "worker " + worker_id + " cannot evaluate this run's task '" +
+                                                    task_key_ + "' (" + hint + "): it gets no units");
 }
 
 int64_t Master::sequence_run(int64_t run_id, int32_t epoch) const {

@@ -1,7 +1,6 @@
 #include "worker/evaluators/external_evaluator.h"
 
 #include <algorithm>
-#include <map>
 #include <mutex>
 
 #include "common/config_error.h"
@@ -12,15 +11,36 @@ namespace qdfleet {
 
 namespace {
 
+// The factories by key, in the order registered (the order workers announce them).
 struct Registry {
   std::mutex mutex;
-  std::vector<std::string> keys;
-  std::map<std::string, ExternalEvaluatorFactory> factories;
+  std::vector<std::pair<std::string, ExternalEvaluatorFactory>> factories;
+  auto find(const std::string& key) {
+    return std::find_if(factories.begin(), factories.end(), [&](const auto& f) { return f.first == key; });
+  }
 };
 
 Registry& registry() {
   static Registry r;
   return r;
+}
+
+// The evaluator of config's task, whose spec is `spec`.
+std::unique_ptr<Evaluator> evaluator_for(const config::TaskConfig& config, const TaskSpec& spec) {
+  const std::string key = task_key(config);
+  ExternalEvaluatorFactory factory;
+  {
+    Registry& r = registry();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    const auto it = r.find(key);
+    if (it == r.factories.end())
+      throw ConfigError("task '" + key + "' is external: it is evaluated by the programs that serve it "
+                        "(qdfleet.serve in Python), and this one does not");
+    factory = it->second;
+  }
+  std::unique_ptr<Evaluator> evaluator = factory(spec);
+  if (evaluator == nullptr) throw ConfigError("task '" + key + "': its evaluator could not be made");
+  return evaluator;
 }
 
 }  // namespace
@@ -34,49 +54,35 @@ void register_external_evaluator(const std::string& key, ExternalEvaluatorFactor
                       "' is a built-in or plugin task; an external task needs a name of its own");
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  if (r.factories.count(key) > 0) throw ConfigError("external task '" + key + "' has an evaluator already");
-  r.keys.push_back(key);
-  r.factories[key] = std::move(factory);
+  if (r.find(key) != r.factories.end()) throw ConfigError("external task '" + key + "' has an evaluator already");
+  r.factories.emplace_back(key, std::move(factory));
 }
 
 void unregister_external_evaluator(const std::string& key) {
   ExternalEvaluatorFactory dropped;  // released outside the lock: it may hold a Python object
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  const auto it = r.factories.find(key);
+  const auto it = r.find(key);
   if (it == r.factories.end()) return;
   dropped = std::move(it->second);
   r.factories.erase(it);
-  r.keys.erase(std::find(r.keys.begin(), r.keys.end(), key));
 }
 
 std::vector<std::string> external_task_keys() {
   Registry& r = registry();
   std::lock_guard<std::mutex> lock(r.mutex);
-  return r.keys;
+  std::vector<std::string> keys;
+  for (const auto& f : r.factories) keys.push_back(f.first);
+  return keys;
 }
 
 std::unique_ptr<Evaluator> make_external_evaluator(const config::TaskConfig& config) {
-  const TaskSpec spec = make_task_spec(config);
-  const std::string key = task_key(config);
-  ExternalEvaluatorFactory factory;
-  {
-    Registry& r = registry();
-    std::lock_guard<std::mutex> lock(r.mutex);
-    const auto it = r.factories.find(key);
-    if (it == r.factories.end())
-      throw ConfigError("task '" + key + "' is external: it is evaluated by the programs that serve it "
-                        "(qdfleet.serve in Python), and this one does not");
-    factory = it->second;
-  }
-  std::unique_ptr<Evaluator> evaluator = factory(spec);
-  if (evaluator == nullptr) throw ConfigError("task '" + key + "': its evaluator could not be made");
-  return evaluator;
+  return evaluator_for(config, make_task_spec(config));
 }
 
 void check_external_evaluator(const config::TaskConfig& config) {
-  std::unique_ptr<Evaluator> evaluator = make_external_evaluator(config);
   const TaskSpec spec = make_task_spec(config);
+  std::unique_ptr<Evaluator> evaluator = evaluator_for(config, spec);
   constexpr int kCount = 4;
   const int g = spec.genotype_dim, d = spec.descriptor_dim;
   std::vector<float> genotypes(static_cast<size_t>(kCount) * g);
