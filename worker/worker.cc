@@ -124,6 +124,16 @@ void Worker::stop() {
   }
   cv_.notify_all();
   parents_.stop();
+  // A hung unit would keep the join below waiting for ever (a SIGTERM'd worker that never
+  // ends): the hung-unit rule still holds while the pool finishes its units.
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (running_.empty()) break;
+    }
+    check_hung_units();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   for (auto& t : pool_) t.join();
   pool_.clear();
   heartbeat_timer_.cancel();
