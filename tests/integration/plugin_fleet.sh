@@ -33,7 +33,8 @@ restarting_worker() {
   shift
   (
     child=
-    trap '[ -n "$child" ] && kill "$child" 2>/dev/null; exit 143' TERM
+    # $! as well: a SIGTERM between a start and `child=$!` must not leave that worker behind.
+    trap 'kill ${child:-$!} 2>/dev/null; exit 143' TERM
     for _ in $(seq 1 40); do
       timeout 100 "$QD_WORKER" --lcm-url "$url" --id "$id" --exit-on-done "$@" 2>>"$WORK/$id.err" &
       child=$!
