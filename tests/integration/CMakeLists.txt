@@ -32,7 +32,7 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
 endforeach()
 
 # Task plugins loaded by the master and the workers (plugin_fleet.sh lists the cases).
-foreach(case fleet wrong_worker crash hang error)
+foreach(case fleet wrong_worker crash hang error stop_hung)
   add_test(NAME plugin_fleet_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plugin_fleet.sh ${case})
   set_tests_properties(plugin_fleet_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)

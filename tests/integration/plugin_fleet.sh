@@ -9,8 +9,10 @@
 #                 units holding them are retried elsewhere and quarantined, the workers
 #                 restart (crash; hang, after --unit-timeout) or survive (error), and the
 #                 run completes with every evaluation counted
+#   stop_hung     a worker stopped by SIGTERM while its unit hangs exits with code 3 once
+#                 --unit-timeout has passed, instead of waiting for the unit for ever
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: plugin_fleet.sh fleet|wrong_worker|crash|hang|error}
+case_name=${1:?usage: plugin_fleet.sh fleet|wrong_worker|crash|hang|error|stop_hung}
 enter_private_netns "$@"
 : "${QD_EXAMPLE_PLUGIN:?}" "${QD_FAULTY_PLUGIN:?}" "${QD_FAULTY_PLUGIN_V2:?}"
 
@@ -139,6 +141,33 @@ CFG
         grep -qF "the simulator refused candidate" "$WORK"/w*.err || fail "no task error in the workers' logs" ;;
     esac
     echo "plugin_fleet/$case_name: $quarantined candidates quarantined, worker exits: ${exits:-none}" ;;
+
+  stop_hung)
+    cat >"$cfg" <<CFG
+name: "it_plugin_stop_hung"
+seed: 5
+task { name: "faulty" plugin { parameters: "fault=hang every=1 mark=$WORK/hung" } }
+archive { grid { shape: [10, 10] } }
+emitter { map_elites { batch_size: 20 } }
+budget { max_evaluations: 100 }
+CFG
+    "$QD_WORKER" --lcm-url "$url" --id w1 --plugin "$QD_FAULTY_PLUGIN" --unit-timeout 3 2>"$WORK/w1.err" &
+    worker=$!
+    PIDS+=("$worker")
+    "$QD_MASTER" "$cfg" --plugin "$QD_FAULTY_PLUGIN" --lcm-url "$url" --out "$WORK/fleet" --quiet \
+      >"$WORK/fleet.json" 2>"$WORK/fleet.err" &
+    PIDS+=("$!")
+    for _ in $(seq 1 300); do [ -e "$WORK/hung" ] && break; sleep 0.1; done
+    [ -e "$WORK/hung" ] || fail "the worker's unit never reached the plugin: $(cat "$WORK/w1.err")"
+    start=$(date +%s%N)
+    kill -TERM "$worker"
+    wait_exit "$worker"
+    elapsed_ms=$((($(date +%s%N) - start) / 1000000))
+    [ "$code" = 3 ] || fail "the stopped worker exited $code, not 3: $(cat "$WORK/w1.err")"
+    grep -qF "more than --unit-timeout" "$WORK/w1.err" || fail "no hung-unit message: $(cat "$WORK/w1.err")"
+    # At most the 3 s of --unit-timeout after the unit began, plus the watchdog's period.
+    [ "$elapsed_ms" -lt 8000 ] || fail "the stopped worker took $elapsed_ms ms to exit"
+    echo "plugin_fleet/stop_hung: exit 3 after $elapsed_ms ms" ;;
 
   *) fail "unknown case $case_name" ;;
 esac

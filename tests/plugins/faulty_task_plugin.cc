@@ -4,6 +4,8 @@
 //   fault=none|crash|hang|error|nan|overrun|steps   what goes wrong, on the candidates whose
 //   every=K                                         episode seed is a multiple of K (1: all)
 //   shape=broken                                    declares an empty descriptor box
+//   mark=PATH                                       creates the file PATH before each fault
+//                                                   strikes (a test's sign that one has)
 // Built several times (tests/plugins/CMakeLists.txt): FAULTY_ABI, FAULTY_NAME and
 // FAULTY_NO_ENTRY make the variants a host must refuse, FAULTY_VERSION another build of the
 // same task.
@@ -32,6 +34,7 @@ namespace {
 struct Task {
   std::string fault = "none";
   long every = 1;
+  std::string mark;
   float lower[4] = {0, 0, 0, 0}, upper[4] = {1, 1, 1, 1};
   double descriptor_lower[2] = {0, 0}, descriptor_upper[2] = {1, 1};
   qdfleet_task_info info{};
@@ -49,6 +52,8 @@ void* create_task(const char* parameters, char* error, size_t error_size) {
       task->fault = value;
     } else if (key == "every" && std::atol(value.c_str()) > 0) {
       task->every = std::atol(value.c_str());
+    } else if (key == "mark" && !value.empty()) {
+      task->mark = value;
     } else if (key == "shape" && value == "broken") {
       task->descriptor_upper[1] = 0;
     } else {
@@ -85,6 +90,9 @@ int evaluate(void* evaluator, const float* genotypes, int32_t count, const int64
     valid[i] = 1;
     if (steps != nullptr) steps[i] = 10;
     if (static_cast<uint64_t>(seeds[i]) % static_cast<uint64_t>(task.every) != 0) continue;
+    if (!task.mark.empty()) {
+      if (std::FILE* f = std::fopen(task.mark.c_str(), "w")) std::fclose(f);
+    }
     if (task.fault == "crash") {
       std::abort();
     } else if (task.fault == "hang") {
