@@ -5,6 +5,8 @@
 
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace qdfleet {
 
@@ -19,6 +21,9 @@ class OutputError : public std::runtime_error {
 // fsynced and renamed over `path`; the directory is fsynced too. On failure `path` is
 // untouched and the temporary removed. Throws OutputError.
 void write_file_atomically(const std::string& path, const std::string& bytes);
+// The same with the file's bytes given in parts, written one after the other (no copy of
+// them is made).
+void write_file_atomically(const std::string& path, const std::vector<std::string_view>& parts);
 
 // An append-only file whose writes are checked: text given to append() is queued, write()
 // pushes the queue to the disk and returns false (error() says why) when the disk refused

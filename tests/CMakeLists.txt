@@ -124,6 +124,8 @@ if(QDFLEET_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(qd-bench-master bench/master_bench.cc)
   target_link_libraries(qd-bench-master PRIVATE qdfleet_emitters benchmark::benchmark benchmark::benchmark_main)
+  add_executable(qd-bench-checkpoint bench/checkpoint_bench.cc)
+  target_link_libraries(qd-bench-checkpoint PRIVATE qdfleet_run benchmark::benchmark benchmark::benchmark_main)
   add_executable(qd-bench-learner bench/learner_bench.cc)
   target_link_libraries(qd-bench-learner PRIVATE qdfleet_learning benchmark::benchmark benchmark::benchmark_main)
   # The plugin path's overhead over a plugin's own evaluate().

@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "master/archive/archive.h"
@@ -55,16 +56,15 @@ struct EmitterTimes {
 // state besides them (ES means and moments, novelty archives), and what it keeps for each
 // archive elite besides the archive's own (PBT-ME's agent genes); and the largest its saved
 // state (save_state) may become, elites' part apart (a checkpoint holds it twice while it is
-// written: the state, then the file's bytes).
+// written: the state, then the file's bytes), and its attachments (save_attachments: held
+// once, the file is written from them).
 struct EmitterFootprint {
   uint64_t candidates = 0;
   uint64_t state_bytes = 0;
   uint64_t bytes_per_elite = 0;
   uint64_t saved_state_bytes = 0;
   uint64_t saved_bytes_per_elite = 0;
-  // False when its saved state leaves out what a resumed run needs (PBT's replay buffers too
-  // large for a checkpoint): such a checkpoint keeps the archive but cannot be resumed.
-  bool resumable = true;
+  uint64_t saved_attachment_bytes = 0;
   // What to change when the state does not fit the machine (CMA-ME: the separable
   // variant); empty for the general advice.
   std::string memory_advice{};
@@ -96,6 +96,12 @@ class Emitter {
   virtual std::string save_state() const { return {}; }
   // Throws ConfigError on a state it cannot read.
   virtual void load_state(const std::string& /*state*/) {}
+  // State too large for a checkpoint's message, which protobuf limits to 2 GiB (PBT's
+  // replay buffers): byte strings the checkpoint keeps beside it, in order. None by default.
+  virtual std::vector<std::string> save_attachments() const { return {}; }
+  // The attachments saved with the state, given after load_state (always, none included).
+  // Throws ConfigError when they do not belong to it; the default takes none.
+  virtual void load_attachments(const std::vector<std::string_view>& attachments);
 
   // Policy-gradient children (PGA-ME, QD-PG): deferred, ask() leaves them to the caller
   // (take_policy_gradient_work(); its batch holds each child's parent in the child's place

@@ -105,10 +105,6 @@ uint64_t PopulationEmitter::full_buffers_bytes(const config::PbtAgents& a, const
          ReplayBuffer::bytes_when_full(s.buffer_capacity, s.obs_dim, s.action_dim, s.state_dim);
 }
 
-bool PopulationEmitter::buffers_fit_a_checkpoint(const config::PbtAgents& a, const TaskSpec& spec) {
-  return full_buffers_bytes(a, spec) <= kSavedBuffersLimit;
-}
-
 EmitterFootprint PopulationEmitter::population_footprint(const PopulationSettings& s, const TaskSpec& spec) {
   const AgentShape shape = agent_shape(s.agents, spec);
   const uint64_t p = s.agents.population();
@@ -121,8 +117,9 @@ EmitterFootprint PopulationEmitter::population_footprint(const PopulationSetting
   const uint64_t trajectories = f.candidates * (spec.mdp.episode_length + 1) * spec.mdp.shape().row_width() * 4;
   const uint64_t genes = 4 * static_cast<uint64_t>(Agent::learnables_size(shape)) + 8 * AgentHyperparameters::kCount;
   f.state_bytes = agents + trajectories + static_cast<uint64_t>(s.offspring) * genes;
-  f.resumable = buffers_fit_a_checkpoint(s.agents, spec);
-  f.saved_state_bytes = f.resumable ? agents : agents - full_buffers_bytes(s.agents, spec);
+  // The buffers are the checkpoint's attachments (save_attachments).
+  f.saved_attachment_bytes = full_buffers_bytes(s.agents, spec);
+  f.saved_state_bytes = agents - f.saved_attachment_bytes;
   if (s.offspring > 0 || s.counts.from_archive > 0) f.bytes_per_elite = f.saved_bytes_per_elite = genes;
   return f;
 }
@@ -133,8 +130,7 @@ PopulationEmitter::PopulationEmitter(PopulationSettings settings, const TaskSpec
       spec_((require_agent_task(settings_.agents, spec, where), spec)),
       shape_(agent_shape(settings_.agents, spec)),
       seed_(seed),
-      threads_(learner_threads(settings_.agents.threads())),
-      save_buffers_(buffers_fit_a_checkpoint(settings_.agents, spec_)) {
+      threads_(learner_threads(settings_.agents.threads())) {
   // "The parameters of all agents in the population are identically initialized" (PBT-ME
   // Sec. 4); their hyperparameters differ.
   const int p = static_cast<int>(settings_.agents.population());
@@ -163,6 +159,7 @@ uint64_t PopulationEmitter::counted_environment_steps(const CandidateBatch& cand
 }
 
 CandidateBatch PopulationEmitter::do_ask(uint64_t generation, const Archive& archive) {
+  if (buffers_pending_) throw std::logic_error("PBT: resumed without the checkpoint's attachments (its buffers)");
   CandidateBatch batch(spec_.genotype_dim);
   pending_.clear();
   asked_ = phase_;
@@ -314,7 +311,6 @@ std::string PopulationEmitter::save_state() const {
   for (const Agent& a : agents_) {
     config::PbtAgentState* s = state.add_agents();
     s->set_learner(a.save_learner());
-    if (save_buffers_) s->set_replay_buffer(a.buffer().save());
     for (double v : a.hyperparameters().values()) s->add_hyperparameters(v);
   }
   for (double f : last_fitness_) state.add_last_fitness(f);
@@ -325,8 +321,14 @@ std::string PopulationEmitter::save_state() const {
     for (double v : genes.hyperparameters.values()) e->add_hyperparameters(v);
   }
   state.set_iterations(iterations_);
-  state.set_buffers_omitted(!save_buffers_);
   return state.SerializeAsString();
+}
+
+std::vector<std::string> PopulationEmitter::save_attachments() const {
+  std::vector<std::string> buffers;
+  buffers.reserve(agents_.size());
+  for (const Agent& a : agents_) buffers.push_back(a.buffer().save());
+  return buffers;
 }
 
 void PopulationEmitter::load_state(const std::string& bytes) {
@@ -334,8 +336,9 @@ void PopulationEmitter::load_state(const std::string& bytes) {
   if (!state.ParseFromString(bytes) || state.agents_size() != population() || state.phase() < 0 || state.phase() > 2)
     throw ConfigError("PBT state: not a checkpoint of this population (another config?)");
   if (state.buffers_omitted())
-    throw ConfigError("PBT state: this checkpoint holds the agents without their replay buffers (too large for a "
-                      "checkpoint): it keeps the run's archive (qd-archive reads it) but cannot resume the run");
+    throw ConfigError("PBT state: this checkpoint, written by an earlier version, holds the agents without their "
+                      "replay buffers (then too large for a checkpoint): it keeps the run's archive (qd-archive reads "
+                      "it) but cannot resume the run");
   const int64_t learnables = Agent::learnables_size(shape_);
   try {
     std::vector<Agent> agents;
@@ -343,7 +346,7 @@ void PopulationEmitter::load_state(const std::string& bytes) {
       agents.emplace_back(shape_, AgentHyperparameters::from_values({s.hyperparameters().begin(), s.hyperparameters().end()}),
                           0);
       agents.back().load_learner(s.learner());
-      agents.back().buffer().load(s.replay_buffer());
+      if (s.has_replay_buffer()) agents.back().buffer().load(s.replay_buffer());
     }
     std::map<int, AgentGenes> elites;
     for (const config::PbtElite& e : state.elites()) {
@@ -355,12 +358,27 @@ void PopulationEmitter::load_state(const std::string& bytes) {
     }
     agents_ = std::move(agents);
     elites_ = std::move(elites);
+    // Checkpoints of earlier versions hold the buffers in the state; the others, as attachments.
+    buffers_pending_ = !state.agents().empty() && !state.agents(0).has_replay_buffer();
   } catch (const std::exception& e) {
     throw ConfigError(std::string("PBT state: ") + e.what() + " (another config?)");
   }
   last_fitness_.assign(state.last_fitness().begin(), state.last_fitness().end());
   phase_ = static_cast<Phase>(state.phase());
   iterations_ = state.iterations();
+}
+
+void PopulationEmitter::load_attachments(const std::vector<std::string_view>& attachments) {
+  const size_t expected = buffers_pending_ ? agents_.size() : 0;
+  if (attachments.size() != expected)
+    throw ConfigError("PBT state: " + std::to_string(attachments.size()) + " attachments, expected " +
+                      std::to_string(expected) + " (one replay buffer an agent): not a checkpoint of this population");
+  try {
+    for (size_t i = 0; i < attachments.size(); ++i) agents_[i].buffer().load(attachments[i]);
+  } catch (const std::exception& e) {
+    throw ConfigError(std::string("PBT state: ") + e.what() + " (another config?)");
+  }
+  buffers_pending_ = false;
 }
 
 // --- PBT-ME and PBT ---------------------------------------------------------------------

@@ -60,6 +60,9 @@ class PopulationEmitter : public Emitter {
   uint64_t counted_environment_steps(const CandidateBatch& candidates, const Evaluations& evaluations) const override;
   std::string save_state() const override;
   void load_state(const std::string& state) override;
+  // Each agent's replay buffer (gigabytes at the paper's sizes).
+  std::vector<std::string> save_attachments() const override;
+  void load_attachments(const std::vector<std::string_view>& attachments) override;
 
   const std::vector<Agent>& agents() const { return agents_; }
   uint64_t iterations() const { return iterations_; }
@@ -69,10 +72,6 @@ class PopulationEmitter : public Emitter {
   // The agents' shape and the memory the settings take (footprints).
   static AgentShape agent_shape(const config::PbtAgents& agents, const TaskSpec& spec);
   static EmitterFootprint population_footprint(const PopulationSettings& settings, const TaskSpec& spec);
-  // Whether the agents' full buffers fit a checkpoint (at most kSavedBuffersLimit bytes):
-  // when not, checkpoints hold the agents without their buffers and cannot be resumed.
-  static constexpr uint64_t kSavedBuffersLimit = 1ull << 30;
-  static bool buffers_fit_a_checkpoint(const config::PbtAgents& agents, const TaskSpec& spec);
   // The bytes of every agent's buffer when full.
   static uint64_t full_buffers_bytes(const config::PbtAgents& agents, const TaskSpec& spec);
   // Checks the agents' settings and builds the ranges; throws ConfigError naming the field.
@@ -102,7 +101,7 @@ class PopulationEmitter : public Emitter {
   AgentShape shape_;
   uint64_t seed_;
   int threads_;
-  bool save_buffers_;
+  bool buffers_pending_ = false;  // load_state left the buffers to load_attachments
   std::vector<Agent> agents_;
   std::vector<double> last_fitness_;
   std::map<int, AgentGenes> elites_;  // by archive cell

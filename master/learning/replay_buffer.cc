@@ -104,7 +104,7 @@ std::string ReplayBuffer::save() const {
   return out;
 }
 
-void ReplayBuffer::load(const std::string& bytes) {
+void ReplayBuffer::load(std::string_view bytes) {
   const bool v1 = bytes.size() >= sizeof(kMagic) && bytes.compare(0, sizeof(kMagicV1), kMagicV1, sizeof(kMagicV1)) == 0;
   if (!v1 && (bytes.size() < sizeof(kMagic) || bytes.compare(0, sizeof(kMagic), kMagic, sizeof(kMagic)) != 0))
     throw std::runtime_error("replay buffer: not a saved buffer");

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "master/learning/trajectory.h"
@@ -50,7 +51,7 @@ class ReplayBuffer {
   // that are not a buffer of this shape and capacity; a buffer saved before state
   // descriptors were kept loads with zero state descriptors.
   std::string save() const;
-  void load(const std::string& bytes);
+  void load(std::string_view bytes);
   // Bytes a full buffer of this shape holds.
   static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim, int state_dim = 0);
 

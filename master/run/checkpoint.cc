@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <sstream>
+#include <functional>
 #include <stdexcept>
+#include <string_view>
+#include <vector>
 
 #include "common/config_error.h"
 #include "common/durable_file.h"
@@ -14,6 +16,9 @@ namespace qdfleet {
 
 namespace {
 
+constexpr char kAttachedTag[8] = {'Q', 'D', 'A', 'T', 'T', 'A', 'C', 'H'};
+constexpr size_t kFooterSize = 16;  // the message's size, then the tag
+
 // The checksum field as it ends a file whose other bytes hash to `digest` (a protobuf
 // message may be continued by more fields: the file stays one Checkpoint).
 std::string checksum_trailer(const Sha256& digest) {
@@ -22,27 +27,45 @@ std::string checksum_trailer(const Sha256& digest) {
   return trailer.SerializeAsString();
 }
 
-}  // namespace
-
-std::string checkpoint_bytes(const checkpoint::Checkpoint& checkpoint) {
-  std::string bytes;
-  bool serialized;
-  if (checkpoint.has_sha256()) {  // a checkpoint read back: hash it without its old trailer
-    checkpoint::Checkpoint body = checkpoint;
-    body.clear_sha256();
-    serialized = body.SerializeToString(&bytes);
-  } else {
-    serialized = checkpoint.SerializeToString(&bytes);  // no copy of a large archive
+// A file's parts: the attachments, then the message with its checksum (and the footer).
+struct FileParts {
+  google::protobuf::RepeatedPtrField<std::string> attachments;
+  std::string message;
+  std::vector<std::string_view> views() const {
+    std::vector<std::string_view> v(attachments.begin(), attachments.end());
+    v.emplace_back(message);
+    return v;
   }
-  if (!serialized) throw std::runtime_error("cannot serialize checkpoint");
-  return bytes + checksum_trailer(sha256(bytes));
+};
+
+FileParts file_parts(checkpoint::Checkpoint cp) {
+  FileParts parts;
+  cp.clear_sha256();  // a checkpoint read back has its old checksum and attachment list
+  cp.clear_attachment_info();
+  parts.attachments.Swap(cp.mutable_attachments());
+  for (const std::string& a : parts.attachments) {
+    checkpoint::Attachment* info = cp.add_attachment_info();
+    info->set_size(a.size());
+    const Sha256 digest = sha256(a);
+    info->set_sha256(digest.data(), digest.size());
+  }
+  if (!cp.SerializeToString(&parts.message)) throw std::runtime_error("cannot serialize checkpoint");
+  parts.message += checksum_trailer(sha256(parts.message));
+  if (!parts.attachments.empty()) {
+    uint64_t size = parts.message.size();
+    for (int i = 0; i < 8; ++i, size >>= 8) parts.message.push_back(static_cast<char>(size & 0xff));
+    parts.message.append(kAttachedTag, sizeof(kAttachedTag));
+  }
+  return parts;
 }
 
-void write_checkpoint(const checkpoint::Checkpoint& checkpoint, const std::string& path) {
-  write_file_atomically(path, checkpoint_bytes(checkpoint));
+ConfigError damaged(const std::string& path, const std::string& why) {
+  return ConfigError(path + ": damaged checkpoint (" + why +
+                     ": truncated, altered or not a qdfleet checkpoint); use an intact copy");
 }
 
-checkpoint::Checkpoint parse_checkpoint(const std::string& bytes, const std::string& path) {
+// The message of a file (or the whole of a file without attachments).
+checkpoint::Checkpoint parse_message(const std::string& bytes, const std::string& path) {
   const size_t trailer_size = checksum_trailer(Sha256{}).size();
   const bool whole =
       bytes.size() > trailer_size &&
@@ -55,25 +78,119 @@ checkpoint::Checkpoint parse_checkpoint(const std::string& bytes, const std::str
                              "genotypes were scaled and clipped and whose hexapod had 36 genes; "
                              "this version cannot resume or read it (rerun the experiment)");
   if (!whole)
-    throw ConfigError(path + ": damaged checkpoint (" +
-                      (decoded && cp.has_sha256() ? "its SHA-256 checksum does not match its contents"
-                                                  : "no SHA-256 checksum at its end") +
-                      ": truncated, altered or not a qdfleet checkpoint); use an intact copy");
+    throw damaged(path, decoded && cp.has_sha256() ? "its SHA-256 checksum does not match its contents"
+                                                   : "no SHA-256 checksum at its end");
   if (!decoded) throw ConfigError(path + ": not a qdfleet checkpoint (protobuf decode failed)");
   if (cp.format_version() != kCheckpointFormat)
     throw ConfigError(path + ": checkpoint format " + std::to_string(cp.format_version()) +
                       " is not supported (expected " + std::to_string(kCheckpointFormat) + ")");
+  return cp;
+}
+
+// `read(offset, size, out)` puts the file's bytes [offset, offset + size) in `out`.
+using ReadRange = std::function<void(uint64_t offset, uint64_t size, std::string& out)>;
+
+// Where a file of `size` bytes keeps its message: [offset, offset + size), and whether
+// attachments precede it. Throws ConfigError when the footer cannot be right.
+struct MessagePlace {
+  uint64_t offset = 0, size = 0;
+  bool attached = false;
+};
+MessagePlace locate_message(uint64_t size, const ReadRange& read, const std::string& path) {
+  std::string footer;
+  if (size >= kFooterSize) read(size - kFooterSize, kFooterSize, footer);
+  if (footer.size() != kFooterSize || std::string_view(footer).substr(8) != std::string_view(kAttachedTag, 8))
+    return {0, size, false};
+  uint64_t message_size = 0;
+  for (int i = 7; i >= 0; --i) message_size = (message_size << 8) | static_cast<uint8_t>(footer[i]);
+  const uint64_t body = size - kFooterSize;
+  if (message_size > body) throw damaged(path, "its message is larger than the file");
+  return {body - message_size, message_size, true};
+}
+
+checkpoint::Checkpoint parse_file(uint64_t size, const ReadRange& read, const std::string& path) {
+  const MessagePlace place = locate_message(size, read, path);
+  std::string message;
+  read(place.offset, place.size, message);
+  checkpoint::Checkpoint cp = parse_message(message, path);
+  if (!place.attached) {
+    if (cp.attachment_info_size() > 0 || cp.attachments_size() > 0)
+      throw damaged(path, "it lists attachments it does not hold");
+    validate_checkpoint(cp, path);
+    return cp;
+  }
+  uint64_t attached = 0;  // never more than place.offset, so never wraps
+  bool fits = true;
+  for (const checkpoint::Attachment& a : cp.attachment_info()) {
+    fits = fits && a.size() <= place.offset - attached;
+    if (fits) attached += a.size();
+  }
+  if (!fits || cp.attachments_size() > 0 || attached != place.offset)
+    throw damaged(path, "its attachments do not add up to the bytes before its message");
+  uint64_t offset = 0;
+  for (int i = 0; i < cp.attachment_info_size(); ++i) {
+    const checkpoint::Attachment& a = cp.attachment_info(i);
+    std::string* bytes = cp.add_attachments();
+    read(offset, a.size(), *bytes);
+    const Sha256 digest = sha256(*bytes);
+    if (a.sha256() != std::string_view(reinterpret_cast<const char*>(digest.data()), digest.size()))
+      throw damaged(path, "the SHA-256 checksum of attachment " + std::to_string(i) + " does not match its bytes");
+    offset += a.size();
+  }
   validate_checkpoint(cp, path);
   return cp;
 }
 
+ReadRange file_reader(std::ifstream& in, const std::string& path) {
+  return [&in, path](uint64_t offset, uint64_t n, std::string& out) {
+    out.resize(n);
+    in.seekg(static_cast<std::streamoff>(offset));
+    in.read(out.data(), static_cast<std::streamsize>(n));
+    if (!in || static_cast<uint64_t>(in.gcount()) != n) throw ConfigError(path + ": cannot read checkpoint");
+  };
+}
+
+}  // namespace
+
+std::string checkpoint_bytes(checkpoint::Checkpoint checkpoint) {
+  const FileParts parts = file_parts(std::move(checkpoint));
+  std::string bytes;
+  for (std::string_view part : parts.views()) bytes.append(part);
+  return bytes;
+}
+
+void write_checkpoint(checkpoint::Checkpoint checkpoint, const std::string& path) {
+  const FileParts parts = file_parts(std::move(checkpoint));
+  write_file_atomically(path, parts.views());
+}
+
+checkpoint::Checkpoint parse_checkpoint(const std::string& bytes, const std::string& path) {
+  return parse_file(
+      bytes.size(), [&](uint64_t offset, uint64_t size, std::string& out) { out.assign(bytes, offset, size); }, path);
+}
+
 checkpoint::Checkpoint read_checkpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw ConfigError(path + ": cannot open checkpoint");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw ConfigError(path + ": cannot read checkpoint");
-  return parse_checkpoint(ss.str(), path);
+  const std::streamoff size = in.tellg();
+  if (size < 0) throw ConfigError(path + ": cannot read checkpoint");
+  return parse_file(static_cast<uint64_t>(size), file_reader(in, path), path);
+}
+
+int64_t checkpoint_run_id(const std::string& path) {
+  try {
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    const std::streamoff size = in.tellg();
+    if (!in || size < 0) return 0;
+    const ReadRange read = file_reader(in, path);
+    const MessagePlace place = locate_message(static_cast<uint64_t>(size), read, path);
+    std::string message;
+    read(place.offset, place.size, message);
+    checkpoint::Checkpoint cp;
+    return cp.ParseFromString(message) ? cp.run_id() : 0;
+  } catch (const ConfigError&) {
+    return 0;
+  }
 }
 
 void validate_checkpoint(const checkpoint::Checkpoint& cp, const std::string& path) {

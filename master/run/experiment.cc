@@ -122,6 +122,7 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   }
   e.emitter = make_emitter(merged.emitter(), e.spec, merged.seed());
   e.emitter->load_state(cp.emitter_state());
+  e.emitter->load_attachments({cp.attachments().begin(), cp.attachments().end()});
   e.run_id = cp.run_id();
   e.quarantined = cp.quarantined();
   e.epoch = cp.epoch() + 1;
@@ -160,6 +161,7 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   if (const std::string key = task_key(config.task()); key != config.task().name()) cp.set_task_key(key);
   cp.set_loop_seconds(loop_seconds);
   cp.set_emitter_state(emitter->save_state());
+  for (std::string& attachment : emitter->save_attachments()) cp.add_attachments(std::move(attachment));
   checkpoint::Archive* a = cp.mutable_archive();
   const int d = archive->descriptor_dim(), g = archive->genotype_dim();
   a->set_cells(static_cast<uint32_t>(archive->cells()));

@@ -84,10 +84,10 @@ MemoryEstimate estimate_memory(const config::ExperimentConfig& config, const Tas
   e.emitter_bytes = add(f.state_bytes, mul(e.cells, f.bytes_per_elite));
   e.emitter_advice = f.memory_advice;
   // The final checkpoint, and the periodic ones of checkpoint_every.
-  e.unresumable_checkpoints = config.output().checkpoint_every() > 0 && !f.resumable;
   const uint64_t saved = add(f.saved_state_bytes, mul(e.cells, f.saved_bytes_per_elite));
   e.checkpoint_message_bytes = add(mul(e.cells, 4 + 8 + 8 * d + 4 * g), saved);
-  e.emitter_checkpoint_bytes = mul(2, saved);  // the state, then the file's bytes
+  // The state, then the file's bytes; the attachments once (the file is written from them).
+  e.emitter_checkpoint_bytes = add(mul(2, saved), f.saved_attachment_bytes);
   e.checkpoint_bytes = add(e.checkpoint_bytes, e.emitter_checkpoint_bytes);
   return e;
 }
@@ -114,14 +114,9 @@ void check_memory(const MemoryEstimate& estimate, uint64_t limit_bytes) {
                                    " (give --max-memory to set another limit)"
                              : "--max-memory " + format_bytes(limit_bytes)) +
                     "; " + (advise_emitter ? estimate.emitter_advice : "use fewer cells, samples or candidates a generation"));
-  if (estimate.unresumable_checkpoints)
-    throw ConfigError("config: the agents' replay buffers are too large for a checkpoint, so periodic "
-                      "checkpoints could not resume the run; set output { checkpoint_every: 0 } (the final "
-                      "checkpoint keeps the archive and the agents without their buffers) or use fewer agents "
-                      "or a smaller replay_buffer_size");
   if (estimate.checkpoint_message_bytes > kMaxCheckpointMessageBytes)
     throw ConfigError("config: a checkpoint would hold about " + format_bytes(estimate.checkpoint_message_bytes) +
-                      " (the archive and the emitter's state, replay buffers included), more than the " +
+                      " (the archive and the emitter's state), more than the " +
                       format_bytes(kMaxCheckpointMessageBytes) +
                       " a checkpoint can hold (every run writes one at its end); " +
                       (estimate.emitter_advice.empty() ? "use fewer agents or a smaller replay_buffer_size"

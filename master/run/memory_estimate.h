@@ -20,12 +20,10 @@ struct MemoryEstimate {
   uint64_t cvt_setup_bytes = 0;   // k-means, freed before the archive is allocated
   uint64_t batch_bytes = 0;       // a generation's candidates, units, messages and results
   uint64_t emitter_bytes = 0;
-  // The largest checkpoint message (archive and emitter state); every run writes one at
-  // its end, whatever checkpoint_every says.
+  // The largest checkpoint message (archive and emitter state, its attachments apart);
+  // every run writes one at its end, whatever checkpoint_every says.
   uint64_t checkpoint_message_bytes = 0;
-  // Periodic checkpoints that could not be resumed (EmitterFootprint::resumable).
-  bool unresumable_checkpoints = false;
-  // The emitter's state in checkpoint_bytes.
+  // The emitter's state and attachments in checkpoint_bytes.
   uint64_t emitter_checkpoint_bytes = 0;
   // The emitter's own advice (EmitterFootprint::memory_advice), given when the estimate
   // would fit without the emitter's state, and for a checkpoint too large.
@@ -42,7 +40,8 @@ MemoryEstimate estimate_memory(const config::ExperimentConfig& config, const Tas
 // The memory this process may use: physical memory, or the cgroup's limit when lower.
 uint64_t machine_memory_bytes();
 
-// A checkpoint is one protobuf message, which cannot exceed 2 GiB.
+// A checkpoint's message is a protobuf message, which cannot exceed 2 GiB (its attachments
+// are not part of it).
 constexpr uint64_t kMaxCheckpointMessageBytes = (2ull << 30) - (64ull << 20);
 
 // Throws ConfigError with the estimate when its peak exceeds `limit_bytes` (0: the

@@ -7,11 +7,9 @@
 
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include "common/config_error.h"
-#include "proto/checkpoint.pb.h"
+#include "master/run/checkpoint.h"
 
 namespace qdfleet {
 
@@ -20,16 +18,6 @@ namespace {
 bool exists(const std::string& path) {
   struct stat st {};
   return ::stat(path.c_str(), &st) == 0;
-}
-
-// The run id of the checkpoint at `path`, or 0 when it cannot be read (its integrity is the
-// resume's business; here it only tells runs apart).
-int64_t run_id_of(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  checkpoint::Checkpoint cp;
-  return cp.ParseFromString(ss.str()) ? cp.run_id() : 0;
 }
 
 }  // namespace
@@ -82,7 +70,7 @@ OutputDirectory::OutputDirectory(std::string path, Use use, bool overwrite, int6
                           "or give another --out");
       break;
     case Use::kResume:
-      if (has_checkpoint && run_id_of(checkpoint) != run_id)
+      if (has_checkpoint && checkpoint_run_id(checkpoint) != run_id)
         throw ConfigError("--out: " + path_ + " holds another run than the one resumed; give "
                           "the checkpoint's own directory or an empty --out");
       break;

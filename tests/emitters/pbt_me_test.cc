@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "master/run/checkpoint.h"
 #include "tests/emitters/emitter_fixture.h"
 #include "tests/run/in_process_fleet.h"
 
@@ -116,11 +117,15 @@ TEST(PbtMe, StateRoundTripsAndTheRunContinuesExactly) {
   for (int generations : {1, 2, 3}) {  // resumed before an explore and before an evaluate generation
     Experiment a = make_pbt(pbt_me());
     run_generations(a, generations);
-    Experiment b = Experiment::resume(a.to_checkpoint(), config::ExperimentConfig());
+    // Through the file's bytes: the buffers travel as the checkpoint's attachments.
+    Experiment b = Experiment::resume(parse_checkpoint(checkpoint_bytes(a.to_checkpoint()), "cp"),
+                                      config::ExperimentConfig());
+    EXPECT_EQ(agent_digests(a), agent_digests(b)) << generations;
     run_generations(a, 2);
     run_generations(b, 2);
     expect_same_archive(a.to_checkpoint().archive(), b.to_checkpoint().archive());
     EXPECT_EQ(a.emitter->save_state(), b.emitter->save_state()) << generations;
+    EXPECT_EQ(agent_digests(a), agent_digests(b)) << generations;
   }
   Experiment other = make_pbt(pbt_me("", "agents { population: 10 critic_hidden: [8, 8] }"));
   Experiment a = make_pbt(pbt_me());
@@ -149,34 +154,58 @@ TEST(PbtMe, TheFleetGivesTheLocalLoopsArchiveAndAgents) {
   EXPECT_TRUE(r.summary.rejected.empty());
 }
 
-TEST(PbtMe, BuffersTooLargeForACheckpointAreLeftOutAndSuchAStateIsNotResumed) {
-  // 80 agents with buffers of 1e5 Humanoid transitions: 3.5 GB, more than a checkpoint
-  // holds. The state keeps the agents' networks (the archive is the checkpoint's own) and
-  // says it cannot resume.
-  auto make = [] {
-    return Experiment::create(parse_config_text(
-        "name: \"h\" seed: 1 task { name: \"humanoidtrap\" robot { episode_length: 5 hidden_sizes: [4, 4] "
-        "policy_head: TANH_GAUSSIAN } } archive { grid { shape: [3, 3] } } emitter { pbt_me { agents { "
-        "critic_hidden: [4, 4] training_steps: 1 exploration_episodes: 1 } offspring: 2 } } "
-        "budget { max_evaluations: 1000 } output { checkpoint_every: 0 }",
-        "test"));
-  };
-  Experiment e = make();
-  ASSERT_FALSE(PopulationEmitter::buffers_fit_a_checkpoint(
-      parse_config_text("emitter { pbt_me { } }", "x").emitter().pbt_me().agents(), e.spec));
-  run_generations(e, 1);
-  const std::string state = e.emitter->save_state();
-  Experiment other = make();
+TEST(PbtMe, TheBuffersAreTheCheckpointsAttachmentsAndEarlierLayoutsStillResume) {
+  // The paper's 80 agents hold 2-3.5 GB of buffers, more than a protobuf message may: each
+  // agent's buffer is an attachment of the checkpoint, outside its message.
+  Experiment a = make_pbt(pbt_me());
+  run_generations(a, 2);
+  const checkpoint::Checkpoint cp = a.to_checkpoint();
+  ASSERT_EQ(cp.attachments_size(), 10);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(cp.attachments(i), population(a).agents()[i].buffer().save()) << i;
+  config::PbtState state;
+  ASSERT_TRUE(state.ParseFromString(cp.emitter_state()));
+  for (const config::PbtAgentState& agent : state.agents()) EXPECT_FALSE(agent.has_replay_buffer());
+
+  // Resumed without them, or with another count: refused; the state alone cannot run.
+  checkpoint::Checkpoint without = cp;
+  without.clear_attachments();
   try {
-    other.emitter->load_state(state);
+    Experiment::resume(without, config::ExperimentConfig());
+    ADD_FAILURE() << "resumed without the buffers";
+  } catch (const ConfigError& error) {
+    EXPECT_NE(std::string(error.what()).find("0 attachments, expected 10"), std::string::npos) << error.what();
+  }
+  checkpoint::Checkpoint extra = cp;
+  extra.add_attachments(cp.attachments(0));
+  EXPECT_THROW(Experiment::resume(extra, config::ExperimentConfig()), ConfigError);
+  checkpoint::Checkpoint damaged = cp;
+  damaged.mutable_attachments(3)->resize(damaged.attachments(3).size() - 4);
+  EXPECT_THROW(Experiment::resume(damaged, config::ExperimentConfig()), ConfigError);
+  Experiment bare = make_pbt(pbt_me());
+  bare.emitter->load_state(cp.emitter_state());
+  EXPECT_THROW(bare.emitter->ask(2, *bare.archive), std::logic_error);
+
+  // Checkpoints written before, with the buffers inside the state, resume the same.
+  checkpoint::Checkpoint earlier = cp;
+  for (int i = 0; i < 10; ++i) state.mutable_agents(i)->set_replay_buffer(cp.attachments(i));
+  earlier.set_emitter_state(state.SerializeAsString());
+  earlier.clear_attachments();
+  Experiment b = Experiment::resume(earlier, config::ExperimentConfig());
+  EXPECT_EQ(agent_digests(a), agent_digests(b));
+  run_generations(a, 2);
+  run_generations(b, 2);
+  expect_same_archive(a.to_checkpoint().archive(), b.to_checkpoint().archive());
+  EXPECT_EQ(agent_digests(a), agent_digests(b));
+  // Those that left the buffers out (then too large) keep the archive and are not resumed.
+  for (config::PbtAgentState& agent : *state.mutable_agents()) agent.clear_replay_buffer();
+  state.set_buffers_omitted(true);
+  earlier.set_emitter_state(state.SerializeAsString());
+  try {
+    Experiment::resume(earlier, config::ExperimentConfig());
     ADD_FAILURE() << "resumed without buffers";
   } catch (const ConfigError& error) {
     EXPECT_NE(std::string(error.what()).find("without their replay buffers"), std::string::npos) << error.what();
   }
-  // A small population's checkpoints hold everything (the resume tests above).
-  EXPECT_TRUE(PopulationEmitter::buffers_fit_a_checkpoint(
-      parse_config_text(pbt_config(pbt_me()), "x").emitter().pbt_me().agents(),
-      make_task_spec(parse_config_text(pbt_config(pbt_me()), "x").task())));
 }
 
 TEST(PbtMe, Td3AgentsExploreWithTheirOwnNoise) {

@@ -1,6 +1,6 @@
-// Checkpoint files: the checksum refuses every damaged file, and the validation refuses
-// intact files whose contents cannot be an archive (cells twice, elites in the wrong cell,
-// non-finite values, inconsistent sizes and counters).
+// Checkpoint files: the checksum refuses every damaged file (attachments included), and the
+// validation refuses intact files whose contents cannot be an archive (cells twice, elites
+// in the wrong cell, non-finite values, inconsistent sizes and counters).
 #include <gtest/gtest.h>
 
 #include <random>
@@ -141,6 +141,59 @@ TEST(CheckpointFile, CvtCentroidsMustPlaceEachEliteInItsCell) {
   auto& c = *cp.mutable_archive()->mutable_centroids();
   std::rotate(c.begin(), c.begin() + 2, c.end());
   expect_refused(checkpoint_bytes(cp), "rotated centroids", "has a descriptor of cell");
+}
+
+// State too large for a protobuf message (PBT's replay buffers) goes in attachments: their
+// bytes first, then the message listing their sizes and checksums, then its size and a tag.
+TEST(CheckpointFile, AttachmentsPrecedeTheMessageAndEveryByteOfThemIsChecked) {
+  const checkpoint::Checkpoint cp = finished_run(kGridConfig);
+  checkpoint::Checkpoint plain_back;  // without attachments: the message alone, as protoc reads it
+  EXPECT_TRUE(plain_back.ParseFromString(checkpoint_bytes(cp)));
+  checkpoint::Checkpoint with = cp;
+  for (const std::string& a : {std::string("first"), std::string(1000, 'x'), std::string()}) with.add_attachments(a);
+  const std::string bytes = checkpoint_bytes(with);
+  EXPECT_EQ(bytes.compare(0, 1005, "first" + std::string(1000, 'x')), 0);
+  EXPECT_EQ(bytes.substr(bytes.size() - 8), "QDATTACH");
+  const checkpoint::Checkpoint back = parse_checkpoint(bytes, "cp");
+  ASSERT_EQ(back.attachments_size(), 3);
+  EXPECT_EQ(back.attachments(1), std::string(1000, 'x'));
+  EXPECT_EQ(back.attachments(2), "");
+  EXPECT_EQ(back.attachment_info_size(), 3);
+  EXPECT_EQ(back.archive().SerializeAsString(), cp.archive().SerializeAsString());
+  EXPECT_EQ(checkpoint_bytes(back), bytes);  // read back and written again: the same file
+  // MAP-Elites keeps no attachments: a resume with some is refused.
+  try {
+    Experiment::resume(back, config::ExperimentConfig());
+    ADD_FAILURE() << "resumed with attachments";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("3 attachments to the emitter's state, which has none"), std::string::npos)
+        << e.what();
+  }
+  // Every damage is refused, in the attachments, the message or the footer.
+  std::mt19937_64 rng(54321);
+  const auto pick = [&](size_t n) { return static_cast<size_t>(rng() % n); };
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string bad = bytes;
+    const size_t at = trial < 200 ? pick(1005) : trial < 400 ? bad.size() - 1 - pick(16) : pick(bad.size());
+    switch (trial % 3) {
+      case 0: bad[at] ^= static_cast<char>(1 << pick(8)); break;
+      case 1: bad.resize(at); break;
+      case 2: bad.insert(at, 1, static_cast<char>(rng())); break;
+    }
+    try {
+      parse_checkpoint(bad, "cp");
+      ADD_FAILURE() << "accepted corruption " << trial;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("damaged checkpoint"), std::string::npos) << trial << ": " << e.what();
+    }
+  }
+  // On disk, read in place.
+  char tmpl[] = "/tmp/qdfleet-cp-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  write_checkpoint(with, dir + "/checkpoint.pb");
+  EXPECT_EQ(std::filesystem::file_size(dir + "/checkpoint.pb"), bytes.size());
+  EXPECT_EQ(read_checkpoint(dir + "/checkpoint.pb").attachments(0), "first");
+  std::filesystem::remove_all(dir);
 }
 
 TEST(CheckpointFile, WriteLeavesTheOldFileWhenItFails) {

@@ -93,18 +93,19 @@ TEST(MemoryEstimate, CheckpointsTooLargeForOneMessageAreRefusedBeforeTheRun) {
     EXPECT_NE(refusal_of(pga).find("a checkpoint would hold about"), std::string::npos) << output << refusal_of(pga);
     EXPECT_NE(refusal_of(pga).find("replay_buffer_size"), std::string::npos) << refusal_of(pga);
   }
-  // 80 SAC agents with buffers of 1e5 Humanoid transitions (3.5 GB of buffers): checkpoints
-  // would hold them without their buffers, so periodic ones are refused; the final one
-  // (checkpoint_every 0) keeps the archive.
-  EXPECT_NE(refusal_of(humanoid("pbt_me { }", "output { checkpoint_every: 10 }"))
-                .find("periodic checkpoints could not resume the run"),
-            std::string::npos);
-  EXPECT_EQ(refusal_of(humanoid("pbt_me { }", "output { checkpoint_every: 0 }")), "");
+  // 80 SAC agents with buffers of 1e5 Humanoid transitions (3.5 GB of buffers): the buffers
+  // are the checkpoint's attachments, outside its message, so periodic checkpoints are
+  // written and resume; the estimate counts them once.
+  for (const char* output : {"output { checkpoint_every: 10 }", "output { checkpoint_every: 0 }"})
+    EXPECT_EQ(refusal_of(humanoid("pbt_me { }", output)), "") << output;
+  const config::ExperimentConfig paper = humanoid("pbt_me { }", "output { checkpoint_every: 10 }");
+  const MemoryEstimate p = estimate_memory(paper, make_task_spec(paper.task()));
+  EXPECT_LT(p.checkpoint_message_bytes, 1ull << 30);
+  EXPECT_GT(p.emitter_checkpoint_bytes, 3ull << 30);
   // The reduced configs write resumable checkpoints of a few hundred MB.
   const config::ExperimentConfig reduced =
       load_config(std::string(QD_SOURCE_DIR) + "/deploy/configs/pbt_me/reduced/pbt_me_sac_ant_uni.pbtxt");
   const MemoryEstimate r = estimate_memory(reduced, make_task_spec(reduced.task()));
-  EXPECT_FALSE(r.unresumable_checkpoints);
   EXPECT_GT(r.checkpoint_message_bytes, 0u);
   EXPECT_LT(r.checkpoint_message_bytes, 1ull << 30);
 }
