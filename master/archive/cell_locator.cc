@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <utility>
 
@@ -507,6 +508,67 @@ int CvtLocator::locate(const double* d) const {
     case 4: return nearest_by_score<4>(c, n, count, 4, d);
     default: return nearest_by_score<0>(c, n, count, descriptor_dim(), d);
   }
+}
+
+std::vector<int> CellLocator::locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const {
+  if (descriptor_dim() != 2) throw std::logic_error("locate_lattice: a 2-D descriptor space only");
+  std::vector<int> cells(xs.size() * ys.size());
+  for (size_t j = 0; j < ys.size(); ++j)
+    for (size_t i = 0; i < xs.size(); ++i) {
+      const double d[2] = {xs[i], ys[j]};
+      cells[j * xs.size() + i] = locate(d);
+    }
+  return cells;
+}
+
+std::vector<int> CvtLocator::locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const {
+  if (descriptor_dim() != 2) return CellLocator::locate_lattice(xs, ys);
+  constexpr size_t kTile = 8;
+  const size_t nx = xs.size(), ny = ys.size();
+  const double* c = centroids_.data();
+  const double* n = squared_norms_.data();
+  const int count = cells();
+  // A score |c|^2 - 2 c.d is computed within a few ulps of this: the margin that keeps the
+  // nearest centroid (and any that ties with it) among a tile's candidates.
+  double reach = 0;
+  for (double x : xs) reach = std::max(reach, std::abs(x));
+  for (double y : ys) reach = std::max(reach, std::abs(y));
+  const double max_norm = squared_norms_.maxCoeff();
+  const double margin = 1e-9 * (1 + max_norm + 2 * std::sqrt(max_norm) * reach * std::sqrt(2.0));
+  std::vector<int> cells(nx * ny), candidates;
+  std::vector<double> centres, norms;  // the candidates' centroids and norms, in index order
+  for (size_t ty = 0; ty < ny; ty += kTile)
+    for (size_t tx = 0; tx < nx; tx += kTile) {
+      const size_t ex = std::min(nx, tx + kTile), ey = std::min(ny, ty + kTile);
+      const auto [x_lo, x_hi] = std::minmax_element(xs.begin() + tx, xs.begin() + ex);
+      const auto [y_lo, y_hi] = std::minmax_element(ys.begin() + ty, ys.begin() + ey);
+      // A score is linear in d: over the tile's box it lies between these bounds.
+      const auto bound = [&](int j, bool upper) {
+        const double a = -2 * c[2 * j] * *x_lo, b = -2 * c[2 * j] * *x_hi;
+        const double e = -2 * c[2 * j + 1] * *y_lo, f = -2 * c[2 * j + 1] * *y_hi;
+        return upper ? n[j] + std::max(a, b) + std::max(e, f) : n[j] + std::min(a, b) + std::min(e, f);
+      };
+      double best_upper = kInf;
+      for (int j = 0; j < count; ++j) best_upper = std::min(best_upper, bound(j, true));
+      candidates.clear();
+      centres.clear();
+      norms.clear();
+      for (int j = 0; j < count; ++j)
+        if (bound(j, false) <= best_upper + margin) {
+          candidates.push_back(j);
+          centres.insert(centres.end(), c + 2 * j, c + 2 * j + 2);
+          norms.push_back(n[j]);
+        }
+      // The same search as locate()'s over the candidates: the same nearest, ties included
+      // (the candidates keep index order, so the first of equals is the lowest index).
+      const int m = static_cast<int>(candidates.size());
+      for (size_t j = ty; j < ey; ++j)
+        for (size_t i = tx; i < ex; ++i) {
+          const double d[2] = {xs[i], ys[j]};
+          cells[j * nx + i] = candidates[nearest_by_score<2>(centres.data(), norms.data(), m, 2, d)];
+        }
+    }
+  return cells;
 }
 
 }  // namespace qdfleet

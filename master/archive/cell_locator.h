@@ -23,6 +23,10 @@ class CellLocator {
   // Euclidean; ties go to the lower index). Descriptors outside the box map to the nearest
   // border cell. Thread-compatible (const).
   virtual int locate(const double* d) const = 0;
+  // locate() of each point (xs[i], ys[j]) of a 2-D descriptor space, row by row (entry
+  // j * xs.size() + i): the same cells, computed faster where the tessellation allows (a
+  // plot's pixels). Throws std::logic_error for another descriptor dimension.
+  virtual std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const;
 
  protected:
   Eigen::MatrixXd centroids_;
@@ -58,6 +62,8 @@ class CvtLocator final : public CellLocator {
   // From stored centroids (checkpoint resume). Throws ConfigError when empty.
   explicit CvtLocator(Eigen::MatrixXd centroids);
   int locate(const double* d) const override;
+  // Tile by tile, among only the centroids that can be nearest to some point of the tile.
+  std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const override;
   int iterations_run() const { return iterations_; }
 
  private:

@@ -215,6 +215,44 @@ TEST(CvtLocatorTest, LocateIsTheBruteForceNearest) {
   }
 }
 
+// A plot's pixels: locate_lattice gives locate()'s cell for every point, inside the box and
+// beyond it, with exact ties (duplicate centroids) going to the lower index as locate() does.
+TEST(CvtLocatorTest, LatticeCellsAreLocatesCells) {
+  const auto lattice = [](double x0, double x1, int nx, double y0, double y1, int ny) {
+    std::pair<std::vector<double>, std::vector<double>> p;
+    for (int i = 0; i < nx; ++i) p.first.push_back(x0 + (x1 - x0) * (i + 0.5) / nx);
+    for (int j = 0; j < ny; ++j) p.second.push_back(y1 - (y1 - y0) * (j + 0.5) / ny);  // downwards, as a plot's rows
+    return p;
+  };
+  const auto expect_locates = [](const CellLocator& locator, const std::vector<double>& xs,
+                                 const std::vector<double>& ys) {
+    const std::vector<int> cells = locator.locate_lattice(xs, ys);
+    ASSERT_EQ(cells.size(), xs.size() * ys.size());
+    for (size_t j = 0; j < ys.size(); ++j)
+      for (size_t i = 0; i < xs.size(); ++i) {
+        const double d[2] = {xs[i], ys[j]};
+        ASSERT_EQ(cells[j * xs.size() + i], locator.locate(d)) << "point " << xs[i] << ", " << ys[j];
+      }
+  };
+  for (int cells : {1, 7, 100, 1024}) {
+    CvtLocator cvt(cells, std::max(2000, 4 * cells), 20, kLower2, kUpper2, derive_key(kSeed, 11, cells));
+    const auto [xs, ys] = lattice(-1.5, 1.5, 203, -0.5, 3.5, 97);  // beyond the box [-1, 1] x [0, 3]
+    expect_locates(cvt, xs, ys);
+  }
+  Eigen::MatrixXd centres(2, 5);
+  centres << 0, 1, 0, 1, 0.5,  //
+      0, 0, 0, 1, 0.5;
+  CvtLocator ties(centres);  // columns 0 and 2 coincide; 0, 1, 3 and 4 have equidistant points
+  const auto [xs, ys] = lattice(-1, 2, 60, -1, 2, 60);
+  expect_locates(ties, xs, ys);
+  const std::vector<int> tied = ties.locate_lattice({0.0, 0.5}, {0.0, 0.25});
+  EXPECT_EQ(tied[0], 0);
+  EXPECT_EQ(tied[1], 0);  // (0.5, 0): as near to centroids 0 (2) and 1
+  GridLocator grid({10, 10}, kLower2, kUpper2);
+  const auto [gx, gy] = lattice(-2, 2, 31, -1, 4, 29);
+  expect_locates(grid, gx, gy);
+}
+
 TEST(CvtLocatorTest, StoredCentroidsRoundTrip) {
   CvtLocator built(50, 2000, 20, kLower2, kUpper2, kSeed);
   CvtLocator restored(built.centroids());
