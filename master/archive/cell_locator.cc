@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "common/config_error.h"
@@ -265,15 +266,34 @@ int GridLocator::locate(const double* d) const {
 
 namespace {
 
+// body(begin, end) over [0, n) cut into contiguous ranges of at least `min_per_thread`, one
+// thread each (the caller's among them) up to `threads`; the sum of what they return. Each
+// index is handled as it would be by one thread, so the results do not depend on the count.
+template <class Body>
+int split_range(int n, int threads, int min_per_thread, const Body& body) {
+  const int t = std::max(1, std::min(threads, n / std::max(1, min_per_thread)));
+  if (t == 1) return body(0, n);
+  std::vector<int> results(t, 0);
+  std::vector<std::thread> pool;
+  const auto begin = [&](int w) { return static_cast<int>(static_cast<int64_t>(n) * w / t); };
+  for (int w = 1; w < t; ++w) pool.emplace_back([&, w] { results[w] = body(begin(w), begin(w + 1)); });
+  results[0] = body(0, begin(1));
+  for (std::thread& th : pool) th.join();
+  int total = 0;
+  for (int r : results) total += r;
+  return total;
+}
+
 // Lloyd's k-means over a fixed sample, with Hamerly's bounds (Hamerly 2010, "Making
 // k-means even faster") so that most points skip the scan over all centroids once the
 // centroids settle. A point is kept without a scan only when its bounds prove, with a margin
 // far above rounding error, that its centroid is strictly the nearest; every other point is
-// scanned exactly as brute force would. The result is therefore plain Lloyd's.
+// scanned exactly as brute force would. The result is therefore plain Lloyd's. The scans
+// run on `threads` threads, each over its own points: the same centroids for any count.
 class KMeans {
  public:
-  KMeans(std::vector<double> points, int dim, int n, int cells, double margin)
-      : dim_(dim), n_(n), cells_(cells), margin_(margin), points_(std::move(points)),
+  KMeans(std::vector<double> points, int dim, int n, int cells, double margin, int threads)
+      : dim_(dim), n_(n), cells_(cells), margin_(margin), threads_(threads), points_(std::move(points)),
         centres_(static_cast<size_t>(dim) * cells), assignment_(n, -1), upper_(n),
         lower_(n), half_gap_(cells), moved_(cells, 0.0), kernels_(kernels_for(dim)) {}
 
@@ -355,11 +375,14 @@ class KMeans {
   }
 
   int assign_all() {
-    Coords p(dim_);
-    for (int i = 0; i < n_; ++i) {
-      get_point(i, p.data());
-      assignment_[i] = scan(p.data(), i);
-    }
+    split_range(n_, threads_, kPointsPerThread, [this](int begin, int end) {
+      Coords p(dim_);
+      for (int i = begin; i < end; ++i) {
+        get_point(i, p.data());
+        assignment_[i] = scan(p.data(), i);
+      }
+      return 0;
+    });
     return n_;
   }
 
@@ -391,14 +414,16 @@ class KMeans {
 
   // half_gap_[c] = half the distance from centre c to its nearest other centre.
   void compute_half_gaps() {
-    Coords centre(dim_);
-    for (int c = 0; c < cells_; ++c) {
-      for (int k = 0; k < dim_; ++k) centre[k] = centres_[static_cast<size_t>(k) * cells_ + c];
-      // The nearest is c itself (or a duplicate of it); the second is the gap.
-      const TwoNearest t =
-          kernels_.two_nearest(centre.data(), dim_, centres_.data(), cells_, cells_);
-      half_gap_[c] = 0.5 * std::sqrt(t.second);
-    }
+    split_range(cells_, threads_, kCentresPerThread, [this](int begin, int end) {
+      Coords centre(dim_);
+      for (int c = begin; c < end; ++c) {
+        for (int k = 0; k < dim_; ++k) centre[k] = centres_[static_cast<size_t>(k) * cells_ + c];
+        // The nearest is c itself (or a duplicate of it); the second is the gap.
+        const TwoNearest t = kernels_.two_nearest(centre.data(), dim_, centres_.data(), cells_, cells_);
+        half_gap_[c] = 0.5 * std::sqrt(t.second);
+      }
+      return 0;
+    });
   }
 
   // One Hamerly pass after move_centres(); returns how many points changed centre.
@@ -414,33 +439,39 @@ class KMeans {
     }
     const double max_move = moved_[farthest];
 
-    Coords p(dim_);
-    int changed = 0;
-    for (int i = 0; i < n_; ++i) {
-      const int a = assignment_[i];
-      upper_[i] += moved_[a];
-      lower_[i] -= a == farthest ? second_farthest : max_move;
-      const double bound = std::max(lower_[i], half_gap_[a]);
-      if (upper_[i] + margin_ < bound) continue;
-      get_point(i, p.data());
-      double own = 0;
-      for (int k = 0; k < dim_; ++k) {
-        const double t = p[k] - centres_[static_cast<size_t>(k) * cells_ + a];
-        own += t * t;
+    return split_range(n_, threads_, kPointsPerThread, [&](int begin, int end) {
+      Coords p(dim_);
+      int changed = 0;
+      for (int i = begin; i < end; ++i) {
+        const int a = assignment_[i];
+        upper_[i] += moved_[a];
+        lower_[i] -= a == farthest ? second_farthest : max_move;
+        const double bound = std::max(lower_[i], half_gap_[a]);
+        if (upper_[i] + margin_ < bound) continue;
+        get_point(i, p.data());
+        double own = 0;
+        for (int k = 0; k < dim_; ++k) {
+          const double t = p[k] - centres_[static_cast<size_t>(k) * cells_ + a];
+          own += t * t;
+        }
+        upper_[i] = std::sqrt(own);
+        if (upper_[i] + margin_ < bound) continue;
+        const int nearest = scan(p.data(), i);
+        if (nearest != a) {
+          assignment_[i] = nearest;
+          ++changed;
+        }
       }
-      upper_[i] = std::sqrt(own);
-      if (upper_[i] + margin_ < bound) continue;
-      const int nearest = scan(p.data(), i);
-      if (nearest != a) {
-        assignment_[i] = nearest;
-        ++changed;
-      }
-    }
-    return changed;
+      return changed;
+    });
   }
+
+  // Below these a thread costs more than it saves.
+  static constexpr int kPointsPerThread = 4096, kCentresPerThread = 128;
 
   const int dim_, n_, cells_;
   const double margin_;
+  const int threads_;
   std::vector<double> points_;   // dim x n, row k contiguous
   std::vector<double> centres_;  // dim x cells, row k contiguous
   std::vector<int> assignment_;
@@ -454,7 +485,7 @@ class KMeans {
 }  // namespace
 
 CvtLocator::CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
-                       const Eigen::VectorXd& upper, uint64_t key, const Progress& progress) {
+                       const Eigen::VectorXd& upper, uint64_t key, const Progress& progress, int threads) {
   if (cells < 1) throw ConfigError("cvt: cells must be >= 1, got " + std::to_string(cells));
   if (samples < cells) {
     throw ConfigError("cvt: samples (" + std::to_string(samples) +
@@ -476,7 +507,8 @@ CvtLocator::CvtLocator(int cells, int samples, int max_iterations, const Eigen::
   }
   // Rounding in Hamerly's bounds is ~1e-15 of the box size; the margin dwarfs it.
   const double margin = 1e-9 * (upper - lower).norm();
-  KMeans kmeans(std::move(points), dim, samples, cells, margin);
+  if (threads <= 0) threads = static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
+  KMeans kmeans(std::move(points), dim, samples, cells, margin, threads);
   kmeans.seed(rng, progress);
   iterations_ = kmeans.run(max_iterations, progress);
   centroids_ = kmeans.centroids();

@@ -54,11 +54,13 @@ class GridLocator final : public CellLocator {
 // bit. Throws ConfigError when cells < 1, samples < cells, or lower >= upper.
 // `progress`, if set, hears how far the seeding and the iterations are ("k-means++ seeding
 // 40%", "k-means iteration 3 of 100: 1234 points moved"), for set-ups that take minutes.
+// The assignments run on `threads` threads (0: one a core, at most 8); the centroids are
+// the same for any count.
 class CvtLocator final : public CellLocator {
  public:
   using Progress = std::function<void(const std::string& phase)>;
   CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
-             const Eigen::VectorXd& upper, uint64_t key, const Progress& progress = {});
+             const Eigen::VectorXd& upper, uint64_t key, const Progress& progress = {}, int threads = 0);
   // From stored centroids (checkpoint resume). Throws ConfigError when empty.
   explicit CvtLocator(Eigen::MatrixXd centroids);
   int locate(const double* d) const override;

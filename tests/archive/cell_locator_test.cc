@@ -135,6 +135,16 @@ TEST(CvtLocatorTest, SameKeyGivesBitIdenticalCentroids) {
   EXPECT_EQ(a.iterations_run(), b.iterations_run());
 }
 
+TEST(CvtLocatorTest, TheThreadCountDoesNotChangeTheCentroids) {
+  // 20,000 points: up to 4 threads share the assignments, 2 the centres' gaps.
+  const CvtLocator one(300, 20000, 30, kLower2, kUpper2, kSeed, {}, 1);
+  for (int threads : {2, 3, 8}) {
+    const CvtLocator many(300, 20000, 30, kLower2, kUpper2, kSeed, {}, threads);
+    EXPECT_EQ(many.iterations_run(), one.iterations_run()) << threads;
+    EXPECT_TRUE((many.centroids().array() == one.centroids().array()).all()) << threads;
+  }
+}
+
 TEST(CvtLocatorTest, ReportsSeedingAndIterationsWithoutChangingTheCentroids) {
   std::vector<std::string> phases;
   CvtLocator watched(200, 4000, 20, kLower2, kUpper2, kSeed,
