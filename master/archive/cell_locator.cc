@@ -527,12 +527,92 @@ CvtLocator::CvtLocator(Eigen::MatrixXd centroids) {
   prepare();
 }
 
-void CvtLocator::prepare() { squared_norms_ = centroids_.colwise().squaredNorm().transpose(); }
+void CvtLocator::prepare() {
+  squared_norms_ = centroids_.colwise().squaredNorm().transpose();
+  if (descriptor_dim() == 2 && cells() >= kMinBucketedCells) build_buckets();
+}
+
+// A bucket's candidates are the centroids that can be nearest to some point of the bucket's
+// box: a centroid whose distance to the box exceeds the smallest distance any centroid has
+// to the box's farthest point (by more than a margin far above the rounding of locate()'s
+// scores) is nearer to no point of the box than that one. Buckets tile the centroids' bounding box grown by half its size on every side, about
+// one centroid to a bucket; each takes its candidates from those of the coarse bucket of
+// 4 x 4 it lies in (a centroid that can be nearest in the small box can be in the large one).
+void CvtLocator::build_buckets() {
+  constexpr int kCoarse = 4;
+  const int count = cells();
+  const int coarse_side = std::max(1, static_cast<int>(std::ceil(std::sqrt(static_cast<double>(count)) / 2)));
+  const int side = kCoarse * coarse_side;
+  const Eigen::Vector2d low = centroids_.rowwise().minCoeff(), high = centroids_.rowwise().maxCoeff();
+  const Eigen::Vector2d extent = (high - low).cwiseMax(1e-12 * (1 + low.cwiseAbs().maxCoeff()));
+  bucket_origin_ = low - 0.5 * extent;
+  bucket_width_ = 2 * extent / side;
+  const double reach = (bucket_origin_.cwiseAbs().cwiseMax((bucket_origin_ + side * bucket_width_).cwiseAbs())).norm();
+  const double max_norm = squared_norms_.maxCoeff();
+  const double margin = 1e-9 * (1 + max_norm + 2 * std::sqrt(max_norm) * reach);
+  const double* c = centroids_.data();
+  const double* n = squared_norms_.data();
+  // The candidates among `from` (in index order, which they keep) for the box of `span`
+  // x `span` buckets from bucket (bx, by), grown by a hair: a point rounded into one of
+  // them is inside it.
+  const auto candidates = [&](const std::vector<int>& from, int bx, int by, int span) {
+    const double grow = 1e-9;
+    const double x0 = bucket_origin_[0] + (bx - grow) * bucket_width_[0];
+    const double x1 = bucket_origin_[0] + (bx + span + grow) * bucket_width_[0];
+    const double y0 = bucket_origin_[1] + (by - grow) * bucket_width_[1];
+    const double y1 = bucket_origin_[1] + (by + span + grow) * bucket_width_[1];
+    // The squared distances from centroid j to the box's nearest and farthest points.
+    const auto reach_of = [&](int j, bool farthest) {
+      const double cx = c[2 * j], cy = c[2 * j + 1];
+      const double dx = farthest ? std::max(cx - x0, x1 - cx) : std::max({0.0, x0 - cx, cx - x1});
+      const double dy = farthest ? std::max(cy - y0, y1 - cy) : std::max({0.0, y0 - cy, cy - y1});
+      return dx * dx + dy * dy;
+    };
+    double nearest_farthest = kInf;
+    for (int j : from) nearest_farthest = std::min(nearest_farthest, reach_of(j, true));
+    std::vector<int> kept;
+    for (int j : from)
+      if (reach_of(j, false) <= nearest_farthest + margin) kept.push_back(j);
+    return kept;
+  };
+  std::vector<int> all(count);
+  for (int j = 0; j < count; ++j) all[j] = j;
+  std::vector<std::vector<int>> coarse(static_cast<size_t>(coarse_side) * coarse_side);
+  for (int cy = 0; cy < coarse_side; ++cy)
+    for (int cx = 0; cx < coarse_side; ++cx)
+      coarse[static_cast<size_t>(cy) * coarse_side + cx] = candidates(all, kCoarse * cx, kCoarse * cy, kCoarse);
+  bucket_start_.assign(1, 0);
+  bucket_cells_.clear();
+  bucket_centres_.clear();
+  bucket_norms_.clear();
+  for (int by = 0; by < side; ++by)
+    for (int bx = 0; bx < side; ++bx) {
+      const std::vector<int>& parent = coarse[static_cast<size_t>(by / kCoarse) * coarse_side + bx / kCoarse];
+      for (int j : candidates(parent, bx, by, 1)) {
+        bucket_cells_.push_back(j);
+        bucket_centres_.insert(bucket_centres_.end(), c + 2 * j, c + 2 * j + 2);
+        bucket_norms_.push_back(n[j]);
+      }
+      bucket_start_.push_back(static_cast<int>(bucket_cells_.size()));
+    }
+  bucket_side_ = side;
+}
 
 int CvtLocator::locate(const double* d) const {
   const double* c = centroids_.data();
   const double* n = squared_norms_.data();
   const int count = cells();
+  if (bucket_side_ > 0) {
+    const double fx = std::floor((d[0] - bucket_origin_[0]) / bucket_width_[0]);
+    const double fy = std::floor((d[1] - bucket_origin_[1]) / bucket_width_[1]);
+    if (fx >= 0 && fy >= 0 && fx < bucket_side_ && fy < bucket_side_) {
+      // The same search as below among the bucket's candidates: the same nearest.
+      const int b = static_cast<int>(fy) * bucket_side_ + static_cast<int>(fx);
+      const int first = bucket_start_[b], m = bucket_start_[b + 1] - first;
+      return bucket_cells_[first + nearest_by_score<2>(bucket_centres_.data() + 2 * static_cast<size_t>(first),
+                                                       bucket_norms_.data() + first, m, 2, d)];
+    }
+  }
   switch (descriptor_dim()) {
     case 1: return nearest_by_score<1>(c, n, count, 1, d);
     case 2: return nearest_by_score<2>(c, n, count, 2, d);
@@ -549,56 +629,6 @@ std::vector<int> CellLocator::locate_lattice(const std::vector<double>& xs, cons
     for (size_t i = 0; i < xs.size(); ++i) {
       const double d[2] = {xs[i], ys[j]};
       cells[j * xs.size() + i] = locate(d);
-    }
-  return cells;
-}
-
-std::vector<int> CvtLocator::locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const {
-  if (descriptor_dim() != 2) return CellLocator::locate_lattice(xs, ys);
-  constexpr size_t kTile = 8;
-  const size_t nx = xs.size(), ny = ys.size();
-  const double* c = centroids_.data();
-  const double* n = squared_norms_.data();
-  const int count = cells();
-  // A score |c|^2 - 2 c.d is computed within a few ulps of this: the margin that keeps the
-  // nearest centroid (and any that ties with it) among a tile's candidates.
-  double reach = 0;
-  for (double x : xs) reach = std::max(reach, std::abs(x));
-  for (double y : ys) reach = std::max(reach, std::abs(y));
-  const double max_norm = squared_norms_.maxCoeff();
-  const double margin = 1e-9 * (1 + max_norm + 2 * std::sqrt(max_norm) * reach * std::sqrt(2.0));
-  std::vector<int> cells(nx * ny), candidates;
-  std::vector<double> centres, norms;  // the candidates' centroids and norms, in index order
-  for (size_t ty = 0; ty < ny; ty += kTile)
-    for (size_t tx = 0; tx < nx; tx += kTile) {
-      const size_t ex = std::min(nx, tx + kTile), ey = std::min(ny, ty + kTile);
-      const auto [x_lo, x_hi] = std::minmax_element(xs.begin() + tx, xs.begin() + ex);
-      const auto [y_lo, y_hi] = std::minmax_element(ys.begin() + ty, ys.begin() + ey);
-      // A score is linear in d: over the tile's box it lies between these bounds.
-      const auto bound = [&](int j, bool upper) {
-        const double a = -2 * c[2 * j] * *x_lo, b = -2 * c[2 * j] * *x_hi;
-        const double e = -2 * c[2 * j + 1] * *y_lo, f = -2 * c[2 * j + 1] * *y_hi;
-        return upper ? n[j] + std::max(a, b) + std::max(e, f) : n[j] + std::min(a, b) + std::min(e, f);
-      };
-      double best_upper = kInf;
-      for (int j = 0; j < count; ++j) best_upper = std::min(best_upper, bound(j, true));
-      candidates.clear();
-      centres.clear();
-      norms.clear();
-      for (int j = 0; j < count; ++j)
-        if (bound(j, false) <= best_upper + margin) {
-          candidates.push_back(j);
-          centres.insert(centres.end(), c + 2 * j, c + 2 * j + 2);
-          norms.push_back(n[j]);
-        }
-      // The same search as locate()'s over the candidates: the same nearest, ties included
-      // (the candidates keep index order, so the first of equals is the lowest index).
-      const int m = static_cast<int>(candidates.size());
-      for (size_t j = ty; j < ey; ++j)
-        for (size_t i = tx; i < ex; ++i) {
-          const double d[2] = {xs[i], ys[j]};
-          cells[j * nx + i] = candidates[nearest_by_score<2>(centres.data(), norms.data(), m, 2, d)];
-        }
     }
   return cells;
 }

@@ -24,9 +24,8 @@ class CellLocator {
   // border cell. Thread-compatible (const).
   virtual int locate(const double* d) const = 0;
   // locate() of each point (xs[i], ys[j]) of a 2-D descriptor space, row by row (entry
-  // j * xs.size() + i): the same cells, computed faster where the tessellation allows (a
-  // plot's pixels). Throws std::logic_error for another descriptor dimension.
-  virtual std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const;
+  // j * xs.size() + i): a plot's pixels. Throws std::logic_error for another dimension.
+  std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const;
 
  protected:
   Eigen::MatrixXd centroids_;
@@ -63,15 +62,24 @@ class CvtLocator final : public CellLocator {
              const Eigen::VectorXd& upper, uint64_t key, const Progress& progress = {}, int threads = 0);
   // From stored centroids (checkpoint resume). Throws ConfigError when empty.
   explicit CvtLocator(Eigen::MatrixXd centroids);
+  // The nearest of all centroids; in 2-D, found among the few centroids that can be nearest
+  // to some point of a bucket around d (the same cell: buckets only skip the others).
   int locate(const double* d) const override;
-  // Tile by tile, among only the centroids that can be nearest to some point of the tile.
-  std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const override;
   int iterations_run() const { return iterations_; }
 
  private:
+  static constexpr int kMinBucketedCells = 64;
   Eigen::VectorXd squared_norms_;  // |c_j|^2, for the |c|^2 - 2 c.d ranking
   int iterations_ = 0;
+  // 2-D: bucket_side_ x bucket_side_ buckets from bucket_origin_, row by row; bucket b's
+  // candidates are bucket_cells_[bucket_start_[b] .. bucket_start_[b + 1]), their centroids
+  // and norms copied alongside. bucket_side_ 0: no buckets.
+  int bucket_side_ = 0;
+  Eigen::Vector2d bucket_origin_, bucket_width_;
+  std::vector<int> bucket_start_, bucket_cells_;
+  std::vector<double> bucket_centres_, bucket_norms_;
   void prepare();
+  void build_buckets();
 };
 
 }  // namespace qdfleet

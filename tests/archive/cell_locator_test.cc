@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 #include "common/config_error.h"
@@ -225,42 +226,51 @@ TEST(CvtLocatorTest, LocateIsTheBruteForceNearest) {
   }
 }
 
-// A plot's pixels: locate_lattice gives locate()'s cell for every point, inside the box and
-// beyond it, with exact ties (duplicate centroids) going to the lower index as locate() does.
-TEST(CvtLocatorTest, LatticeCellsAreLocatesCells) {
-  const auto lattice = [](double x0, double x1, int nx, double y0, double y1, int ny) {
-    std::pair<std::vector<double>, std::vector<double>> p;
-    for (int i = 0; i < nx; ++i) p.first.push_back(x0 + (x1 - x0) * (i + 0.5) / nx);
-    for (int j = 0; j < ny; ++j) p.second.push_back(y1 - (y1 - y0) * (j + 0.5) / ny);  // downwards, as a plot's rows
-    return p;
-  };
-  const auto expect_locates = [](const CellLocator& locator, const std::vector<double>& xs,
-                                 const std::vector<double>& ys) {
-    const std::vector<int> cells = locator.locate_lattice(xs, ys);
-    ASSERT_EQ(cells.size(), xs.size() * ys.size());
+// 2-D CVTs of 64 cells or more locate among a bucket's candidates: the brute-force nearest
+// for points inside and far outside the buckets, with exact ties (duplicate centroids, points
+// equidistant from 2 or 4 of a regular grid's) going to the lower index.
+TEST(CvtLocatorTest, BucketedLocateIsTheBruteForceNearestTiesIncluded) {
+  for (int cells : {64, 300, 1024}) {
+    CvtLocator cvt(cells, std::max(2000, 4 * cells), 20, kLower2, kUpper2, derive_key(kSeed, 11, cells));
+    Rng rng(derive_key(kSeed, 12, cells));
+    Eigen::VectorXd d(2);
+    for (int n = 0; n < 20000; ++n) {
+      const double scale = n % 10 == 0 ? 100 : 3;  // a tenth far beyond the buckets
+      d << scale * (2 * rng.uniform() - 1), scale * (2 * rng.uniform() - 1);
+      ASSERT_EQ(cvt.locate(d.data()), brute_force_nearest(cvt.centroids(), d)) << cells << ": " << d.transpose();
+    }
+  }
+  // An 8 x 8 grid of centroids at integer points, then copies of its first 16.
+  Eigen::MatrixXd centres(2, 80);
+  for (int j = 0; j < 64; ++j) centres.col(j) << j % 8, j / 8;
+  for (int j = 64; j < 80; ++j) centres.col(j) = centres.col(j - 64);
+  CvtLocator ties(centres);
+  Eigen::VectorXd d(2);
+  for (int i = -4; i <= 20; ++i)
+    for (int k = -4; k <= 20; ++k) {  // every half-integer point: on cell edges and corners
+      d << 0.5 * i, 0.5 * k;
+      ASSERT_EQ(ties.locate(d.data()), brute_force_nearest(centres, d)) << d.transpose();
+    }
+  const double corner[] = {0.5, 0.5};
+  EXPECT_EQ(ties.locate(corner), 0);  // as near to 0, 1, 8 and 9
+}
+
+// A plot's pixels: locate() of every point of a lattice, row by row.
+TEST(CvtLocatorTest, LatticeCellsAreLocatesCellsRowByRow) {
+  CvtLocator cvt(300, 2000, 20, kLower2, kUpper2, kSeed);
+  GridLocator grid({10, 10}, kLower2, kUpper2);
+  const std::vector<double> xs = {-1.5, -0.2, 0.3, 0.9, 1.7}, ys = {3.5, 2.0, 0.1};
+  for (const CellLocator* locator : {static_cast<const CellLocator*>(&cvt), static_cast<const CellLocator*>(&grid)}) {
+    const std::vector<int> cells = locator->locate_lattice(xs, ys);
+    ASSERT_EQ(cells.size(), 15u);
     for (size_t j = 0; j < ys.size(); ++j)
       for (size_t i = 0; i < xs.size(); ++i) {
         const double d[2] = {xs[i], ys[j]};
-        ASSERT_EQ(cells[j * xs.size() + i], locator.locate(d)) << "point " << xs[i] << ", " << ys[j];
+        EXPECT_EQ(cells[j * xs.size() + i], locator->locate(d));
       }
-  };
-  for (int cells : {1, 7, 100, 1024}) {
-    CvtLocator cvt(cells, std::max(2000, 4 * cells), 20, kLower2, kUpper2, derive_key(kSeed, 11, cells));
-    const auto [xs, ys] = lattice(-1.5, 1.5, 203, -0.5, 3.5, 97);  // beyond the box [-1, 1] x [0, 3]
-    expect_locates(cvt, xs, ys);
   }
-  Eigen::MatrixXd centres(2, 5);
-  centres << 0, 1, 0, 1, 0.5,  //
-      0, 0, 0, 1, 0.5;
-  CvtLocator ties(centres);  // columns 0 and 2 coincide; 0, 1, 3 and 4 have equidistant points
-  const auto [xs, ys] = lattice(-1, 2, 60, -1, 2, 60);
-  expect_locates(ties, xs, ys);
-  const std::vector<int> tied = ties.locate_lattice({0.0, 0.5}, {0.0, 0.25});
-  EXPECT_EQ(tied[0], 0);
-  EXPECT_EQ(tied[1], 0);  // (0.5, 0): as near to centroids 0 (2) and 1
-  GridLocator grid({10, 10}, kLower2, kUpper2);
-  const auto [gx, gy] = lattice(-2, 2, 31, -1, 4, 29);
-  expect_locates(grid, gx, gy);
+  CvtLocator three(50, 2000, 5, vec({0, 0, 0}), vec({1, 1, 1}), kSeed);
+  EXPECT_THROW(three.locate_lattice(xs, ys), std::logic_error);
 }
 
 TEST(CvtLocatorTest, StoredCentroidsRoundTrip) {
