@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <string>
 #include <thread>
 #include <utility>
@@ -535,9 +534,10 @@ void CvtLocator::prepare() {
 // A bucket's candidates are the centroids that can be nearest to some point of the bucket's
 // box: a centroid whose distance to the box exceeds the smallest distance any centroid has
 // to the box's farthest point (by more than a margin far above the rounding of locate()'s
-// scores) is nearer to no point of the box than that one. Buckets tile the centroids' bounding box grown by half its size on every side, about
-// one centroid to a bucket; each takes its candidates from those of the coarse bucket of
-// 4 x 4 it lies in (a centroid that can be nearest in the small box can be in the large one).
+// scores) is nearer to no point of the box than that one. Buckets tile the centroids'
+// bounding box grown by half its size on every side, about one centroid to a bucket; each
+// takes its candidates from those of the coarse bucket of 4 x 4 it lies in (a centroid
+// that can be nearest in the small box can be in the large one).
 void CvtLocator::build_buckets() {
   constexpr int kCoarse = 4;
   const int count = cells();
@@ -620,17 +620,6 @@ int CvtLocator::locate(const double* d) const {
     case 4: return nearest_by_score<4>(c, n, count, 4, d);
     default: return nearest_by_score<0>(c, n, count, descriptor_dim(), d);
   }
-}
-
-std::vector<int> CellLocator::locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const {
-  if (descriptor_dim() != 2) throw std::logic_error("locate_lattice: a 2-D descriptor space only");
-  std::vector<int> cells(xs.size() * ys.size());
-  for (size_t j = 0; j < ys.size(); ++j)
-    for (size_t i = 0; i < xs.size(); ++i) {
-      const double d[2] = {xs[i], ys[j]};
-      cells[j * xs.size() + i] = locate(d);
-    }
-  return cells;
 }
 
 }  // namespace qdfleet

@@ -23,9 +23,6 @@ class CellLocator {
   // Euclidean; ties go to the lower index). Descriptors outside the box map to the nearest
   // border cell. Thread-compatible (const).
   virtual int locate(const double* d) const = 0;
-  // locate() of each point (xs[i], ys[j]) of a 2-D descriptor space, row by row (entry
-  // j * xs.size() + i): a plot's pixels. Throws std::logic_error for another dimension.
-  std::vector<int> locate_lattice(const std::vector<double>& xs, const std::vector<double>& ys) const;
 
  protected:
   Eigen::MatrixXd centroids_;

@@ -101,12 +101,13 @@ void plot_2d(const Archive& archive, const TaskSpec& spec, const std::string& ti
   const FitnessRange range = fitness_range(archive);
 
   // Cell of every pixel (pixel centres, y axis pointing up).
-  std::vector<double> xs(kPlot), ys(kPlot);
-  for (int p = 0; p < kPlot; ++p) {
-    xs[p] = lo[0] + (hi[0] - lo[0]) * (p + 0.5) / kPlot;
-    ys[p] = hi[1] - (hi[1] - lo[1]) * (p + 0.5) / kPlot;
-  }
-  const std::vector<int> cell = archive.locator().locate_lattice(xs, ys);
+  std::vector<int> cell(static_cast<size_t>(kPlot) * kPlot);
+  for (int py = 0; py < kPlot; ++py)
+    for (int px = 0; px < kPlot; ++px) {
+      const double d[2] = {lo[0] + (hi[0] - lo[0]) * (px + 0.5) / kPlot,
+                           hi[1] - (hi[1] - lo[1]) * (py + 0.5) / kPlot};
+      cell[static_cast<size_t>(py) * kPlot + px] = archive.locator().locate(d);
+    }
   const bool outline = archive.cells() <= 4096;
 
   const int width = kLeft + kPlot + kRight, height = kTop + kPlot + kBottom;

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <vector>
 
 #include "common/config_error.h"
@@ -253,24 +252,6 @@ TEST(CvtLocatorTest, BucketedLocateIsTheBruteForceNearestTiesIncluded) {
     }
   const double corner[] = {0.5, 0.5};
   EXPECT_EQ(ties.locate(corner), 0);  // as near to 0, 1, 8 and 9
-}
-
-// A plot's pixels: locate() of every point of a lattice, row by row.
-TEST(CvtLocatorTest, LatticeCellsAreLocatesCellsRowByRow) {
-  CvtLocator cvt(300, 2000, 20, kLower2, kUpper2, kSeed);
-  GridLocator grid({10, 10}, kLower2, kUpper2);
-  const std::vector<double> xs = {-1.5, -0.2, 0.3, 0.9, 1.7}, ys = {3.5, 2.0, 0.1};
-  for (const CellLocator* locator : {static_cast<const CellLocator*>(&cvt), static_cast<const CellLocator*>(&grid)}) {
-    const std::vector<int> cells = locator->locate_lattice(xs, ys);
-    ASSERT_EQ(cells.size(), 15u);
-    for (size_t j = 0; j < ys.size(); ++j)
-      for (size_t i = 0; i < xs.size(); ++i) {
-        const double d[2] = {xs[i], ys[j]};
-        EXPECT_EQ(cells[j * xs.size() + i], locator->locate(d));
-      }
-  }
-  CvtLocator three(50, 2000, 5, vec({0, 0, 0}), vec({1, 1, 1}), kSeed);
-  EXPECT_THROW(three.locate_lattice(xs, ys), std::logic_error);
 }
 
 TEST(CvtLocatorTest, StoredCentroidsRoundTrip) {
