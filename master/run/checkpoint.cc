@@ -90,43 +90,46 @@ checkpoint::Checkpoint parse_message(const std::string& bytes, const std::string
 // `read(offset, size, out)` puts the file's bytes [offset, offset + size) in `out`.
 using ReadRange = std::function<void(uint64_t offset, uint64_t size, std::string& out)>;
 
-// Where a file of `size` bytes keeps its message: [offset, offset + size), and whether
-// attachments precede it. Throws ConfigError when the footer cannot be right.
-struct MessagePlace {
-  uint64_t offset = 0, size = 0;
+// A file's message, which starts at byte `offset`, and whether attachments precede it.
+// Throws ConfigError when the footer cannot be right.
+struct FileMessage {
+  std::string bytes;
+  uint64_t offset = 0;
   bool attached = false;
 };
-MessagePlace locate_message(uint64_t size, const ReadRange& read, const std::string& path) {
+FileMessage read_message(uint64_t size, const ReadRange& read, const std::string& path) {
+  FileMessage m;
   std::string footer;
   if (size >= kFooterSize) read(size - kFooterSize, kFooterSize, footer);
-  if (footer.size() != kFooterSize || std::string_view(footer).substr(8) != std::string_view(kAttachedTag, 8))
-    return {0, size, false};
-  uint64_t message_size = 0;
-  for (int i = 7; i >= 0; --i) message_size = (message_size << 8) | static_cast<uint8_t>(footer[i]);
-  const uint64_t body = size - kFooterSize;
-  if (message_size > body) throw damaged(path, "its message is larger than the file");
-  return {body - message_size, message_size, true};
+  uint64_t message_size = size;
+  if (footer.size() == kFooterSize && std::string_view(footer).substr(8) == std::string_view(kAttachedTag, 8)) {
+    message_size = 0;
+    for (int i = 7; i >= 0; --i) message_size = (message_size << 8) | static_cast<uint8_t>(footer[i]);
+    const uint64_t body = size - kFooterSize;
+    if (message_size > body) throw damaged(path, "its message is larger than the file");
+    m.offset = body - message_size;
+    m.attached = true;
+  }
+  read(m.offset, message_size, m.bytes);
+  return m;
 }
 
 checkpoint::Checkpoint parse_file(uint64_t size, const ReadRange& read, const std::string& path) {
-  const MessagePlace place = locate_message(size, read, path);
-  std::string message;
-  read(place.offset, place.size, message);
-  checkpoint::Checkpoint cp = parse_message(message, path);
-  if (!place.attached) {
+  const FileMessage message = read_message(size, read, path);
+  checkpoint::Checkpoint cp = parse_message(message.bytes, path);
+  if (!message.attached) {
     if (cp.attachment_info_size() > 0 || cp.attachments_size() > 0)
       throw damaged(path, "it lists attachments it does not hold");
     validate_checkpoint(cp, path);
     return cp;
   }
-  uint64_t attached = 0;  // never more than place.offset, so never wraps
-  bool fits = true;
+  const auto mismatch = [&] { return damaged(path, "its attachments do not add up to the bytes before its message"); };
+  uint64_t attached = 0;  // never more than message.offset, so never wraps
   for (const checkpoint::Attachment& a : cp.attachment_info()) {
-    fits = fits && a.size() <= place.offset - attached;
-    if (fits) attached += a.size();
+    if (a.size() > message.offset - attached) throw mismatch();
+    attached += a.size();
   }
-  if (!fits || cp.attachments_size() > 0 || attached != place.offset)
-    throw damaged(path, "its attachments do not add up to the bytes before its message");
+  if (cp.attachments_size() > 0 || attached != message.offset) throw mismatch();
   uint64_t offset = 0;
   for (int i = 0; i < cp.attachment_info_size(); ++i) {
     const checkpoint::Attachment& a = cp.attachment_info(i);
@@ -141,7 +144,13 @@ checkpoint::Checkpoint parse_file(uint64_t size, const ReadRange& read, const st
   return cp;
 }
 
-ReadRange file_reader(std::ifstream& in, const std::string& path) {
+// Opens the file at `path` for reading ranges of it; `size` is its size. Throws ConfigError.
+ReadRange file_reader(const std::string& path, std::ifstream& in, uint64_t& size) {
+  in.open(path, std::ios::binary | std::ios::ate);
+  if (!in) throw ConfigError(path + ": cannot open checkpoint");
+  const std::streamoff end = in.tellg();
+  if (end < 0) throw ConfigError(path + ": cannot read checkpoint");
+  size = static_cast<uint64_t>(end);
   return [&in, path](uint64_t offset, uint64_t n, std::string& out) {
     out.resize(n);
     in.seekg(static_cast<std::streamoff>(offset));
@@ -170,24 +179,19 @@ checkpoint::Checkpoint parse_checkpoint(const std::string& bytes, const std::str
 }
 
 checkpoint::Checkpoint read_checkpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw ConfigError(path + ": cannot open checkpoint");
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw ConfigError(path + ": cannot read checkpoint");
-  return parse_file(static_cast<uint64_t>(size), file_reader(in, path), path);
+  std::ifstream in;
+  uint64_t size = 0;
+  const ReadRange read = file_reader(path, in, size);
+  return parse_file(size, read, path);
 }
 
 int64_t checkpoint_run_id(const std::string& path) {
   try {
-    std::ifstream in(path, std::ios::binary | std::ios::ate);
-    const std::streamoff size = in.tellg();
-    if (!in || size < 0) return 0;
-    const ReadRange read = file_reader(in, path);
-    const MessagePlace place = locate_message(static_cast<uint64_t>(size), read, path);
-    std::string message;
-    read(place.offset, place.size, message);
+    std::ifstream in;
+    uint64_t size = 0;
+    const ReadRange read = file_reader(path, in, size);
     checkpoint::Checkpoint cp;
-    return cp.ParseFromString(message) ? cp.run_id() : 0;
+    return cp.ParseFromString(read_message(size, read, path).bytes) ? cp.run_id() : 0;
   } catch (const ConfigError&) {
     return 0;
   }
