@@ -2,6 +2,7 @@ add_library(qdfleet_archive STATIC
   archive.cc
   cell_locator.cc
   cvt_cache.cc
+  plane_index.cc
   metrics.cc
   candidate_batch.cc
 )

@@ -9,6 +9,7 @@
 
 #include "common/config_error.h"
 #include "common/rng.h"
+#include "master/archive/plane_index.h"
 
 namespace qdfleet {
 
@@ -58,12 +59,6 @@ class Coords {
   double stack_[kMaxDimOnStack];
   std::vector<double> heap_;
   double* data_;
-};
-
-struct TwoNearest {
-  int index = 0;        // lowest index among the minima
-  double first = kInf;  // smallest squared distance
-  double second = kInf;  // smallest squared distance over the other indices
 };
 
 constexpr int kBlock = 64;
@@ -287,8 +282,9 @@ int split_range(int n, int threads, int min_per_thread, const Body& body) {
 // k-means even faster") so that most points skip the scan over all centroids once the
 // centroids settle. A point is kept without a scan only when its bounds prove, with a margin
 // far above rounding error, that its centroid is strictly the nearest; every other point is
-// scanned exactly as brute force would. The result is therefore plain Lloyd's. The scans
-// run on `threads` threads, each over its own points: the same centroids for any count.
+// scanned exactly as brute force would (in 2-D through a PlaneIndex of the centres, which
+// finds what the full scan finds). The result is therefore plain Lloyd's. The scans run on
+// `threads` threads, each over its own points: the same centroids for any count.
 class KMeans {
  public:
   KMeans(std::vector<double> points, int dim, int n, int cells, double margin, int threads)
@@ -367,13 +363,25 @@ class KMeans {
 
   // Scans all centres for point p; updates its bounds, returns its nearest centre.
   int scan(const double* p, int i) {
-    const TwoNearest t = kernels_.two_nearest(p, dim_, centres_.data(), cells_, cells_);
+    const TwoNearest t = nearest_centres(p);
     upper_[i] = std::sqrt(t.first);
     lower_[i] = std::sqrt(t.second);
     return t.index;
   }
 
+  // The two centres nearest to p, as a scan of all of them finds them.
+  TwoNearest nearest_centres(const double* p) const {
+    if (dim_ == 2) return plane_.two_nearest(p[0], p[1]);
+    return kernels_.two_nearest(p, dim_, centres_.data(), cells_, cells_);
+  }
+
+  // Call whenever the centres have moved.
+  void index_centres() {
+    if (dim_ == 2) plane_.build(centres_.data(), centres_.data() + cells_, cells_);
+  }
+
   int assign_all() {
+    index_centres();
     split_range(n_, threads_, kPointsPerThread, [this](int begin, int end) {
       Coords p(dim_);
       for (int i = begin; i < end; ++i) {
@@ -418,7 +426,7 @@ class KMeans {
       for (int c = begin; c < end; ++c) {
         for (int k = 0; k < dim_; ++k) centre[k] = centres_[static_cast<size_t>(k) * cells_ + c];
         // The nearest is c itself (or a duplicate of it); the second is the gap.
-        const TwoNearest t = kernels_.two_nearest(centre.data(), dim_, centres_.data(), cells_, cells_);
+        const TwoNearest t = nearest_centres(centre.data());
         half_gap_[c] = 0.5 * std::sqrt(t.second);
       }
       return 0;
@@ -427,6 +435,7 @@ class KMeans {
 
   // One Hamerly pass after move_centres(); returns how many points changed centre.
   int reassign() {
+    index_centres();
     compute_half_gaps();
     int farthest = 0;
     for (int c = 1; c < cells_; ++c) {
@@ -479,6 +488,7 @@ class KMeans {
   std::vector<double> half_gap_;
   std::vector<double> moved_;
   const Kernels kernels_;
+  PlaneIndex plane_;  // the centres, when dim_ == 2
 };
 
 }  // namespace
