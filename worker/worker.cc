@@ -66,8 +66,7 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
 Worker::~Worker() { stop(); }
 
 void Worker::start() {
-  bus_.subscribe(channels_.work(options_.id),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
+  subscribe_work(bus_);
   if (options_.own_address) own_address_ = qdfleet::own_address(bus_.url(), channels_.prefix + "/worker/" + options_.id);
   if (!own_address_.empty()) {
     try {
@@ -81,23 +80,19 @@ void Worker::start() {
     }
   }
   if (own_bus_) {
-    own_bus_->subscribe(channels_.work(options_.id),
-                        [this](const std::string&, const uint8_t* d, size_t n) { on_work(d, n); });
-    own_bus_->subscribe(channels_.variation(options_.id),
-                        [this](const std::string&, const uint8_t* d, size_t n) { on_variation(d, n); });
-    // The parents it asked for come there.
-    own_bus_->subscribe(channels_.parents(),
-                        [this](const std::string&, const uint8_t* d, size_t n) { on_parents(d, n); });
+    subscribe_work(*own_bus_);
+    subscribe_variation(*own_bus_);
+    subscribe_parents(*own_bus_);  // the parents it asked for come there
     own_bus_->start();
   }
-  bus_.subscribe(channels_.status(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
-  bus_.subscribe(channels_.learner(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_learner(d, n); });
-  bus_.subscribe(channels_.parents(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_parents(d, n); });
-  bus_.subscribe(channels_.variation(options_.id),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_variation(d, n); });
+  bus_.subscribe_message<qdwire::master_status_t>(
+      channels_.status(), [this](qdwire::master_status_t& s, size_t) { on_status(s); },
+      [this](const uint8_t* d, size_t n) { on_malformed_status(d, n); });
+  bus_.subscribe_message<qdwire::learner_chunk_t>(
+      channels_.learner(), [this](qdwire::learner_chunk_t& c, size_t) { on_learner(c); },
+      [this](const uint8_t*, size_t) { reject_learner_chunk("undecodable"); });
+  subscribe_parents(bus_);
+  subscribe_variation(bus_);
   // Where the masters of other prefixes are, to say so when none is heard on its own (their
   // messages are not this fleet's: never read, never counted as HMAC rejects).
   bus_.subscribe_channel_names(".*/STATUS", [this](const std::string& channel) {
@@ -152,14 +147,38 @@ Worker::Credit Worker::credit() {
           request_address_};
 }
 
-void Worker::on_work(const uint8_t* data, size_t size) {
+void Worker::subscribe_work(LcmBus& bus) {
+  bus.subscribe_message<qdwire::eval_batch_t>(
+      channels_.work(options_.id), [this](qdwire::eval_batch_t& unit, size_t n) { on_work(unit, n); },
+      [this](const uint8_t*, size_t n) {
+        work_bytes_received_ += static_cast<int64_t>(n);
+        reject_work_unit();
+      });
+}
+
+void Worker::subscribe_variation(LcmBus& bus) {
+  bus.subscribe_message<qdwire::variation_unit_t>(
+      channels_.variation(options_.id), [this](qdwire::variation_unit_t& unit, size_t) { on_variation(unit); },
+      [this](const uint8_t*, size_t) { reject_variation_unit(); });
+}
+
+void Worker::subscribe_parents(LcmBus& bus) {
+  bus.subscribe_message<qdwire::parent_genotypes_t>(
+      channels_.parents(), [this](qdwire::parent_genotypes_t& m, size_t n) { on_parents(m, n); },
+      [this](const uint8_t*, size_t n) {
+        parent_bytes_received_ += static_cast<int64_t>(n);
+        reject_parents();
+      });
+}
+
+void Worker::reject_work_unit() {
+  ++units_rejected_;
+  log_warning("unit", "rejected a malformed work unit");
+}
+
+void Worker::on_work(qdwire::eval_batch_t& unit, size_t size) {
   work_bytes_received_ += static_cast<int64_t>(size);
-  qdwire::eval_batch_t unit;
-  if (!decode_exact(data, size, unit) || !well_formed(unit)) {
-    ++units_rejected_;
-    log_warning("unit", "rejected a malformed work unit");
-    return;
-  }
+  if (!well_formed(unit)) return reject_work_unit();
   open_reply_bus(unit.reply_address);
   {
     // Counted under the lock with the queue, so a request's (free_slots, units_received)
@@ -209,14 +228,14 @@ LcmBus& Worker::answer_bus(const std::string& address) {
   return *it->second;
 }
 
-void Worker::on_status(const uint8_t* data, size_t size) {
+void Worker::on_malformed_status(const uint8_t* data, size_t size) {
   qdwire::master_status_t status;
-  if (!decode_exact(data, size, status)) {
-    if (!bus_.has_auth() && signed_message(data, size, status))
-      warnings_.set("signed", "the master signs its messages (--key-file) but this worker has no "
-                              "key: give it the master's --key-file");
-    return;
-  }
+  if (!bus_.has_auth() && signed_message(data, size, status))
+    warnings_.set("signed", "the master signs its messages (--key-file) but this worker has no "
+                            "key: give it the master's --key-file");
+}
+
+void Worker::on_status(const qdwire::master_status_t& status) {
   const auto now = std::chrono::steady_clock::now();
   last_status_ = now;
   if (!status.done) {
@@ -428,8 +447,8 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
   ++units_done_;
   // The chunks first: the master completes the unit when the result finds them there.
   LcmBus& reply = answer_bus(unit.reply_address);
-  for (const qdwire::trajectory_chunk_t& c : chunks) reply.publish_message(channels_.trajectory(), c);
-  reply.publish_message(channels_.result(), result);
+  for (qdwire::trajectory_chunk_t& c : chunks) reply.publish_message(channels_.trajectory(), std::move(c));
+  reply.publish_message(channels_.result(), std::move(result));
 }
 
 void Worker::log_warning(const std::string& key, const std::string& text) {
@@ -438,26 +457,27 @@ void Worker::log_warning(const std::string& key, const std::string& text) {
   log_.warn(key, "worker " + options_.id + ": " + text);
 }
 
-void Worker::on_learner(const uint8_t* data, size_t size) {
-  qdwire::learner_chunk_t chunk;
-  std::string refused = decode_exact(data, size, chunk) ? std::string() : "undecodable";
-  if (refused.empty()) {
+void Worker::on_learner(const qdwire::learner_chunk_t& chunk) {
+  std::string refused;
+  {
     std::unique_lock<std::shared_mutex> lock(replica_mutex_);
     refused = replica_.add(chunk);
   }
-  if (!refused.empty()) {
-    ++units_rejected_;
-    log_warning("learner", "rejected a learner chunk (" + refused + ")");
-  }
+  if (!refused.empty()) reject_learner_chunk(refused);
 }
 
-void Worker::on_variation(const uint8_t* data, size_t size) {
-  qdwire::variation_unit_t unit;
-  if (!decode_exact(data, size, unit) || !well_formed(unit)) {
-    ++units_rejected_;
-    log_warning("unit", "rejected a malformed variation unit");
-    return;
-  }
+void Worker::reject_learner_chunk(const std::string& why) {
+  ++units_rejected_;
+  log_warning("learner", "rejected a learner chunk (" + why + ")");
+}
+
+void Worker::reject_variation_unit() {
+  ++units_rejected_;
+  log_warning("unit", "rejected a malformed variation unit");
+}
+
+void Worker::on_variation(qdwire::variation_unit_t& unit) {
+  if (!well_formed(unit)) return reject_variation_unit();
   open_reply_bus(unit.reply_address);
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -555,20 +575,20 @@ constexpr size_t kMaxMissingAsked = 256;
 constexpr size_t kMaxMissingBytesAsked = size_t{1} << 20;
 }  // namespace
 
-void Worker::on_parents(const uint8_t* data, size_t size) {
+void Worker::reject_parents() {
+  ++parents_rejected_;
+  log_warning("parents", "rejected a malformed parent announcement");
+}
+
+void Worker::on_parents(const qdwire::parent_genotypes_t& m, size_t size) {
   parent_bytes_received_ += static_cast<int64_t>(size);
-  qdwire::parent_genotypes_t m;
-  bool ok = decode_exact(data, size, m) && m.genotype_dim > 0 && m.count >= 0 && m.n_recipes >= 0 &&
+  bool ok = m.genotype_dim > 0 && m.count >= 0 && m.n_recipes >= 0 &&
             m.n_values == static_cast<int64_t>(m.count) * m.genotype_dim;
   for (int i = 0; ok && i < m.count; ++i) ok = m.elite[i] > 0;
   for (int k = 0; ok && k < m.n_values; ++k) ok = std::isfinite(m.values[k]);
   for (int r = 0; ok && r < m.n_recipes; ++r)
     ok = std::isfinite(m.recipe_iso_sigma[r]) && std::isfinite(m.recipe_line_sigma[r]) && m.recipe_elite[r] > 0;
-  if (!ok) {
-    ++parents_rejected_;
-    log_warning("parents", "rejected a malformed parent announcement");
-    return;
-  }
+  if (!ok) return reject_parents();
   {
     // Only the run whose units it holds: an announcement of another (late, or forged) must
     // not displace its parents.

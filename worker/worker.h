@@ -23,6 +23,9 @@
 #include "common/progress.h"
 #include "common/wire/transport.h"
 #include "qdwire/eval_batch_t.hpp"
+#include "qdwire/learner_chunk_t.hpp"
+#include "qdwire/master_status_t.hpp"
+#include "qdwire/parent_genotypes_t.hpp"
 #include "qdwire/variation_unit_t.hpp"
 #include "worker/learner_replica.h"
 #include "worker/parent_cache.h"
@@ -99,11 +102,24 @@ class Worker {
   int64_t parent_bytes_received() const { return parent_bytes_received_; }
 
  private:
-  void on_work(const uint8_t* data, size_t size);
-  void on_status(const uint8_t* data, size_t size);
-  void on_learner(const uint8_t* data, size_t size);
-  void on_variation(const uint8_t* data, size_t size);
-  void on_parents(const uint8_t* data, size_t size);
+  // Units, variation units and parent announcements on `bus` (the shared one, or the
+  // worker's own address).
+  void subscribe_work(LcmBus& bus);
+  void subscribe_variation(LcmBus& bus);
+  void subscribe_parents(LcmBus& bus);
+  // `size`: the message's encoded length (counted as received).
+  void on_work(qdwire::eval_batch_t& unit, size_t size);
+  void on_status(const qdwire::master_status_t& status);
+  // An undecodable STATUS: perhaps a signed one, which this worker cannot check.
+  void on_malformed_status(const uint8_t* data, size_t size);
+  void on_learner(const qdwire::learner_chunk_t& chunk);
+  void on_variation(qdwire::variation_unit_t& unit);
+  void on_parents(const qdwire::parent_genotypes_t& m, size_t size);
+  // Counted and warned of: malformed messages, or (learner chunks) refused ones.
+  void reject_work_unit();
+  void reject_variation_unit();
+  void reject_parents();
+  void reject_learner_chunk(const std::string& why);
   // The genotypes of the parents a unit names (rebuilding those held as recipes within the
   // task's bounds), asking the master for those it lacks and waiting for them (pool thread).
   // Throws std::runtime_error when they do not come.

@@ -81,7 +81,8 @@ LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_ca
       queue_capacity_(queue_capacity),
       mode_(mode),
       fd_(io),
-      safety_timer_(io) {
+      safety_timer_(io),
+      memq_(url_.rfind("memq://", 0) == 0) {
   if (mode_ == Mode::kSendOnly && url_.rfind("udpm://", 0) == 0) {
     sender_ = std::make_unique<UdpmSender>(url_);
     return;
@@ -120,8 +121,38 @@ void LcmBus::subscribe_channel_names(const std::string& channel,
   subscriptions_.back()->names_only = true;
 }
 
+void LcmBus::set_faults(std::unique_ptr<FaultInjector> faults) {
+  if (faults && local_subscribed_)
+    throw std::logic_error("LcmBus: faults must be set before subscribe_message");
+  faults_ = std::move(faults);
+}
+
+void LcmBus::add_local(std::shared_ptr<LocalSubscription> sub) {
+  std::lock_guard<std::mutex> lock(local_mutex_);
+  local_subscriptions_.push_back(std::move(sub));
+  local_routes_.clear();
+  local_subscribed_ = true;
+}
+
+LcmBus::LocalRoute LcmBus::local_route(const std::string& channel) {
+  std::lock_guard<std::mutex> lock(local_mutex_);
+  const auto known = local_routes_.find(channel);
+  if (known != local_routes_.end()) return known->second;
+  LocalRoute route;
+  for (const auto& sub : local_subscriptions_)
+    if (std::regex_match(channel, sub->channel)) route.handlers.push_back(sub);
+  for (const std::regex& c : byte_channels_) route.bytes = route.bytes || std::regex_match(channel, c);
+  // Channels are few (a prefix's fixed names and one per worker), so the cache stays small.
+  return local_routes_.emplace(channel, std::move(route)).first->second;
+}
+
 void LcmBus::subscribe(const std::string& channel, Handler handler) {
   if (mode_ == Mode::kSendOnly) throw std::logic_error("LcmBus: a send-only bus cannot subscribe");
+  if (memq_) {
+    std::lock_guard<std::mutex> lock(local_mutex_);
+    byte_channels_.emplace_back(channel, std::regex::extended);
+    local_routes_.clear();
+  }
   auto sub = std::make_unique<Subscription>();
   sub->bus = this;
   sub->handler = std::move(handler);
@@ -133,6 +164,17 @@ void LcmBus::subscribe(const std::string& channel, Handler handler) {
 
 bool LcmBus::publish(const std::string& channel, const void* data, size_t size) {
   const auto* bytes = static_cast<const uint8_t*>(data);
+  if (local_subscribed_) {
+    for (auto& sub : local_route(channel).handlers) {
+      post_local([sub = std::move(sub), copy = std::vector<uint8_t>(bytes, bytes + size)] {
+        sub->take_bytes(copy.data(), copy.size());
+      });
+    }
+  }
+  return publish_encoded(channel, bytes, size);
+}
+
+bool LcmBus::publish_encoded(const std::string& channel, const uint8_t* bytes, size_t size) {
   if (auth_) {
     thread_local std::vector<uint8_t> signed_message;
     signed_message.resize(size + MessageAuth::kTagSize);

@@ -232,9 +232,7 @@ void FleetVariation::send(int64_t unit_id) {
   ++counts_.units;
 }
 
-void FleetVariation::on_result(const uint8_t* data, size_t size, bool via_reply) {
-  qdwire::variation_result_t r;
-  if (!decode_exact(data, size, r)) return reporter_.reject("malformed variation result");
+void FleetVariation::on_result(const qdwire::variation_result_t& r, size_t size, bool via_reply) {
   if (via_reply) routes_.heard_reply(r.worker_id);
   if (r.run_id != run_id_ || r.epoch != epoch_) return reporter_.reject("variation result from another run or epoch");
   const auto unit = units_.find(r.unit_id);

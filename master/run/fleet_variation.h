@@ -56,7 +56,7 @@ class FleetVariation {
              const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done);
   // A message on <prefix>/VARIATION_RESULT (io thread), heard on the master's reply address
   // or not.
-  void on_result(const uint8_t* data, size_t size, bool via_reply);
+  void on_result(const qdwire::variation_result_t& r, size_t size, bool via_reply);
   // Abandons the generation in progress (the run is ending) and joins the master's threads.
   void stop();
   bool running() const { return work_ != nullptr; }

@@ -120,12 +120,13 @@ double Master::loop_seconds() const {
 
 void Master::start() {
   exp_.emitter->set_keepalive([this] { publish_status(); });
-  bus_.subscribe(channels_.request(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n, false); });
-  bus_.subscribe(channels_.heartbeat(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_heartbeat(d, n); });
-  bus_.subscribe(channels_.status(),
-                 [this](const std::string&, const uint8_t* d, size_t n) { on_status(d, n); });
+  subscribe_requests(bus_, false);
+  bus_.subscribe_message<qdwire::worker_heartbeat_t>(
+      channels_.heartbeat(), [this](qdwire::worker_heartbeat_t& hb, size_t) { on_heartbeat(hb); },
+      [this](const uint8_t* d, size_t n) { on_malformed_heartbeat(d, n); });
+  // Another master's STATUS (an undecodable one is not this master's business).
+  bus_.subscribe_message<qdwire::master_status_t>(channels_.status(),
+                                                  [this](qdwire::master_status_t& s, size_t) { on_status(s); });
   subscribe_answers(bus_, false);
   open_reply_bus();
   loop_base_ = exp_.loop_seconds;
@@ -145,17 +146,26 @@ void Master::start() {
   refill();
 }
 
+void Master::subscribe_requests(LcmBus& bus, bool via_reply) {
+  bus.subscribe_message<qdwire::work_request_t>(
+      channels_.request(), [this, via_reply](qdwire::work_request_t& req, size_t) { on_request(req, via_reply); },
+      [this](const uint8_t*, size_t) { reporter_.reject("malformed request"); });
+}
+
 void Master::subscribe_answers(LcmBus& bus, bool via_reply) {
-  bus.subscribe(channels_.result(),
-                [this, via_reply](const std::string&, const uint8_t* d, size_t n) { on_result(d, n, via_reply); });
+  bus.subscribe_message<qdwire::eval_result_t>(
+      channels_.result(), [this, via_reply](qdwire::eval_result_t& r, size_t n) { on_result(r, n, via_reply); },
+      [this](const uint8_t*, size_t) { reporter_.reject("malformed result"); });
   if (trajectories_)
-    bus.subscribe(channels_.trajectory(), [this, via_reply](const std::string&, const uint8_t* d, size_t n) {
-      on_trajectory(d, n, via_reply);
-    });
+    bus.subscribe_message<qdwire::trajectory_chunk_t>(
+        channels_.trajectory(),
+        [this, via_reply](qdwire::trajectory_chunk_t& c, size_t n) { on_trajectory(c, n, via_reply); },
+        [this](const uint8_t*, size_t) { reporter_.reject("malformed trajectory chunk"); });
   if (variation_)
-    bus.subscribe(channels_.variation_result(), [this, via_reply](const std::string&, const uint8_t* d, size_t n) {
-      variation_->on_result(d, n, via_reply);
-    });
+    bus.subscribe_message<qdwire::variation_result_t>(
+        channels_.variation_result(),
+        [this, via_reply](qdwire::variation_result_t& r, size_t n) { variation_->on_result(r, n, via_reply); },
+        [this](const uint8_t*, size_t) { reporter_.reject("malformed variation result"); });
 }
 
 void Master::open_reply_bus() {
@@ -171,15 +181,12 @@ void Master::open_reply_bus() {
     return;
   }
   subscribe_answers(*reply_bus_, true);
-  reply_bus_->subscribe(channels_.request(),
-                        [this](const std::string&, const uint8_t* d, size_t n) { on_request(d, n, true); });
+  subscribe_requests(*reply_bus_, true);
   routes_.set_reply_address(address);
 }
 
-void Master::on_request(const uint8_t* data, size_t size, bool via_reply) {
-  qdwire::work_request_t req;
-  if (!decode_exact(data, size, req) || req.worker_id.empty())
-    return reporter_.reject("malformed request");
+void Master::on_request(const qdwire::work_request_t& req, bool via_reply) {
+  if (req.worker_id.empty()) return reporter_.reject("malformed request");
   if (via_reply) routes_.heard_reply(req.worker_id);
   if (!req.own_address.empty() && !valid_own_address(req.own_address))
     return reporter_.reject("request with an invalid own address");
@@ -196,14 +203,16 @@ void Master::on_request(const uint8_t* data, size_t size, bool via_reply) {
   dispatch();
 }
 
-void Master::on_heartbeat(const uint8_t* data, size_t size) {
+void Master::on_malformed_heartbeat(const uint8_t* data, size_t size) {
   qdwire::worker_heartbeat_t hb;
-  if (!decode_exact(data, size, hb) || hb.worker_id.empty()) {
-    if (!bus_.has_auth() && signed_message(data, size, hb))
-      reporter_.warnings().set("signed", "workers sign their messages (--key-file) but this master "
-                                         "has no key: give it the workers' --key-file");
-    return reporter_.reject("malformed heartbeat");
-  }
+  if (!bus_.has_auth() && signed_message(data, size, hb))
+    reporter_.warnings().set("signed", "workers sign their messages (--key-file) but this master "
+                                       "has no key: give it the workers' --key-file");
+  reporter_.reject("malformed heartbeat");
+}
+
+void Master::on_heartbeat(const qdwire::worker_heartbeat_t& hb) {
+  if (hb.worker_id.empty()) return reporter_.reject("malformed heartbeat");
   if (!hb.own_address.empty() && !valid_own_address(hb.own_address))
     return reporter_.reject("heartbeat with an invalid own address");
   const int64_t seq_run = sequence_run(hb.run_id, hb.epoch);
@@ -280,9 +289,8 @@ void Master::heard_route(const std::string& worker, const std::string& address, 
                                           "only the shared group? see deploy/multihost/README.md)");
 }
 
-void Master::on_status(const uint8_t* data, size_t size) {
-  qdwire::master_status_t s;
-  if (!decode_exact(data, size, s) || s.run_id == run_id_ || s.done) return;
+void Master::on_status(const qdwire::master_status_t& s) {
+  if (s.run_id == run_id_ || s.done) return;
   // Two runs on one prefix take each other's workers and results.
   other_master_until_ = now() + 3 * exp_.config.output().status_period_s() + 1;
   reporter_.warnings().set("other-master", "another master (run " + std::to_string(s.run_id) +
@@ -291,9 +299,7 @@ void Master::on_status(const uint8_t* data, size_t size) {
                                                ": give one of the runs its own channel_prefix");
 }
 
-void Master::on_result(const uint8_t* data, size_t size, bool via_reply) {
-  qdwire::eval_result_t r;
-  if (!decode_exact(data, size, r)) return reporter_.reject("malformed result");
+void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_reply) {
   if (via_reply) {
     routes_.heard_reply(r.worker_id);
     reporter_.heard_on_reply_address();
@@ -337,9 +343,7 @@ void Master::on_result(const uint8_t* data, size_t size, bool via_reply) {
   accept_if_whole(r.unit_id);  // unless chunks are still on their way
 }
 
-void Master::on_trajectory(const uint8_t* data, size_t size, bool via_reply) {
-  qdwire::trajectory_chunk_t c;
-  if (!decode_exact(data, size, c)) return reporter_.reject("malformed trajectory chunk");
+void Master::on_trajectory(const qdwire::trajectory_chunk_t& c, size_t size, bool via_reply) {
   if (via_reply) routes_.heard_reply(c.worker_id);
   if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(exp_.epoch))
     return reporter_.reject("trajectory from another run or epoch");

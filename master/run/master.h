@@ -29,7 +29,11 @@
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
 #include "master/run/trajectory_assembly.h"
+#include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
+#include "qdwire/trajectory_chunk_t.hpp"
+#include "qdwire/work_request_t.hpp"
+#include "qdwire/worker_heartbeat_t.hpp"
 
 namespace qdfleet {
 
@@ -58,8 +62,12 @@ class Master {
   const std::map<std::string, uint64_t>& rejected() const { return reporter_.rejected(); }
 
  private:
-  void on_request(const uint8_t* data, size_t size, bool via_reply);
-  void on_heartbeat(const uint8_t* data, size_t size);
+  // Requests on `bus` (via_reply: the master's own address).
+  void subscribe_requests(LcmBus& bus, bool via_reply);
+  void on_request(const qdwire::work_request_t& req, bool via_reply);
+  void on_heartbeat(const qdwire::worker_heartbeat_t& hb);
+  // An undecodable heartbeat: perhaps a signed one, which this master cannot check.
+  void on_malformed_heartbeat(const uint8_t* data, size_t size);
   // The run a worker's last_seq_received counts units of, for the scheduler and the routes:
   // 0 (none of this run's) when they are of another epoch, since a resumed master keeps its
   // run id and numbers its units from 1 again.
@@ -72,10 +80,11 @@ class Master {
   // Hears answers and requests on the master's own address and has units name it (udpm,
   // own addresses).
   void open_reply_bus();
-  void on_result(const uint8_t* data, size_t size, bool via_reply);
+  // `size`: its encoded length.
+  void on_result(const qdwire::eval_result_t& r, size_t size, bool via_reply);
   // The messages both buses dropped for a missing or wrong HMAC tag, to the reporter.
   void report_transport_rejects();
-  void on_trajectory(const uint8_t* data, size_t size, bool via_reply);
+  void on_trajectory(const qdwire::trajectory_chunk_t& c, size_t size, bool via_reply);
   // Takes the OK result `r` of a unit in flight (with its trajectories when asked for).
   void accept_result(const qdwire::eval_result_t& r, size_t bytes, std::vector<Trajectory> trajectories);
   // accept_result() for a unit whose result and trajectory chunks are all in, if they are.
@@ -83,7 +92,7 @@ class Master {
   // Whether the units of batch `index` ask the workers for trajectories.
   bool records_trajectories(uint64_t index) const;
   // Another master's STATUS on this prefix.
-  void on_status(const uint8_t* data, size_t size);
+  void on_status(const qdwire::master_status_t& s);
   // Asks for batches until the mode's number is in flight (1 when synchronous).
   void refill();
   void new_batch(uint64_t budget);
