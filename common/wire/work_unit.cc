@@ -47,15 +47,17 @@ void WorkUnitWriter::begin(int64_t unit_id, int64_t generation, int64_t first_in
   unit_.n_exploration = 0;
   unit_.exploration.clear();
   exploring_ = false;
-  slot_.clear();
+  for (int id : base_ids_) slot_[id] = kNoSlot;
+  base_ids_.clear();
   base_slot_.clear();
   partner_slot_.clear();
 }
 
 int WorkUnitWriter::slot(const Base& base) {
-  auto it = slot_.find(base.id);
-  if (it != slot_.end()) return it->second;
-  if (slot_.size() >= static_cast<size_t>(work_unit::kMaxBases))
+  if (base.id < 0) throw std::invalid_argument("work unit: negative base id");
+  if (static_cast<size_t>(base.id) >= slot_.size()) slot_.resize(static_cast<size_t>(base.id) + 1, kNoSlot);
+  if (slot_[base.id] != kNoSlot) return slot_[base.id];
+  if (base_ids_.size() >= static_cast<size_t>(work_unit::kMaxBases))
     throw std::length_error("work unit: more than 32,767 bases");
   int s;
   if (parent_refs_ && base.elite > 0) {
@@ -69,7 +71,8 @@ int WorkUnitWriter::slot(const Base& base) {
     unit_.n_bases += 1;
     unit_.n_base_values += unit_.genotype_dim;
   }
-  slot_.emplace(base.id, s);
+  slot_[base.id] = s;
+  base_ids_.push_back(base.id);
   return s;
 }
 

@@ -16,7 +16,7 @@
 #include <climits>
 #include <cstdint>
 #include <string>
-#include <unordered_map>
+#include <vector>
 
 #include "common/exploration.h"
 #include "common/tasks/trajectory_shape.h"
@@ -57,10 +57,11 @@ class WorkUnitWriter {
   // Starts unit `unit_id`: its first candidate is candidate `first_index` of batch
   // `generation`, and it is the worker's `worker_seq`-th unit.
   void begin(int64_t unit_id, int64_t generation, int64_t first_index, int64_t worker_seq);
-  // Appends a candidate: base + scale * eps(noise_key). `base_id` identifies the base within
-  // its batch, so each distinct base goes into a unit once; `base` points to genotype_dim
-  // floats; `exploration` > 0 makes it an exploring episode (eval_batch_t.lcm). Throws
-  // std::length_error past work_unit::kMaxBases bases.
+  // Appends a candidate: base + scale * eps(noise_key). `base_id` (>= 0, its index in the
+  // batch) identifies the base within its batch, so each distinct base goes into a unit
+  // once; `base` points to genotype_dim floats; `exploration` > 0 makes it an exploring
+  // episode (eval_batch_t.lcm). Throws std::length_error past work_unit::kMaxBases bases,
+  // std::invalid_argument on a negative id.
   void add(int base_id, const float* base, float scale, uint64_t noise_key, int64_t episode_seed,
            float exploration = 0.0f);
   // A base as add_isoline takes it: `id` identifies it within its batch; an elite (elite
@@ -91,7 +92,9 @@ class WorkUnitWriter {
   int slot(const Base& base);
   int16_t unit_index(int slot) const;
   void append(int base_slot, float scale, uint64_t noise_key, int64_t episode_seed, float exploration);
-  std::unordered_map<int, int> slot_;  // base_id -> slot
+  static constexpr int kNoSlot = INT32_MIN;
+  std::vector<int> slot_;              // base_id -> slot, kNoSlot: not in this unit
+  std::vector<int> base_ids_;          // the ids with a slot in this unit
   std::vector<int> base_slot_;         // per candidate
   std::vector<int> partner_slot_;      // per candidate while the unit has isoline children
   static constexpr int kNoPartner = INT32_MIN;

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
-#include <unordered_set>
+#include <cstdint>
 
 #include "common/es_noise.h"
 
@@ -200,31 +200,40 @@ CandidateBatch CandidateBatch::slice(int first, int count) const {
 std::vector<CandidateSpan> split_into_units(const CandidateBatch& batch, int max_count,
                                             int max_bytes, const UnitCost& cost) {
   std::vector<CandidateSpan> spans;
-  std::unordered_set<int> bases;
+  // in_span[b] == spans.size(): base b is in the unit being filled (a stamp, not a set, so
+  // that starting a unit costs nothing).
+  std::vector<size_t> in_span(static_cast<size_t>(batch.bases()), SIZE_MAX);
+  size_t distinct = 0;
+  auto held = [&](int b) { return in_span[b] == spans.size(); };
+  auto hold = [&](int b) {
+    if (held(b)) return;
+    in_span[b] = spans.size();
+    ++distinct;
+  };
   CandidateSpan cur;
   int64_t bytes = cost.overhead;
   // What base b adds to the unit when it is new there.
   auto base_cost = [&](int b) -> int64_t {
-    if (bases.count(b) > 0) return 0;
+    if (held(b)) return 0;
     return batch.base_elite(b) != 0 && cost.per_elite > 0 ? cost.per_elite : cost.per_base;
   };
   for (int i = 0; i < batch.size(); ++i) {
     const int b = batch.base_of(i), p = batch.partner_of(i);
-    const int new_bases = (bases.count(b) == 0) + (p >= 0 && p != b && bases.count(p) == 0);
+    const int new_bases = !held(b) + (p >= 0 && p != b && !held(p));
     const int64_t added = cost.per_candidate + (p >= 0 ? cost.per_isoline : 0) + base_cost(b) +
                           (p >= 0 && p != b ? base_cost(p) : 0);
-    const bool too_many_bases = bases.size() + new_bases > static_cast<size_t>(cost.max_bases);
+    const bool too_many_bases = distinct + new_bases > static_cast<size_t>(cost.max_bases);
     if (cur.count > 0 && (cur.count >= max_count || bytes + added > max_bytes || too_many_bases)) {
-      spans.push_back(cur);
+      spans.push_back(cur);  // every base stamp is now of an earlier span
       cur = CandidateSpan{i, 0};
-      bases.clear();
+      distinct = 0;
       bytes = cost.overhead;
     }
     bytes += cost.per_candidate + (p >= 0 ? cost.per_isoline : 0) + base_cost(b);
-    bases.insert(b);
+    hold(b);
     if (p >= 0) {
       bytes += base_cost(p);
-      bases.insert(p);
+      hold(p);
     }
     ++cur.count;
   }

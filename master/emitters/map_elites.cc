@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
-#include <unordered_map>
+#include <vector>
 
 #include "common/config_error.h"
 #include "common/rng.h"
@@ -114,11 +114,15 @@ CandidateBatch MapElitesEmitter::isoline_children(const Archive& archive, Rng& r
   const IsolineNoise noise = take_isoline_noise(rng, g, batch_size_);
   CandidateBatch batch(g);
   batch.set_bounds(lower_, upper_);
-  std::unordered_map<int, int> base_of_cell;
-  for (int cell : cells) base_of_cell.emplace(cell, -1);
-  batch.reserve_bases(static_cast<int>(base_of_cell.size()));
+  // The distinct cells, sorted, and each one's base once it has one (bases are numbered in
+  // the order the children first name them).
+  std::vector<int> distinct = cells;
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  std::vector<int> base_of_cell(distinct.size(), -1);
+  batch.reserve_bases(static_cast<int>(distinct.size()));
   auto base = [&](int cell) {
-    int& b = base_of_cell.at(cell);
+    int& b = base_of_cell[std::lower_bound(distinct.begin(), distinct.end(), cell) - distinct.begin()];
     if (b >= 0) return b;
     b = batch.add_base(archive.genotypes().col(cell));
     batch.set_base_elite(b, archive.elite_id(cell), archive.elite_digest(cell));
