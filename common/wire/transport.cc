@@ -118,40 +118,51 @@ void LcmBus::subscribe_channel_names(const std::string& channel,
   subscribe(channel, [handler = std::move(handler)](const std::string& c, const uint8_t*, size_t) {
     handler(c);
   });
-  subscriptions_.back()->names_only = true;
+  if (!local()) subscriptions_.back()->names_only = true;  // the local bus checks no tags
 }
 
 void LcmBus::set_faults(std::unique_ptr<FaultInjector> faults) {
-  if (faults && local_subscribed_)
-    throw std::logic_error("LcmBus: faults must be set before subscribe_message");
+  // A memq bus without faults delivers by itself, with faults through LCM: one or the other
+  // from the first subscription on.
+  if (faults && memq_ && subscribed_) throw std::logic_error("LcmBus: faults must be set before subscribing");
   faults_ = std::move(faults);
 }
 
-void LcmBus::add_local(std::shared_ptr<LocalSubscription> sub) {
+void LcmBus::add_local(const std::string& channel, std::shared_ptr<LocalSubscription> sub) {
+  sub->channel = std::regex(channel, std::regex::extended);  // as LCM matches channels
   std::lock_guard<std::mutex> lock(local_mutex_);
   local_subscriptions_.push_back(std::move(sub));
   local_routes_.clear();
-  local_subscribed_ = true;
+  subscribed_ = true;
 }
 
-LcmBus::LocalRoute LcmBus::local_route(const std::string& channel) {
+LcmBus::LocalSubscriptions LcmBus::local_route(const std::string& channel) {
   std::lock_guard<std::mutex> lock(local_mutex_);
   const auto known = local_routes_.find(channel);
   if (known != local_routes_.end()) return known->second;
-  LocalRoute route;
+  LocalSubscriptions route;
   for (const auto& sub : local_subscriptions_)
-    if (std::regex_match(channel, sub->channel)) route.handlers.push_back(sub);
-  for (const std::regex& c : byte_channels_) route.bytes = route.bytes || std::regex_match(channel, c);
+    if (std::regex_match(channel, sub->channel)) route.push_back(sub);
   // Channels are few (a prefix's fixed names and one per worker), so the cache stays small.
   return local_routes_.emplace(channel, std::move(route)).first->second;
 }
 
+void LcmBus::post_bytes(const std::string& channel, const LocalSubscriptions& subs,
+                        std::shared_ptr<const std::vector<uint8_t>> bytes) {
+  for (const auto& sub : subs) {
+    if (sub->take_bytes)
+      post_local([sub, bytes, channel] { sub->take_bytes(channel, bytes->data(), bytes->size()); });
+  }
+}
+
 void LcmBus::subscribe(const std::string& channel, Handler handler) {
   if (mode_ == Mode::kSendOnly) throw std::logic_error("LcmBus: a send-only bus cannot subscribe");
-  if (memq_) {
-    std::lock_guard<std::mutex> lock(local_mutex_);
-    byte_channels_.emplace_back(channel, std::regex::extended);
-    local_routes_.clear();
+  subscribed_ = true;
+  if (local()) {
+    auto sub = std::make_shared<LocalSubscription>();
+    sub->take_bytes = std::move(handler);
+    add_local(channel, std::move(sub));
+    return;
   }
   auto sub = std::make_unique<Subscription>();
   sub->bus = this;
@@ -164,17 +175,10 @@ void LcmBus::subscribe(const std::string& channel, Handler handler) {
 
 bool LcmBus::publish(const std::string& channel, const void* data, size_t size) {
   const auto* bytes = static_cast<const uint8_t*>(data);
-  if (local_subscribed_) {
-    for (auto& sub : local_route(channel).handlers) {
-      post_local([sub = std::move(sub), copy = std::vector<uint8_t>(bytes, bytes + size)] {
-        sub->take_bytes(copy.data(), copy.size());
-      });
-    }
+  if (local()) {
+    post_bytes(channel, local_route(channel), std::make_shared<const std::vector<uint8_t>>(bytes, bytes + size));
+    return true;
   }
-  return publish_encoded(channel, bytes, size);
-}
-
-bool LcmBus::publish_encoded(const std::string& channel, const uint8_t* bytes, size_t size) {
   if (auth_) {
     thread_local std::vector<uint8_t> signed_message;
     signed_message.resize(size + MessageAuth::kTagSize);

@@ -3,17 +3,17 @@
 // signals all run on that one thread.
 //
 // The same class serves udpm:// (processes, machines) and memq:// (one process: the master
-// and its embedded workers share one instance, which is what makes memq a bus). On memq
-// without injected faults, messages published with publish_message reach the handlers of
-// subscribe_message as the structs themselves: nothing leaves the process, so it pays for
-// no encoding, decoding, HMAC or wire guard.
+// and its embedded workers share one instance, which is what makes memq a bus). A memq bus
+// without injected faults delivers every message itself, posted to the io thread in
+// publishing order, and a message published with publish_message reaches the handlers of
+// subscribe_message as the struct itself: nothing leaves the process, so it pays for no
+// encoding, decoding, HMAC or wire guard. (With faults, memq goes through LCM like udpm.)
 #pragma once
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
-#include <atomic>
 #include <cstdint>
 #include <exception>
 #include <functional>
@@ -67,9 +67,9 @@ class LcmBus {
   void subscribe(const std::string& channel, Handler handler);
   // Subscribes a handler of decoded messages: handler(msg, size) gets each message on
   // `channel` that decodes as Msg (decode_exact), `size` its encoded length; malformed(data,
-  // size) each one that does not (when set). On a memq bus without faults a message
-  // published with publish_message is handed over without encoding; one published as bytes
-  // is decoded as on udpm. Handlers run on the io thread either way, in publishing order.
+  // size) each one that does not (when set). On a memq bus without faults a message of type
+  // Msg published with publish_message is handed over without encoding; one published as
+  // bytes is decoded as on udpm. Handlers run on the io thread either way.
   template <class Msg>
   void subscribe_message(const std::string& channel, std::function<void(Msg& msg, size_t size)> handler,
                          std::function<void(const uint8_t* data, size_t size)> malformed = nullptr);
@@ -85,7 +85,7 @@ class LcmBus {
   bool has_auth() const { return auth_ != nullptr; }
 
   // Injects faults into every publish (tests of the protocol only). Call before start()
-  // and before any subscribe_message (faults need the encoded path).
+  // and, on memq, before any subscription (faults need LCM's path).
   void set_faults(std::unique_ptr<FaultInjector> faults);
 
   // A bus on `url` with this one's key and, when this one injects faults, the environment's
@@ -96,8 +96,8 @@ class LcmBus {
   // Goes through the fault injector, if one was set.
   bool publish(const std::string& channel, const void* data, size_t size);
   // Encodes and publishes `msg`; on memq without faults hands it to the channel's
-  // subscribe_message handlers instead (copied, or moved when it is an rvalue) and
-  // encodes it only for byte subscribers of the channel. Thread-safe.
+  // subscribe_message handlers of its type instead (copied, or moved when it is an rvalue)
+  // and encodes it only for the channel's other subscribers. Thread-safe.
   template <class M>
   bool publish_message(const std::string& channel, M&& msg);
 
@@ -114,29 +114,28 @@ class LcmBus {
 
  private:
   struct Subscription;
-  // A subscribe_message handler on a memq bus: it gets structs, or bytes it decodes.
+  // A subscription on a memq bus without faults, where the bus delivers every message
+  // itself: posted to the io thread, in publishing order for all subscribers.
   struct LocalSubscription {
-    std::string type;  // the LCM type it takes
     std::regex channel;
-    std::function<void(void* msg, size_t size)> take;          // msg: that type's struct
-    std::function<void(const uint8_t*, size_t)> take_bytes;   // decodes, or calls malformed
+    std::string type;  // the LCM type a subscribe_message handler takes; "" for bytes
+    std::function<void(void* msg, size_t size)> take;  // msg: that type's struct
+    std::function<void(const std::string& channel, const uint8_t* data, size_t size)> take_bytes;
   };
   using LocalSubscriptions = std::vector<std::shared_ptr<LocalSubscription>>;
-  // Who on this bus hears `channel`: the in-process handlers, and whether a byte one does.
-  struct LocalRoute {
-    LocalSubscriptions handlers;
-    bool bytes = false;
-  };
-  LocalRoute local_route(const std::string& channel);
-  void add_local(std::shared_ptr<LocalSubscription> sub);
+  bool local() const { return memq_ && !faults_; }
+  void add_local(const std::string& channel, std::shared_ptr<LocalSubscription> sub);
+  // The local subscriptions that hear `channel`.
+  LocalSubscriptions local_route(const std::string& channel);
+  // Posts `bytes` to each of `subs`' take_bytes.
+  void post_bytes(const std::string& channel, const LocalSubscriptions& subs,
+                  std::shared_ptr<const std::vector<uint8_t>> bytes);
   // Runs `deliver` on the io thread unless the bus is stopped or gone by then.
   template <class F>
   void post_local(F deliver);
   void arm();
   void tick();
   void drain();
-  // Signs, injects faults and sends: the bytes' way, past the in-process handlers.
-  bool publish_encoded(const std::string& channel, const uint8_t* data, size_t size);
   bool send(const std::string& channel, const uint8_t* data, size_t size);
 
   boost::asio::io_context& io_;
@@ -156,11 +155,10 @@ class LcmBus {
   std::string last_auth_rejected_channel_;
   // In-process delivery (memq without faults). Publishers on any thread read the routes.
   const bool memq_;
-  std::atomic<bool> local_subscribed_{false};
+  bool subscribed_ = false;  // faults must come first on memq
   std::mutex local_mutex_;
   LocalSubscriptions local_subscriptions_;
-  std::vector<std::regex> byte_channels_;  // the channels of subscribe()
-  std::unordered_map<std::string, LocalRoute> local_routes_;  // by channel, cleared on subscribe
+  std::unordered_map<std::string, LocalSubscriptions> local_routes_;  // by channel, cleared on subscribe
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);  // posted deliveries check it
 };
 
@@ -197,7 +195,7 @@ std::vector<uint8_t> encode_message(const Msg& msg) {
 template <class Msg>
 void LcmBus::subscribe_message(const std::string& channel, std::function<void(Msg&, size_t)> handler,
                                std::function<void(const uint8_t*, size_t)> malformed) {
-  auto take_bytes = [handler, malformed](const uint8_t* data, size_t size) {
+  auto take_bytes = [handler, malformed](const std::string&, const uint8_t* data, size_t size) {
     Msg msg;
     if (decode_exact(data, size, msg)) {
       handler(msg, size);
@@ -205,16 +203,15 @@ void LcmBus::subscribe_message(const std::string& channel, std::function<void(Ms
       malformed(data, size);
     }
   };
-  if (!memq_ || faults_) {
-    subscribe(channel, [take_bytes](const std::string&, const uint8_t* data, size_t size) { take_bytes(data, size); });
+  if (!local()) {
+    subscribe(channel, std::move(take_bytes));
     return;
   }
   auto sub = std::make_shared<LocalSubscription>();
   sub->type = Msg::getTypeName();
-  sub->channel = std::regex(channel, std::regex::extended);
   sub->take = [handler](void* msg, size_t size) { handler(*static_cast<Msg*>(msg), size); };
   sub->take_bytes = std::move(take_bytes);
-  add_local(std::move(sub));
+  add_local(channel, std::move(sub));
 }
 
 template <class F>
@@ -228,28 +225,33 @@ void LcmBus::post_local(F deliver) {
 template <class M>
 bool LcmBus::publish_message(const std::string& channel, M&& msg) {
   using Msg = std::decay_t<M>;
-  if (local_subscribed_) {
-    LocalRoute route = local_route(channel);
+  if (local()) {
+    const LocalSubscriptions route = local_route(channel);
     const std::string type = Msg::getTypeName();
-    size_t last = route.handlers.size();
-    for (size_t i = 0; i < route.handlers.size(); ++i)
-      if (route.handlers[i]->type == type) last = i;
-    const size_t size = static_cast<size_t>(msg.getEncodedSize());
-    for (size_t i = 0; i < route.handlers.size(); ++i) {
-      std::shared_ptr<LocalSubscription>& sub = route.handlers[i];
-      if (sub->type != type) continue;
-      // The last one may take the caller's message, unless the bytes still need it.
-      Msg copy = i == last && !route.bytes ? Msg(std::forward<M>(msg)) : Msg(msg);
-      post_local([sub = std::move(sub), copy = std::move(copy), size]() mutable { sub->take(&copy, size); });
+    size_t last_typed = route.size();
+    LocalSubscriptions others;  // byte subscribers, and handlers of another type (malformed)
+    for (size_t i = 0; i < route.size(); ++i) {
+      if (route[i]->type == type)
+        last_typed = i;
+      else
+        others.push_back(route[i]);
     }
-    if (!route.bytes) return true;
+    if (!others.empty()) post_bytes(channel, others, std::make_shared<const std::vector<uint8_t>>(encode_message(msg)));
+    const size_t size = static_cast<size_t>(msg.getEncodedSize());
+    for (size_t i = 0; i < route.size(); ++i) {
+      if (route[i]->type != type) continue;
+      // The last one may take the caller's message.
+      Msg copy = i == last_typed ? Msg(std::forward<M>(msg)) : Msg(msg);
+      post_local([sub = route[i], copy = std::move(copy), size]() mutable { sub->take(&copy, size); });
+    }
+    return true;
   }
   thread_local std::vector<uint8_t> buffer;
   const int size = msg.getEncodedSize();
   if (size < 0) return false;
   buffer.resize(static_cast<size_t>(size));
   if (msg.encode(buffer.data(), 0, size) != size) return false;
-  return publish_encoded(channel, buffer.data(), buffer.size());
+  return publish(channel, buffer.data(), buffer.size());
 }
 
 // Channel names under a prefix, e.g. "QD".

@@ -133,6 +133,25 @@ TEST(LocalDelivery, KeepsThePublishingOrderAcrossChannelsAndTypes) {
   }
 }
 
+TEST(LocalDelivery, TypedAndByteSubscribersHearOneOrder) {
+  boost::asio::io_context io;
+  LcmBus bus(io, "memq://");
+  std::vector<std::string> order;
+  bus.subscribe_message<qdwire::work_request_t>(
+      "QD/REQUEST", [&](qdwire::work_request_t& r, size_t) { order.push_back("typed" + std::to_string(r.free_slots)); });
+  bus.subscribe("QD/OTHER", [&](const std::string&, const uint8_t*, size_t n) {
+    order.push_back("bytes" + std::to_string(n));
+  });
+  bus.start();
+  const std::vector<uint8_t> one(1), two(2);
+  bus.publish_message("QD/REQUEST", request(1));
+  bus.publish("QD/OTHER", one.data(), one.size());
+  bus.publish_message("QD/REQUEST", request(2));
+  bus.publish("QD/OTHER", two.data(), two.size());
+  run_until(io, [&] { return order.size() == 4; });
+  EXPECT_EQ(order, (std::vector<std::string>{"typed1", "bytes1", "typed2", "bytes2"}));
+}
+
 TEST(LocalDelivery, AStoppedBusDeliversNothing) {
   boost::asio::io_context io;
   LcmBus bus(io, "memq://");
@@ -165,7 +184,7 @@ TEST(LocalDelivery, WithAKeyTheStructsStillArriveAndTheBytesAreSigned) {
 TEST(LocalDelivery, InjectedFaultsNeedTheEncodedPath) {
   boost::asio::io_context io;
   {
-    // Faults first: subscribe_message subscribes the bytes, which the faults act on.
+    // Faults first: the subscriptions are then LCM's, whose path the faults act on.
     LcmBus bus(io, "memq://");
     FaultRates none;
     bus.set_faults(std::make_unique<FaultInjector>(none));
@@ -177,7 +196,7 @@ TEST(LocalDelivery, InjectedFaultsNeedTheEncodedPath) {
     EXPECT_EQ(got, 1);
   }
   LcmBus bus(io, "memq://");
-  bus.subscribe_message<qdwire::work_request_t>("QD/REQUEST", [](qdwire::work_request_t&, size_t) {});
+  bus.subscribe("QD/STATUS", [](const std::string&, const uint8_t*, size_t) {});
   EXPECT_THROW(bus.set_faults(std::make_unique<FaultInjector>(FaultRates{})), std::logic_error);
 }
 
