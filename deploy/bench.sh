@@ -3,7 +3,8 @@
 #   bash deploy/bench.sh [REPEATS]
 # 1. qd-run embedded, arm_cvt.pbtxt, 1 and 2 worker threads
 # 2. qd-master + 2 qd-worker processes over udpm, inside a private network namespace
-# 3. the master-side micro-benchmark (insertion + selection + variation)
+# 3. where an embedded run's loop time goes, per evaluation (the summary's time fields)
+# 4. the master-side micro-benchmark (insertion + selection + variation)
 # Each run prints the summary JSON; the table shows the median eval/s over REPEATS runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -48,6 +49,34 @@ for mode in "embedded 1" "embedded 2" "fleet 2"; do
   [ "$1" = fleet ] && label="qd-master + $2 qd-worker processes (udpm)"
   printf "%-52s %12.0f %9.1f%% %10.2f\n" "$label" "$med" "$cov" "$setup"
 done
+
+# Per evaluation, in microseconds of one thread: the master's share of its loop time and
+# the evaluation threads' share of theirs (the loop time times the thread count).
+breakdown() {
+  local line=$1 threads=$2
+  echo "$line" | awk -v threads="$threads" '
+    function f(key,   m) { return match($0, "\"" key "\":[-0-9.e+]+") ? substr($0, RSTART + length(key) + 3, RLENGTH - length(key) - 3) + 0 : 0 }
+    { n = f("evaluations"); loop = n / f("eval_per_s"); busy = f("master_busy_s")
+      ask = f("emitter_ask_s"); tell = f("emitter_tell_s"); out = f("master_outputs_s"); disp = f("master_dispatch_s")
+      wvar = f("worker_variation_s"); weval = f("worker_evaluation_s")
+      us = 1e6 / n
+      printf "  %-58s %8.2f\n", "evaluation (the task, on the evaluation threads)", weval * us
+      printf "  %-58s %8.2f\n", "variation on the evaluation threads (rebuilding children)", wvar * us
+      printf "  %-58s %8.2f\n", "evaluation threads waiting", (threads * loop - wvar - weval) * us
+      printf "  %-58s %8.2f\n", "variation on the master (emitter ask)", ask * us
+      printf "  %-58s %8.2f\n", "insertion (emitter tell)", tell * us
+      printf "  %-58s %8.2f\n", "transport out (writing and publishing units)", disp * us
+      printf "  %-58s %8.2f\n", "metrics rows and checkpoints", out * us
+      printf "  %-58s %8.2f\n", "the rest of the master (results in, scheduling)", (busy - ask - tell - disp - out) * us
+      printf "  %-58s %8.2f\n", "master waiting (for results and wake-ups)", (loop - busy) * us
+      printf "  %-58s %8.2f\n", "loop time per evaluation", loop * us }'
+}
+echo
+echo "Where the loop time goes: qd-run --workers 2, microseconds per evaluation (median run of $repeats)"
+lines=()
+for _ in $(seq 1 "$repeats"); do lines+=("$(run_embedded 2)"); done
+median_line=$(for l in "${lines[@]}"; do echo "$(echo "$l" | field eval_per_s) $l"; done | sort -g | sed -n "$(((repeats + 1) / 2))p" | cut -d' ' -f2-)
+breakdown "$median_line" 2
 
 if [ -x "$bin/qd-bench-master" ]; then
   echo

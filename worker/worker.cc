@@ -380,6 +380,13 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
       bounds.task = last_task;
       parents_.set_bounds(bounds.lower, bounds.upper);
     }
+    auto lap = std::chrono::steady_clock::now();
+    // The time since the last lap, to `total` (variation or evaluation).
+    auto count_lap = [&lap](std::atomic<int64_t>& total) {
+      const auto now = std::chrono::steady_clock::now();
+      total += std::chrono::duration_cast<std::chrono::microseconds>(now - lap).count();
+      lap = now;
+    };
     const std::vector<ParentCache::Genotype> held =
         unit.n_parent_refs > 0 ? unit_parents(unit, bounds.lower.data(), bounds.upper.data())
                                : std::vector<ParentCache::Genotype>{};
@@ -393,6 +400,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     for (int first = 0; first < n; first += chunk) {
       const int m = std::min(chunk, n - first);
       rebuild_genotypes(unit, first, m, genotypes.data(), parents, bounds.lower.data(), bounds.upper.data());
+      count_lap(variation_us_);
       double* fitness = result.fitness.data() + first;
       double* descriptors = result.descriptors.data() + static_cast<size_t>(first) * dd;
       uint8_t* valid = reinterpret_cast<uint8_t*>(result.valid.data()) + first;
@@ -404,6 +412,7 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
       else
         evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
                             descriptors, valid, counted ? steps.data() + first : nullptr);
+      count_lap(evaluation_us_);
     }
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).

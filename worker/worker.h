@@ -82,6 +82,10 @@ class Worker {
   const std::string& own_address() const { return own_address_; }
   uint64_t units_done() const { return units_done_; }
   uint64_t evaluations_done() const { return evaluations_done_; }
+  // Thread-seconds spent rebuilding genotypes (bases, noise, parents) and in the task's
+  // evaluator, over all units so far.
+  double variation_seconds() const { return static_cast<double>(variation_us_) * 1e-6; }
+  double evaluation_seconds() const { return static_cast<double>(evaluation_us_) * 1e-6; }
   // Work units refused as malformed (never evaluated).
   int64_t units_rejected() const { return units_rejected_; }
   // Policy-gradient children computed, and variation units answered as stale (the replica
@@ -198,6 +202,7 @@ class Worker {
   std::atomic<int64_t> evaluations_done_{0};
   std::atomic<int64_t> units_rejected_{0};
   std::atomic<int64_t> busy_us_{0};
+  std::atomic<int64_t> variation_us_{0}, evaluation_us_{0};  // of it, on all threads
   std::atomic<int64_t> children_computed_{0};
   std::atomic<int64_t> variation_stale_{0};
   // Written by the io thread (chunks), read by the pool (variation units).

@@ -53,6 +53,10 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
               << std::flush;
     std::_Exit(3);
   };
+  mo.local_worker_times = [&worker](LoopTimes& t) {
+    t.worker_variation_s = worker.variation_seconds();
+    t.worker_evaluation_s = worker.evaluation_seconds();
+  };
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
     std::cerr << "qd-run: " << launch.description() << " with " << workers

@@ -148,13 +148,21 @@ void Master::start() {
 
 void Master::subscribe_requests(LcmBus& bus, bool via_reply) {
   bus.subscribe_message<qdwire::work_request_t>(
-      channels_.request(), [this, via_reply](qdwire::work_request_t& req, size_t) { on_request(req, via_reply); },
+      channels_.request(),
+      [this, via_reply](qdwire::work_request_t& req, size_t) {
+        TallyScope busy(busy_);
+        on_request(req, via_reply);
+      },
       [this](const uint8_t*, size_t) { reporter_.reject("malformed request"); });
 }
 
 void Master::subscribe_answers(LcmBus& bus, bool via_reply) {
   bus.subscribe_message<qdwire::eval_result_t>(
-      channels_.result(), [this, via_reply](qdwire::eval_result_t& r, size_t n) { on_result(r, n, via_reply); },
+      channels_.result(),
+      [this, via_reply](qdwire::eval_result_t& r, size_t n) {
+        TallyScope busy(busy_);
+        on_result(r, n, via_reply);
+      },
       [this](const uint8_t*, size_t) { reporter_.reject("malformed result"); });
   if (trajectories_)
     bus.subscribe_message<qdwire::trajectory_chunk_t>(
@@ -497,6 +505,7 @@ void Master::arm_backup_timer() {
 }
 
 void Master::dispatch() {
+  TallyScope busy(busy_), dispatching(dispatching_);
   if (batches_.empty() || finished_) return;
   const std::vector<Assignment> assignments = scheduler_.assign(now());
   arm_backup_timer();
@@ -639,6 +648,7 @@ void Master::publish_status() {
 }
 
 bool Master::write_outputs() {
+  TallyScope busy(busy_), writing(writing_outputs_);
   std::string error;
   if (!reporter_.write_metrics()) {
     error = reporter_.metrics_error();
@@ -736,6 +746,10 @@ RunSummary Master::summary() {
                                    state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
   if (variation_) s.variation = variation_->counts();
   if (parents_) s.parents = parents_->counts();
+  s.loop_times.master_busy_s = busy_.seconds;
+  s.loop_times.master_dispatch_s = dispatching_.seconds;
+  s.loop_times.master_outputs_s = writing_outputs_.seconds;
+  if (options_.local_worker_times) options_.local_worker_times(s.loop_times);
   return s;
 }
 

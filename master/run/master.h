@@ -20,6 +20,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "common/clock.h"
 #include "common/wire/transport.h"
 #include "common/wire/work_unit.h"
 #include "master/run/experiment.h"
@@ -164,6 +165,8 @@ class Master {
   std::chrono::steady_clock::time_point clock_zero_;
   double loop_start_ = 0;  // now() when this process's loop began (first unit sent)
   double loop_base_ = 0;   // loop seconds of earlier epochs
+  // This epoch's time in the handlers of requests and results, in dispatch() and in outputs.
+  TimeTally busy_, dispatching_, writing_outputs_;
 
   // Batches in flight: one generation when synchronous, several in asynchronous mode.
   struct Batch {

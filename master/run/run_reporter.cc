@@ -41,6 +41,11 @@ std::string summary_json(const RunSummary& s) {
      << ",\"emitter_novelty_s\":" << json_number(s.emitter_times.novelty_s)
      << ",\"emitter_training_s\":" << json_number(s.emitter_times.training_s)
      << ",\"emitter_tell_s\":" << json_number(s.emitter_times.tell_s)
+     << ",\"master_busy_s\":" << json_number(s.loop_times.master_busy_s)
+     << ",\"master_dispatch_s\":" << json_number(s.loop_times.master_dispatch_s)
+     << ",\"master_outputs_s\":" << json_number(s.loop_times.master_outputs_s)
+     << ",\"worker_variation_s\":" << json_number(s.loop_times.worker_variation_s)
+     << ",\"worker_evaluation_s\":" << json_number(s.loop_times.worker_evaluation_s)
      << ",\"pg_children_by_workers\":" << s.variation.by_workers
      << ",\"pg_children_by_master\":" << s.variation.by_master
      << ",\"pg_children_taken_over\":" << s.variation.taken_over

@@ -8,6 +8,8 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
+#include <limits>
 #include <map>
 #include <string>
 
@@ -20,6 +22,16 @@
 #include "qdwire/master_status_t.hpp"
 
 namespace qdfleet {
+
+// Where the loop's time went, for a per-evaluation breakdown (deploy/bench.sh). The master
+// counts its own; the evaluation threads' are known only in its process (qd-run).
+struct LoopTimes {
+  double master_busy_s = 0;      // handling requests and results, everything they lead to
+  double master_dispatch_s = 0;  // ... of it, writing and publishing units
+  double master_outputs_s = 0;   // ... of it, metrics rows and checkpoints
+  double worker_variation_s = std::numeric_limits<double>::quiet_NaN();   // rebuilding genotypes
+  double worker_evaluation_s = std::numeric_limits<double>::quiet_NaN();  // the task's evaluator
+};
 
 struct MasterOptions {
   std::string out_dir;  // metrics.csv and checkpoint.pb go here; must exist ("" for none)
@@ -37,6 +49,8 @@ struct MasterOptions {
   // off: everything on the shared group, where lcm-logger records the whole run.
   bool own_addresses = true;
   std::chrono::steady_clock::time_point process_start = std::chrono::steady_clock::now();
+  // Fills in the worker_* times of evaluation threads in this process (qd-run), if any.
+  std::function<void(LoopTimes&)> local_worker_times;
 };
 
 // Policy-gradient children computed over the fleet (FleetVariation).
@@ -73,6 +87,7 @@ struct RunSummary {
   uint64_t results_via_reply_address = 0;    // of the results decoded, those heard on the master's own address
   ParentCounts parents;                       // parents by reference (parent_announcer.h)
   EmitterTimes emitter_times;                // master time in the emitter, this process
+  LoopTimes loop_times;                      // this epoch
   VariationCounts variation;                 // policy-gradient children over the fleet
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };

@@ -21,6 +21,16 @@ for key in evaluations generations wall_s setup_s eval_per_s coverage qd_score m
 done
 [ "$(json_field "$summary" evaluations)" = 20000 ] || fail "evaluations != 20000"
 [ "$(json_field "$summary" generations)" = 200 ] || fail "generations != 200"
+# Where the loop's time went: the master's share within the loop, the evaluation threads'
+# within theirs (2 threads), every part positive.
+awk -v busy="$(json_field "$summary" master_busy_s)" -v disp="$(json_field "$summary" master_dispatch_s)" \
+    -v outs="$(json_field "$summary" master_outputs_s)" -v wvar="$(json_field "$summary" worker_variation_s)" \
+    -v weval="$(json_field "$summary" worker_evaluation_s)" -v n="$(json_field "$summary" evaluations)" \
+    -v rate="$(json_field "$summary" eval_per_s)" 'BEGIN {
+      loop = n / rate
+      exit !(busy > 0 && busy <= loop && disp > 0 && outs > 0 && disp + outs < busy &&
+             wvar > 0 && weval > 0 && wvar + weval <= 2 * loop) }' ||
+  fail "implausible loop times: $(cat "$summary")"
 rows=$(($(wc -l <"$WORK/full/metrics.csv") - 1))
 [ "$rows" = 200 ] || fail "metrics.csv has $rows rows, want 200"
 head -1 "$WORK/full/metrics.csv" | grep -q "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness" \

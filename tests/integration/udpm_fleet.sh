@@ -40,6 +40,8 @@ own=$(counted own) shared=$(counted shared)
 [ "$own" -gt $((30000 * 150)) ] && [ "$own" -gt $((3 * shared)) ] || fail "own addresses $own bytes, shared group $shared"
 [ "$(json_field "$WORK/fleet.json" evaluations)" = 30000 ] || fail "fleet evaluations: $(cat "$WORK/fleet.json")"
 [ "$(json_field "$WORK/fleet.json" results_via_reply_address)" -gt 0 ] || fail "no result came to the master's address"
+# The evaluation threads' times are known only in their own process.
+[ "$(json_field "$WORK/fleet.json" worker_evaluation_s)" = null ] || fail "a fleet master reports worker times"
 for p in "${PIDS[@]}"; do
   # Workers leave on the master's final status; give them a moment.
   for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
