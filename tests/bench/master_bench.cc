@@ -3,6 +3,15 @@
 // locator's costs, a CMA-ES generation (ask + tell) and a CMA-ME pool's.
 #include <benchmark/benchmark.h>
 
+#include <atomic>
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
 #include <memory>
 #include <vector>
 
@@ -187,6 +196,64 @@ void BM_CmaMeGeneration(benchmark::State& state) {
 }
 BENCHMARK(BM_CmaMeGeneration)->Args({100, 0})->Args({100, 1})->Args({1000, 1})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CmaMeGeneration)->Args({1000, 0})->Iterations(20)->Unit(benchmark::kMillisecond);
+
+// How long a hand-off to a sleeping thread takes: a handler posted to an io_context whose
+// thread is blocked waiting (the way results reach the master in qd-run), and a unit handed
+// to a pool thread blocked on a condition variable (the way units reach the evaluation
+// threads). Each is on the critical path of every synchronous generation.
+void BM_WakeIoThread(benchmark::State& state) {
+  boost::asio::io_context io;
+  auto work = boost::asio::make_work_guard(io);
+  std::thread runner([&] { io.run(); });
+  for (auto _ : state) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));  // it is asleep again
+    std::atomic<bool> ran{false};
+    const auto t0 = std::chrono::steady_clock::now();
+    boost::asio::post(io, [&] { ran = true; });
+    while (!ran) {
+    }
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  work.reset();
+  runner.join();
+}
+BENCHMARK(BM_WakeIoThread)->UseManualTime()->Iterations(2000)->Unit(benchmark::kMicrosecond);
+
+void BM_WakePoolThread(benchmark::State& state) {
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool queued = false, stop = false;
+  std::atomic<bool> taken{false};
+  std::thread pool([&] {
+    for (;;) {
+      std::unique_lock<std::mutex> lock(mutex);
+      cv.wait(lock, [&] { return queued || stop; });
+      if (stop) return;
+      queued = false;
+      taken = true;
+    }
+  });
+  for (auto _ : state) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    taken = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      queued = true;
+    }
+    cv.notify_one();
+    while (!taken) {
+    }
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    stop = true;
+  }
+  cv.notify_one();
+  pool.join();
+}
+BENCHMARK(BM_WakePoolThread)->UseManualTime()->Iterations(2000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace qdfleet
