@@ -589,12 +589,20 @@ void Master::complete_batch(uint64_t index) {
   }
   const uint32_t every = exp_.config.output().checkpoint_every();
   checkpoint_due_ = checkpoint_due_ || (every > 0 && exp_.generation % every == 0);
-  write_outputs();
-  if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) {
-    finish(kExitOutputFailed);
-    return;
+  // The next batch goes out before this generation's outputs are written, which the workers'
+  // evaluations then hide; the checkpoint is the state of now, between generations.
+  std::optional<checkpoint::Checkpoint> snapshot;
+  if (checkpoint_due_ && !options_.out_dir.empty()) {
+    exp_.loop_seconds = loop_seconds();
+    snapshot = exp_.to_checkpoint();
   }
+  const uint64_t generation = exp_.generation;
   refill();
+  if (finished_) return;
+  // A batch that completed within refill() (an empty one) has written newer outputs.
+  if (exp_.generation != generation) snapshot.reset();
+  write_outputs(std::move(snapshot));
+  if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) finish(kExitOutputFailed);
 }
 
 void Master::tick() {
@@ -647,7 +655,7 @@ void Master::publish_status() {
   bus_.publish_message(channels_.status(), reporter_.status(run_id_, state_));
 }
 
-bool Master::write_outputs() {
+bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
   TallyScope busy(busy_), writing(writing_outputs_);
   std::string error;
   if (!reporter_.write_metrics()) {
@@ -655,9 +663,12 @@ bool Master::write_outputs() {
   } else if (checkpoint_due_ && !options_.out_dir.empty()) {
     // Only after metrics.csv holds every row up to this generation: a resumed run keeps the
     // rows up to its checkpoint and must find them all.
-    exp_.loop_seconds = loop_seconds();
+    if (!snapshot) {
+      exp_.loop_seconds = loop_seconds();
+      snapshot = exp_.to_checkpoint();
+    }
     try {
-      write_checkpoint(exp_.to_checkpoint(), options_.out_dir + "/checkpoint.pb");
+      write_checkpoint(std::move(*snapshot), options_.out_dir + "/checkpoint.pb");
       checkpoint_due_ = false;
       checkpoint_generation_ = exp_.generation;
     } catch (const OutputError& e) {

@@ -17,6 +17,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 
@@ -118,9 +119,10 @@ class Master {
   void publish_status();
   // The conditions of the STATUS warnings (no worker, worker ids, another master).
   void update_warnings(double now);
-  // Writes the queued metrics.csv rows, then the checkpoint if one is due; false (and a
-  // warning while it lasts) when the disk refused either, which stays due.
-  bool write_outputs();
+  // Writes the queued metrics.csv rows, then the checkpoint if one is due (`snapshot`, or
+  // the state now); false (and a warning while it lasts) when the disk refused either, which
+  // stays due.
+  bool write_outputs(std::optional<checkpoint::Checkpoint> snapshot = std::nullopt);
   // Most candidates per unit for a batch of `candidates` (bytes aside).
   int unit_count_limit(int candidates) const;
   double now() const;
