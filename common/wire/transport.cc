@@ -149,10 +149,8 @@ LcmBus::LocalSubscriptions LcmBus::local_route(const std::string& channel) {
 
 void LcmBus::post_bytes(const std::string& channel, const LocalSubscriptions& subs,
                         std::shared_ptr<const std::vector<uint8_t>> bytes) {
-  for (const auto& sub : subs) {
-    if (sub->take_bytes)
-      post_local([sub, bytes, channel] { sub->take_bytes(channel, bytes->data(), bytes->size()); });
-  }
+  for (const auto& sub : subs)
+    post_local([sub, bytes, channel] { sub->take_bytes(channel, bytes->data(), bytes->size()); });
 }
 
 void LcmBus::subscribe(const std::string& channel, Handler handler) {
