@@ -278,6 +278,36 @@ int split_range(int n, int threads, int min_per_thread, const Body& body) {
   return total;
 }
 
+// The sample points of a 2-D k-means++ seeding in buckets, each with the largest distance
+// to the nearest centre among its points: a new centre visits only the buckets whose points
+// it can bring closer, and computes their distances as the full scan does.
+class SeedingGrid {
+ public:
+  void build(const double* xs, const double* ys, int n) {
+    points_.build(xs, ys, n, 48);  // ~1,000 buckets for 50,000 points
+    farthest_.assign(points_.buckets(), kInf);
+  }
+  // near[i] = min(near[i], |centre - point i|^2) for every point.
+  void bring_closer(double cx, double cy, double* near) {
+    for (int b = 0; b < points_.buckets(); ++b) {
+      if (points_.lower_bound(b, cx, cy) > farthest_[b]) continue;  // no point of b changes
+      double farthest = -kInf;
+      for (int s = points_.begin(b); s < points_.end(b); ++s) {
+        const double tx = cx - points_.x(s), ty = cy - points_.y(s);
+        const double d2 = tx * tx + ty * ty;
+        double& n = near[points_.index(s)];
+        n = d2 < n ? d2 : n;
+        farthest = std::max(farthest, n);
+      }
+      farthest_[b] = farthest;
+    }
+  }
+
+ private:
+  PlaneIndex points_;
+  std::vector<double> farthest_;
+};
+
 // Lloyd's k-means over a fixed sample, with Hamerly's bounds (Hamerly 2010, "Making
 // k-means even faster") so that most points skip the scan over all centroids once the
 // centroids settle. A point is kept without a scan only when its bounds prove, with a margin
@@ -296,7 +326,9 @@ class KMeans {
   // proportional to the squared distance to the nearest centre chosen so far.
   void seed(Rng& rng, const CvtLocator::Progress& progress) {
     std::vector<double> nearest(n_, kInf);
-    std::vector<double> d2(n_);
+    std::vector<double> d2(dim_ == 2 ? 0 : n_);
+    SeedingGrid grid;
+    if (dim_ == 2) grid.build(points_.data(), points_.data() + n_, n_);
     Coords p(dim_);
     int pick = static_cast<int>(rng.index(n_));
     const int report_every = std::max(1, cells_ / 100);
@@ -306,6 +338,10 @@ class KMeans {
       if (c > 0) pick = draw_proportional(nearest, rng);
       get_point(pick, p.data());
       for (int k = 0; k < dim_; ++k) centres_[static_cast<size_t>(k) * cells_ + c] = p[k];
+      if (dim_ == 2) {
+        grid.bring_closer(p[0], p[1], nearest.data());
+        continue;
+      }
       kernels_.distances(p.data(), dim_, points_.data(), n_, n_, d2.data());
       double* __restrict near = nearest.data();
       const double* __restrict add = d2.data();

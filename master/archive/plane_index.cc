@@ -17,11 +17,11 @@ int bucket_of(double v, double v0, double w, int n) {
 }
 }  // namespace
 
-void PlaneIndex::build(const double* xs, const double* ys, int count) {
+void PlaneIndex::build(const double* xs, const double* ys, int count, double per_bucket) {
   const auto [xmin, xmax] = std::minmax_element(xs, xs + count);
   const auto [ymin, ymax] = std::minmax_element(ys, ys + count);
-  // About two points a bucket: the two nearest are then mostly within one ring.
-  const int side = std::max(1, static_cast<int>(std::sqrt(count / 2.0)));
+  // Two points a bucket by default: the two nearest are then mostly within one ring.
+  const int side = std::max(1, static_cast<int>(std::sqrt(count / per_bucket)));
   x0_ = *xmin;
   y0_ = *ymin;
   const double extent_x = *xmax - *xmin, extent_y = *ymax - *ymin;
@@ -63,12 +63,16 @@ void PlaneIndex::build(const double* xs, const double* ys, int count) {
 int PlaneIndex::bucket_x(double x) const { return bucket_of(x, x0_, wx_, nx_); }
 int PlaneIndex::bucket_y(double y) const { return bucket_of(y, y0_, wy_, ny_); }
 
-void PlaneIndex::search_bucket(int i, int j, double px, double py, TwoNearest& best) const {
-  const size_t b = static_cast<size_t>(i) + static_cast<size_t>(nx_) * j;
+double PlaneIndex::lower_bound(int b, double px, double py) const {
   // Rounding is monotone, so no point of the box computes a smaller distance than this.
   const double dx = std::max({0.0, box_lo_x_[b] - px, px - box_hi_x_[b]});
   const double dy = std::max({0.0, box_lo_y_[b] - py, py - box_hi_y_[b]});
-  if (dx * dx + dy * dy > best.second) return;
+  return dx * dx + dy * dy;
+}
+
+void PlaneIndex::search_bucket(int i, int j, double px, double py, TwoNearest& best) const {
+  const int b = i + nx_ * j;
+  if (lower_bound(b, px, py) > best.second) return;
   for (int s = start_[b]; s < start_[b + 1]; ++s) {
     // As the full scan computes it: (px - x)^2 + (py - y)^2, left to right.
     const double tx = px - x_[s];

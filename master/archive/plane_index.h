@@ -28,10 +28,22 @@ struct TwoNearest {
 
 class PlaneIndex {
  public:
-  // Indexes `count` >= 1 points, point j at (xs[j], ys[j]), all finite. The arrays are
-  // copied.
-  void build(const double* xs, const double* ys, int count);
+  // Indexes `count` >= 1 points, point j at (xs[j], ys[j]), all finite, about
+  // `per_bucket` a bucket. The arrays are copied.
+  void build(const double* xs, const double* ys, int count, double per_bucket = 2);
   TwoNearest two_nearest(double px, double py) const;
+
+  // The buckets, for a caller's own search: bucket b holds positions [begin(b), end(b)),
+  // position s being point index(s) at (x(s), y(s)).
+  int buckets() const { return static_cast<int>(start_.size()) - 1; }
+  int begin(int b) const { return start_[b]; }
+  int end(int b) const { return start_[b + 1]; }
+  int index(int s) const { return index_[s]; }
+  double x(int s) const { return x_[s]; }
+  double y(int s) const { return y_[s]; }
+  // No point of bucket b computes a squared distance (px - x)^2 + (py - y)^2 below this
+  // (+inf for an empty bucket).
+  double lower_bound(int b, double px, double py) const;
 
  private:
   int bucket_x(double x) const;

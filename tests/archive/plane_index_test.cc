@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -99,6 +101,34 @@ TEST(PlaneIndex, HandlesPointsOnALineOrAllInOnePlace) {
   expect_as_scan(line_y, line_x, rng, 1000, -1, 3);  // the other axis
   std::vector<double> same_x(50, 0.3), same_y(50, -0.7);
   expect_as_scan(same_x, same_y, rng, 200, -1, 1);
+}
+
+TEST(PlaneIndex, NoPointOfABucketComputesADistanceBelowItsBound) {
+  Rng rng(8);
+  std::vector<double> xs(3000), ys(3000);
+  for (size_t j = 0; j < xs.size(); ++j) {
+    xs[j] = rng.uniform();
+    ys[j] = rng.uniform();
+  }
+  PlaneIndex index;
+  index.build(xs.data(), ys.data(), static_cast<int>(xs.size()), 48);
+  int seen = 0;
+  for (int q = 0; q < 200; ++q) {
+    const double px = -0.5 + 2 * rng.uniform(), py = -0.5 + 2 * rng.uniform();
+    for (int b = 0; b < index.buckets(); ++b) {
+      const double bound = index.lower_bound(b, px, py);
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int s = index.begin(b); s < index.end(b); ++s) {
+        ASSERT_EQ(index.x(s), xs[index.index(s)]);
+        const double tx = px - index.x(s), ty = py - index.y(s);
+        nearest = std::min(nearest, tx * tx + ty * ty);
+        ++seen;
+      }
+      ASSERT_LE(bound, nearest);
+      if (index.end(b) > index.begin(b)) EXPECT_GT(bound + 1.0, nearest) << "a bound far below its bucket";
+    }
+  }
+  EXPECT_EQ(seen, 200 * 3000) << "every point in one bucket";
 }
 
 }  // namespace
