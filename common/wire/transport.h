@@ -22,6 +22,7 @@
 #include <mutex>
 #include <regex>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <unordered_map>
 #include <utility>
@@ -227,7 +228,7 @@ bool LcmBus::publish_message(const std::string& channel, M&& msg) {
   using Msg = std::decay_t<M>;
   if (local()) {
     const LocalSubscriptions route = local_route(channel);
-    const std::string type = Msg::getTypeName();
+    const std::string_view type = Msg::getTypeName();
     size_t last_typed = route.size();
     LocalSubscriptions others;  // byte subscribers, and handlers of another type (malformed)
     for (size_t i = 0; i < route.size(); ++i) {

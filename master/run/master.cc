@@ -592,10 +592,7 @@ void Master::complete_batch(uint64_t index) {
   // The next batch goes out before this generation's outputs are written, which the workers'
   // evaluations then hide; the checkpoint is the state of now, between generations.
   std::optional<checkpoint::Checkpoint> snapshot;
-  if (checkpoint_due_ && !options_.out_dir.empty()) {
-    exp_.loop_seconds = loop_seconds();
-    snapshot = exp_.to_checkpoint();
-  }
+  if (checkpoint_due_ && !options_.out_dir.empty()) snapshot = checkpoint_now();
   const uint64_t generation = exp_.generation;
   refill();
   if (finished_) return;
@@ -655,6 +652,11 @@ void Master::publish_status() {
   bus_.publish_message(channels_.status(), reporter_.status(run_id_, state_));
 }
 
+checkpoint::Checkpoint Master::checkpoint_now() {
+  exp_.loop_seconds = loop_seconds();
+  return exp_.to_checkpoint();
+}
+
 bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
   TallyScope busy(busy_), writing(writing_outputs_);
   std::string error;
@@ -663,10 +665,7 @@ bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
   } else if (checkpoint_due_ && !options_.out_dir.empty()) {
     // Only after metrics.csv holds every row up to this generation: a resumed run keeps the
     // rows up to its checkpoint and must find them all.
-    if (!snapshot) {
-      exp_.loop_seconds = loop_seconds();
-      snapshot = exp_.to_checkpoint();
-    }
+    if (!snapshot) snapshot = checkpoint_now();
     try {
       write_checkpoint(std::move(*snapshot), options_.out_dir + "/checkpoint.pb");
       checkpoint_due_ = false;

@@ -123,6 +123,8 @@ class Master {
   // the state now); false (and a warning while it lasts) when the disk refused either, which
   // stays due.
   bool write_outputs(std::optional<checkpoint::Checkpoint> snapshot = std::nullopt);
+  // The run's state now, its loop time included, as a checkpoint holds it.
+  checkpoint::Checkpoint checkpoint_now();
   // Most candidates per unit for a batch of `candidates` (bytes aside).
   int unit_count_limit(int candidates) const;
   double now() const;
