@@ -39,16 +39,21 @@ void ReplayBuffer::add(const Trajectory& t) {
       t.actions.cols() != steps || (state_dim_ > 0 && (t.states.rows() != state_dim_ || t.states.cols() != steps + 1)))
     throw std::invalid_argument("replay buffer: trajectory of the wrong shape");
   for (int s = 0; s < steps; ++s) {
-    const int64_t slot = added_ % capacity_;
-    if (slot >= size_) {
-      rows_.resize(static_cast<size_t>(slot + 1) * stride_);
-      size_ = slot + 1;
-    }
+    const int64_t slot = next_slot();
     const float done = (t.terminated && s == steps - 1) ? 1.0f : 0.0f;
     put(slot, t.obs.col(s).data(), t.actions.col(s).data(), t.rewards[s], t.obs.col(s + 1).data(), done,
         state_dim_ > 0 ? t.states.col(s).data() : nullptr);
     ++added_;
   }
+}
+
+int64_t ReplayBuffer::next_slot() {
+  const int64_t slot = added_ % capacity_;
+  if (slot >= size_) {
+    rows_.resize(static_cast<size_t>(slot + 1) * stride_);
+    size_ = slot + 1;
+  }
+  return slot;
 }
 
 TransitionBatch ReplayBuffer::batch(int n) const {
@@ -102,6 +107,47 @@ std::string ReplayBuffer::save() const {
   out.append(reinterpret_cast<const char*>(header), sizeof(header));
   out.append(reinterpret_cast<const char*>(rows_.data()), rows_.size() * sizeof(float));
   return out;
+}
+
+namespace {
+constexpr char kDeltaMagic[8] = {'q', 'd', 'r', 'b', 'd', 'l', 't', '1'};
+// obs, action and state dimensions, first, count.
+constexpr size_t kDeltaHeader = sizeof(kDeltaMagic) + 5 * sizeof(int64_t);
+}  // namespace
+
+std::string ReplayBuffer::save_since(int64_t first) const {
+  if (first > added_ || first < added_ - capacity_ || first < 0)
+    throw std::out_of_range("replay buffer: transitions from " + std::to_string(first) + " are not held (" +
+                            std::to_string(added_) + " added, capacity " + std::to_string(capacity_) + ")");
+  const int64_t count = added_ - first;
+  std::string out(kDeltaMagic, sizeof(kDeltaMagic));
+  const int64_t header[5] = {obs_dim_, action_dim_, state_dim_, first, count};
+  out.append(reinterpret_cast<const char*>(header), sizeof(header));
+  out.reserve(kDeltaHeader + static_cast<size_t>(count) * stride_ * sizeof(float));
+  for (int64_t i = first; i < added_; ++i)
+    out.append(reinterpret_cast<const char*>(rows_.data() + (i % capacity_) * stride_), stride_ * sizeof(float));
+  return out;
+}
+
+void ReplayBuffer::append(std::string_view bytes) {
+  if (bytes.size() < kDeltaHeader || bytes.compare(0, sizeof(kDeltaMagic), kDeltaMagic, sizeof(kDeltaMagic)) != 0)
+    throw std::runtime_error("replay buffer: not saved transitions");
+  int64_t header[5];
+  std::memcpy(header, bytes.data() + sizeof(kDeltaMagic), sizeof(header));
+  if (header[0] != obs_dim_ || header[1] != action_dim_ || header[2] != state_dim_)
+    throw std::runtime_error("replay buffer: transitions of another shape");
+  if (header[3] != added_)
+    throw std::runtime_error("replay buffer: transitions from " + std::to_string(header[3]) + " for a buffer of " +
+                             std::to_string(added_));
+  const int64_t count = header[4];
+  if (count < 0 || bytes.size() - kDeltaHeader != static_cast<uint64_t>(count) * stride_ * sizeof(float))
+    throw std::runtime_error("replay buffer: transitions of the wrong length");
+  const char* data = bytes.data() + kDeltaHeader;
+  for (int64_t i = 0; i < count; ++i) {
+    const int64_t slot = next_slot();
+    std::memcpy(rows_.data() + slot * stride_, data + i * stride_ * sizeof(float), stride_ * sizeof(float));
+    ++added_;
+  }
 }
 
 void ReplayBuffer::load(std::string_view bytes) {

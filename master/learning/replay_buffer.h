@@ -52,6 +52,13 @@ class ReplayBuffer {
   // descriptors were kept loads with zero state descriptors.
   std::string save() const;
   void load(std::string_view bytes);
+  // Transitions [first, added()) as bytes, and those bytes appended to a buffer of the same
+  // shape that has had exactly `first` added: it then holds what this one holds (and save()
+  // gives the same bytes). save_since throws std::out_of_range when the ring no longer holds
+  // them all (first < added() - capacity()) or first > added(); append throws
+  // std::runtime_error on bytes of another shape or another start, changing nothing.
+  std::string save_since(int64_t first) const;
+  void append(std::string_view transitions);
   // Bytes a full buffer of this shape holds.
   static uint64_t bytes_when_full(int64_t capacity, int obs_dim, int action_dim, int state_dim = 0);
 
@@ -59,6 +66,8 @@ class ReplayBuffer {
   // An uninitialised batch of n transitions, and slot's transition into its column j.
   TransitionBatch batch(int n) const;
   void copy_to(int64_t slot, TransitionBatch& b, int j) const;
+  // The ring slot of the next transition, grown into when the ring is not yet full.
+  int64_t next_slot();
   void put(int64_t slot, const float* obs, const float* action, float reward, const float* next_obs,
            float done, const float* state);
 

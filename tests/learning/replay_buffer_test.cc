@@ -137,6 +137,52 @@ TEST(ReplayBuffer, SavesAndLoadsExactly) {
   EXPECT_THROW(b.load(cut), std::runtime_error);
 }
 
+TEST(ReplayBuffer, TransitionsSavedSinceAPointAppendToTheBufferOfThatPoint) {
+  // Through the ring's wrap: a copy of the buffer as it was, given what was added since,
+  // holds what the buffer holds, to the byte.
+  for (int64_t capacity : {5, 9, 40}) {
+    ReplayBuffer live(capacity, 2, 1, 2);
+    std::vector<std::string> saved;
+    std::vector<int64_t> added;
+    for (int tag = 1; tag <= 6; ++tag) {
+      saved.push_back(live.save());
+      added.push_back(live.added());
+      live.add(with_states(tag, 3, tag % 2 == 0));
+    }
+    for (size_t k = 0; k < saved.size(); ++k) {
+      if (added[k] < live.added() - capacity) {
+        EXPECT_THROW(live.save_since(added[k]), std::out_of_range) << capacity << " " << k;
+        continue;
+      }
+      ReplayBuffer copy(capacity, 2, 1, 2);
+      copy.load(saved[k]);
+      copy.append(live.save_since(added[k]));
+      EXPECT_EQ(copy.save(), live.save()) << capacity << " " << k;
+      EXPECT_EQ(copy.sample(7, 99).obs, live.sample(7, 99).obs);
+    }
+  }
+  ReplayBuffer live(10, 2, 1);
+  live.add(numbered(1, 4, false));
+  const std::string since2 = live.save_since(2);
+  EXPECT_THROW(live.save_since(5), std::out_of_range);
+  // Appended only to a buffer that has had exactly the first transition's index added, of
+  // its shape, and whole; a refused append changes nothing.
+  ReplayBuffer empty(10, 2, 1);
+  const std::string before = empty.save();
+  EXPECT_THROW(empty.append(since2), std::runtime_error);
+  ReplayBuffer wide(10, 3, 1);
+  EXPECT_THROW(wide.append(live.save_since(4)), std::runtime_error);
+  ReplayBuffer two(10, 2, 1);
+  two.add(numbered(1, 2, false));
+  std::string cut = since2;
+  cut.pop_back();
+  EXPECT_THROW(two.append(cut), std::runtime_error);
+  EXPECT_THROW(two.append("not transitions"), std::runtime_error);
+  EXPECT_EQ(empty.save(), before);
+  two.append(since2);
+  EXPECT_EQ(two.save(), live.save());
+}
+
 TEST(ReplayBuffer, RejectsWrongShapesAndEmptySampling) {
   ReplayBuffer b(10, 3, 1);
   EXPECT_THROW(b.sample(1, 1), std::logic_error);
