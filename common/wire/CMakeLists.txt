@@ -8,6 +8,7 @@ add_library(qdfleet_wire STATIC
   fault_injection.cc
   work_unit.cc
   variation_unit.cc
+  agent_training.cc
   own_address.cc
   udpm_sender.cc
 )

@@ -270,6 +270,10 @@ struct Channels {
   std::string learner() const { return prefix + "/LEARNER"; }
   std::string variation(const std::string& worker_id) const { return prefix + "/VARIATION/" + worker_id; }
   std::string variation_result() const { return prefix + "/VARIATION_RESULT"; }
+  // PBT agents trained on the workers: one host's strings and units, the answers.
+  std::string agent(const std::string& worker_id) const { return prefix + "/AGENT/" + worker_id; }
+  std::string train(const std::string& worker_id) const { return prefix + "/TRAIN/" + worker_id; }
+  std::string train_result() const { return prefix + "/TRAIN_RESULT"; }
   // The parents work units name by elite id (proto/lcm/parent_genotypes_t.lcm).
   std::string parents() const { return prefix + "/PARENTS"; }
   // The prefix of a STATUS, REQUEST, HEARTBEAT, RESULT or TRAJECTORY channel.

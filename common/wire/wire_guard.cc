@@ -47,6 +47,23 @@ const char* wire_layout(const std::string& type_name) {
        "int32_t n_child_values; float children[n_child_values]; int32_t n_missing; "
        "int64_t missing_first[n_missing]; int64_t missing_count[n_missing]; "
        "int32_t n_missing_critics; int8_t missing_critics[n_missing_critics]; double seconds;"},
+      {"agent_blob_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int8_t kind; string digest; int64_t total; "
+       "int64_t offset; int32_t n_bytes; byte bytes[n_bytes];"},
+      {"train_unit_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; int64_t generation; "
+       "int32_t agent; int8_t kind; int32_t obs_dim; int32_t action_dim; int32_t state_dim; "
+       "int32_t n_policy_hidden; int32_t policy_hidden[n_policy_hidden]; "
+       "int32_t n_critic_hidden; int32_t critic_hidden[n_critic_hidden]; int32_t batch_size; "
+       "double tau; int64_t buffer_capacity; int32_t n_hyperparameters; "
+       "double hyperparameters[n_hyperparameters]; int32_t steps; int64_t key; "
+       "string learner_digest; string buffer_id; string base_id; string buffer_blob; "
+       "int32_t piece_bytes; string reply_address;"},
+      {"train_result_t",
+       "int64_t utime; int64_t run_id; int32_t epoch; int64_t unit_id; string worker_id; "
+       "int32_t status; string error; string learner_digest; int64_t total; int64_t offset; "
+       "int32_t n_bytes; byte bytes[n_bytes]; int32_t n_missing; string missing[n_missing]; "
+       "double seconds;"},
       {"master_status_t",
        "int64_t utime; int64_t run_id; int32_t epoch; string experiment; int64_t generation; "
        "int64_t evaluations; int64_t max_evaluations; double eval_per_s; "

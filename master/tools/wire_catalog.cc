@@ -31,6 +31,9 @@ WireType identify_wire_type(const uint8_t* data, size_t size) {
   if (fp == qdwire::variation_unit_t::getHash()) return WireType::kVariationUnit;
   if (fp == qdwire::variation_result_t::getHash()) return WireType::kVariationResult;
   if (fp == qdwire::parent_genotypes_t::getHash()) return WireType::kParentGenotypes;
+  if (fp == qdwire::agent_blob_t::getHash()) return WireType::kAgentBlob;
+  if (fp == qdwire::train_unit_t::getHash()) return WireType::kTrainUnit;
+  if (fp == qdwire::train_result_t::getHash()) return WireType::kTrainResult;
   return WireType::kUnknown;
 }
 
@@ -46,6 +49,9 @@ const char* wire_type_name(WireType type) {
     case WireType::kVariationUnit: return "variation_unit_t";
     case WireType::kVariationResult: return "variation_result_t";
     case WireType::kParentGenotypes: return "parent_genotypes_t";
+    case WireType::kAgentBlob: return "agent_blob_t";
+    case WireType::kTrainUnit: return "train_unit_t";
+    case WireType::kTrainResult: return "train_result_t";
     case WireType::kUnknown: break;
   }
   return "?";
@@ -65,6 +71,9 @@ Decoded decode_any(const uint8_t* data, size_t size, WireType* type) {
     case WireType::kVariationUnit: return decode_as<qdwire::variation_unit_t>(data, size);
     case WireType::kVariationResult: return decode_as<qdwire::variation_result_t>(data, size);
     case WireType::kParentGenotypes: return decode_as<qdwire::parent_genotypes_t>(data, size);
+    case WireType::kAgentBlob: return decode_as<qdwire::agent_blob_t>(data, size);
+    case WireType::kTrainUnit: return decode_as<qdwire::train_unit_t>(data, size);
+    case WireType::kTrainResult: return decode_as<qdwire::train_result_t>(data, size);
     case WireType::kUnknown: break;
   }
   return Decoded::kNo;

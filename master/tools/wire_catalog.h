@@ -8,11 +8,14 @@
 #include <cstdint>
 #include <string>
 
+#include "qdwire/agent_blob_t.hpp"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/parent_genotypes_t.hpp"
+#include "qdwire/train_result_t.hpp"
+#include "qdwire/train_unit_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/variation_result_t.hpp"
 #include "qdwire/variation_unit_t.hpp"
@@ -32,7 +35,10 @@ enum class WireType {
   kLearnerChunk,
   kVariationUnit,
   kVariationResult,
-  kParentGenotypes
+  kParentGenotypes,
+  kAgentBlob,
+  kTrainUnit,
+  kTrainResult
 };
 
 // The type whose LCM fingerprint opens `data` (kUnknown when none, or fewer than 8 bytes).

@@ -11,6 +11,7 @@
 
 #include "common/wire/message_auth.h"
 #include "common/wire/transport.h"
+#include "qdwire/agent_blob_t.hpp"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/learner_chunk_t.hpp"
@@ -19,6 +20,8 @@
 #include "qdwire/variation_unit_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/parent_genotypes_t.hpp"
+#include "qdwire/train_result_t.hpp"
+#include "qdwire/train_unit_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 
@@ -242,6 +245,50 @@ int main(int argc, char** argv) {
     parents.values = {0.5f, 0.25f, -1.0f, 1.0f};
     parents.n_values = 4;
     write(log, parents.utime, "QD/PARENTS", qdfleet::encode_message(parents));
+
+    // A PBT agent trained on a worker: a piece of its learner, the unit, the answer.
+    const std::string digest(64, 'a');
+    qdwire::agent_blob_t blob{};
+    blob.utime = kStart + 9100;
+    blob.run_id = 0x5eed;
+    blob.kind = qdwire::agent_blob_t::KIND_LEARNER;
+    blob.digest = digest;
+    blob.total = 4;
+    blob.bytes = {1, 2, 3, 4};
+    blob.n_bytes = 4;
+    write(log, blob.utime, "QD/AGENT/w1", qdfleet::encode_message(blob));
+    qdwire::train_unit_t tu{};
+    tu.utime = kStart + 9200;
+    tu.run_id = 0x5eed;
+    tu.unit_id = 41;
+    tu.generation = 13;
+    tu.agent = 3;
+    tu.obs_dim = 27;
+    tu.action_dim = 8;
+    tu.policy_hidden = {256, 256};
+    tu.n_policy_hidden = 2;
+    tu.critic_hidden = {256, 256};
+    tu.n_critic_hidden = 2;
+    tu.batch_size = 256;
+    tu.tau = 0.005;
+    tu.buffer_capacity = 100000;
+    tu.hyperparameters = {0.99, 3e-4, 3e-4, 3e-4, 1, 0.2, 0.5, 0.1};
+    tu.n_hyperparameters = 8;
+    tu.steps = 5000;
+    tu.key = 99;
+    tu.learner_digest = digest;
+    tu.buffer_id = tu.buffer_blob = std::string(64, 'b');
+    tu.piece_bytes = 60000;
+    write(log, tu.utime, "QD/TRAIN/w1", qdfleet::encode_message(tu));
+    qdwire::train_result_t tr{};
+    tr.utime = kStart + 9300;
+    tr.run_id = 0x5eed;
+    tr.unit_id = 41;
+    tr.worker_id = "w1";
+    tr.status = qdwire::train_result_t::STATUS_STALE;
+    tr.missing = {std::string(64, 'b')};
+    tr.n_missing = 1;
+    write(log, tr.utime, "QD/TRAIN_RESULT", qdfleet::encode_message(tr));
 
     // A second round of heartbeats one second later (rates), and a signed STATUS.
     write(log, kStart + 1000000, "QD/HEARTBEAT", qdfleet::encode_message(heartbeat("w1", "hostA", kStart + 1000000, 2000, 2.5)));

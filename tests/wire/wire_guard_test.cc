@@ -31,7 +31,8 @@ std::string layout_from_lcm_file(const std::string& name) {
 TEST(WireGuard, LayoutsMatchTheLcmFiles) {
   for (const char* name : {"eval_batch_t", "eval_result_t", "master_status_t", "work_request_t",
                            "worker_heartbeat_t", "trajectory_chunk_t", "learner_chunk_t",
-                           "variation_unit_t", "variation_result_t", "parent_genotypes_t"}) {
+                           "variation_unit_t", "variation_result_t", "parent_genotypes_t",
+                           "agent_blob_t", "train_unit_t", "train_result_t"}) {
     ASSERT_NE(wire_layout(name), nullptr) << name;
     EXPECT_EQ(wire_layout(name), layout_from_lcm_file(name)) << name;
   }
