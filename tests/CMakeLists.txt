@@ -115,6 +115,7 @@ qdfleet_add_test(learning/sac_test.cc qdfleet_learning)
 qdfleet_add_test(worker/learner_replica_test.cc qdfleet_worker qdfleet_learning)
 qdfleet_add_test(worker/worker_test.cc qdfleet_worker qdfleet_archive)
 qdfleet_add_test(worker/parent_cache_test.cc qdfleet_worker)
+qdfleet_add_test(worker/agent_host_test.cc qdfleet_worker qdfleet_learning)
 qdfleet_add_test(evaluators/arm_evaluator_test.cc qdfleet_evaluators)
 qdfleet_add_test(evaluators/evaluator_registry_test.cc qdfleet_evaluators)
 

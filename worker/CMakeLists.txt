@@ -3,8 +3,9 @@
 add_subdirectory(physics)
 add_subdirectory(evaluators)
 
-add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc worker_program.cc)
-target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks)
+add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc agent_host.cc worker_program.cc)
+# The agents it trains for PBT runs are the master's (master/learning/agent.h).
+target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks qdfleet_learning)
 
 add_executable(qd-worker qd_worker_main.cc)
 target_link_libraries(qd-worker PRIVATE qdfleet_worker)

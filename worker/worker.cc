@@ -17,10 +17,12 @@
 #include "common/tasks/task_spec.h"
 #include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
+#include "common/wire/agent_training.h"
 #include "common/wire/variation_unit.h"
 #include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/train_result_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
 #include "qdwire/variation_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -55,6 +57,7 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
       host_(hostname()),
       heartbeat_timer_(io),
       idle_timer_(io),
+      agents_(options_.agent_cache_bytes),
       parents_(options_.parent_cache_bytes) {
   if (options_.threads < 1) throw std::invalid_argument("worker needs at least one thread");
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
@@ -159,6 +162,12 @@ void Worker::subscribe_work(LcmBus& bus) {
 void Worker::subscribe_variation(LcmBus& bus) {
   bus.subscribe_message<qdwire::variation_unit_t>(
       channels_.variation(options_.id), [this](qdwire::variation_unit_t& unit, size_t) { on_variation(unit); },
+      [this](const uint8_t*, size_t) { reject_variation_unit(); });
+  bus.subscribe_message<qdwire::agent_blob_t>(
+      channels_.agent(options_.id), [this](qdwire::agent_blob_t& piece, size_t) { on_agent_piece(piece); },
+      [this](const uint8_t*, size_t) { reject_learner_chunk("an undecodable agent piece"); });
+  bus.subscribe_message<qdwire::train_unit_t>(
+      channels_.train(options_.id), [this](qdwire::train_unit_t& unit, size_t) { on_train(unit); },
       [this](const uint8_t*, size_t) { reject_variation_unit(); });
 }
 
@@ -271,7 +280,9 @@ void Worker::thread_main() {
     bool unreported = false;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [this] { return stopping_ || !queue_.empty() || !variation_queue_.empty(); });
+      cv_.wait(lock, [this] {
+        return stopping_ || !queue_.empty() || !variation_queue_.empty() || !train_queue_.empty();
+      });
       if (stopping_) return;
       if (!variation_queue_.empty()) {
         // The master waits for children before it can evaluate anything: they go first.
@@ -279,6 +290,13 @@ void Worker::thread_main() {
         variation_queue_.pop_front();
         lock.unlock();
         vary_unit(v);
+        continue;
+      }
+      if (!train_queue_.empty()) {  // in a PBT run's training phase nothing else is out
+        const qdwire::train_unit_t t = std::move(train_queue_.front());
+        train_queue_.pop_front();
+        lock.unlock();
+        train_unit(t);
         continue;
       }
       unit = std::move(queue_.front());
@@ -575,6 +593,71 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
   r.utime = utime_now();
   busy_us_ += static_cast<int64_t>(seconds * 1e6);
   answer_bus(unit.reply_address).publish_message(channels_.variation_result(), r);
+}
+
+void Worker::on_agent_piece(const qdwire::agent_blob_t& piece) {
+  if (!well_formed(piece)) return reject_learner_chunk("a malformed agent piece");
+  const std::string refused = agents_.add(piece);
+  if (!refused.empty()) reject_learner_chunk(refused);
+}
+
+void Worker::on_train(qdwire::train_unit_t& unit) {
+  if (!well_formed(unit)) return reject_variation_unit();
+  open_reply_bus(unit.reply_address);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    train_queue_.push_back(std::move(unit));
+  }
+  cv_.notify_one();
+}
+
+void Worker::train_unit(const qdwire::train_unit_t& unit) {
+  const auto t0 = std::chrono::steady_clock::now();
+  qdwire::train_result_t r{};
+  r.run_id = unit.run_id;
+  r.epoch = unit.epoch;
+  r.unit_id = unit.unit_id;
+  r.worker_id = options_.id;
+  std::vector<qdwire::train_result_t> answers;
+  try {
+    AgentHost::Trained trained = agents_.train(unit);
+    if (!trained.missing.empty()) {
+      r.status = qdwire::train_result_t::STATUS_STALE;
+      trained.missing.resize(std::min<size_t>(trained.missing.size(), agent_training::kMaxMissing));
+      r.missing = std::move(trained.missing);
+      r.n_missing = static_cast<int32_t>(r.missing.size());
+      ++train_stale_;
+      answers.push_back(std::move(r));
+    } else {
+      // The trained learner in pieces, each a whole answer.
+      r.status = qdwire::train_result_t::STATUS_OK;
+      r.learner_digest = trained.digest;
+      r.total = static_cast<int64_t>(trained.learner.size());
+      const int64_t per = agent_training::piece_bytes(unit.piece_bytes);
+      for (int64_t at = 0; at < r.total; at += per) {
+        qdwire::train_result_t piece = r;
+        piece.offset = at;
+        const int64_t n = std::min(per, r.total - at);
+        piece.bytes.assign(trained.learner.begin() + at, trained.learner.begin() + at + n);
+        piece.n_bytes = static_cast<int32_t>(n);
+        answers.push_back(std::move(piece));
+      }
+      ++agents_trained_;
+    }
+  } catch (const std::exception& e) {
+    r.status = qdwire::train_result_t::STATUS_BAD_UNIT;
+    r.error = e.what();
+    log_warning("train", "cannot train agent " + std::to_string(unit.agent) + ": " + r.error);
+    answers.push_back(std::move(r));
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  busy_us_ += static_cast<int64_t>(seconds * 1e6);
+  LcmBus& bus = answer_bus(unit.reply_address);
+  for (qdwire::train_result_t& a : answers) {
+    a.utime = utime_now();
+    a.seconds = seconds;
+    bus.publish_message(channels_.train_result(), std::move(a));
+  }
 }
 
 namespace {

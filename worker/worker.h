@@ -3,7 +3,8 @@
 // publishes the results. It can join or leave a run at any time and serves any run.
 // For a run that computes its policy-gradient children on the workers it also keeps a
 // replica of the learners (LearnerReplica) and computes the children of the variation
-// units it is sent, ahead of its evaluations.
+// units it is sent, ahead of its evaluations; for a run that trains its PBT agents on the
+// workers it hosts agents (AgentHost) and trains those of the train units it is sent.
 #pragma once
 
 #include <atomic>
@@ -26,7 +27,10 @@
 #include "qdwire/learner_chunk_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/parent_genotypes_t.hpp"
+#include "qdwire/agent_blob_t.hpp"
+#include "qdwire/train_unit_t.hpp"
 #include "qdwire/variation_unit_t.hpp"
+#include "worker/agent_host.h"
 #include "worker/learner_replica.h"
 #include "worker/parent_cache.h"
 
@@ -51,6 +55,8 @@ struct WorkerOptions {
   bool own_address = true;
   // The most bytes of parent genotypes it keeps (parent_cache.h).
   size_t parent_cache_bytes = size_t{1} << 30;
+  // The most bytes of agents' learners and buffers it keeps for PBT runs (agent_host.h).
+  size_t agent_cache_bytes = size_t{2} << 30;
   // How long a unit waits for the parents it names before the worker gives up on it.
   double parent_wait_s = 5.0;
   // A unit still being evaluated after this long means a hung task (a plugin's endless
@@ -92,6 +98,10 @@ class Worker {
   // lacked what they needed).
   int64_t children_computed() const { return children_computed_; }
   int64_t variation_stale() const { return variation_stale_; }
+  // PBT agents trained for train units, and train units answered as stale.
+  int64_t agents_trained() const { return agents_trained_; }
+  int64_t train_stale() const { return train_stale_; }
+  const AgentHost& agent_host() const { return agents_; }
   // Parent announcements refused as malformed, and units given up on for want of parents.
   int64_t parents_rejected() const { return parents_rejected_; }
   int64_t parents_missing_units() const { return parents_missing_units_; }
@@ -118,6 +128,8 @@ class Worker {
   void on_malformed_status(const uint8_t* data, size_t size);
   void on_learner(const qdwire::learner_chunk_t& chunk);
   void on_variation(qdwire::variation_unit_t& unit);
+  void on_agent_piece(const qdwire::agent_blob_t& piece);
+  void on_train(qdwire::train_unit_t& unit);
   void on_parents(const qdwire::parent_genotypes_t& m, size_t size);
   // Counted and warned of: malformed messages, or (learner chunks) refused ones.
   void reject_work_unit();
@@ -131,6 +143,7 @@ class Worker {
                                                   const float* upper);
   void thread_main();
   void vary_unit(const qdwire::variation_unit_t& unit);
+  void train_unit(const qdwire::train_unit_t& unit);
   // A rate-limited warning on stderr (unless quiet), "worker ID: text"; any thread.
   void log_warning(const std::string& key, const std::string& text);
   void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
@@ -183,6 +196,7 @@ class Worker {
   std::condition_variable cv_;
   std::deque<qdwire::eval_batch_t> queue_;
   std::deque<qdwire::variation_unit_t> variation_queue_;  // served first
+  std::deque<qdwire::train_unit_t> train_queue_;          // then these
   int running_units_ = 0;
   // The unit each pool thread is evaluating and since when (the hung-task watchdog).
   struct Running {
@@ -205,6 +219,8 @@ class Worker {
   std::atomic<int64_t> variation_us_{0}, evaluation_us_{0};  // of it, on all threads
   std::atomic<int64_t> children_computed_{0};
   std::atomic<int64_t> variation_stale_{0};
+  std::atomic<int64_t> agents_trained_{0}, train_stale_{0};
+  AgentHost agents_;
   // Written by the io thread (chunks), read by the pool (variation units).
   std::shared_mutex replica_mutex_;
   LearnerReplica replica_;

@@ -28,6 +28,8 @@ int qd_worker_program(int argc, char** argv) {
                                                 "shared group)"},
                       {"parent-cache-mb", "MB", "memory for the parent genotypes units name by reference "
                                                 "(default 1024; about the archive's cells x 4 bytes a gene; a parent it lacks is asked for again)"},
+                      {"agent-cache-mb", "MB", "memory for the learners and replay buffers of the PBT agents it "
+                                               "trains (default 2048; an agent whose buffer was evicted has it sent whole)"},
                       {"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: "
                                                   "the worker exits with code 3 for its supervisor to restart it "
                                                   "(default 600; 0: never)"},
@@ -50,6 +52,7 @@ int qd_worker_program(int argc, char** argv) {
   wo.own_address = !cli.has("shared-group-only");
   wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.parent_cache_bytes = static_cast<size_t>(cli.get_int("parent-cache-mb", 1024, 1, 1 << 20)) << 20;
+  wo.agent_cache_bytes = static_cast<size_t>(cli.get_int("agent-cache-mb", 2048, 1, 1 << 24)) << 20;
 
   boost::asio::io_context io;
   LcmBus bus(io, cli.get("lcm-url", ""));
@@ -81,6 +84,10 @@ int qd_worker_program(int argc, char** argv) {
               << (worker.children_computed() + worker.variation_stale() > 0
                       ? std::to_string(worker.children_computed()) + " policy-gradient children (" +
                             std::to_string(worker.variation_stale()) + " variation units stale), "
+                      : std::string())
+              << (worker.agents_trained() + worker.train_stale() > 0
+                      ? std::to_string(worker.agents_trained()) + " agents trained (" +
+                            std::to_string(worker.train_stale()) + " train units stale), "
                       : std::string())
               << worker.units_rejected()
               << " malformed units rejected\n";
