@@ -18,6 +18,7 @@
 namespace qdfleet {
 
 class PolicyGradientWork;  // master/emitters/policy_gradient.h
+class TrainingWork;        // master/learning/training_work.h
 
 // The evaluations of a CandidateBatch, column i = candidate i.
 struct Evaluations {
@@ -111,6 +112,14 @@ class Emitter {
   // The work the last ask() left, if any (once).
   std::shared_ptr<PolicyGradientWork> take_policy_gradient_work() { return std::move(policy_gradient_work_); }
 
+  // Agent training (PBT, PBT-ME): deferred, tell() leaves it to the caller, who must finish
+  // it (TrainingWork::apply()) before the next ask() or save_state(). The master defers it
+  // to spread it over the workers (scheduler.agents_on_workers). Returns whether this
+  // emitter trains agents (false: nothing is deferred).
+  virtual bool defer_training(bool /*defer*/) { return false; }
+  // The training the last tell() left, if any (once).
+  std::shared_ptr<TrainingWork> take_training_work() { return std::move(training_work_); }
+
   const EmitterTimes& times() const { return times_; }
   // Called now and then (at most once a second) during long ask() and tell() calls, on the
   // caller's thread: the master publishes its STATUS with it, so a fleet does not take a
@@ -150,6 +159,9 @@ class Emitter {
     return [this](std::shared_ptr<PolicyGradientWork> w) { policy_gradient_work_ = std::move(w); };
   }
 
+  // How an emitter that defers its training hands it over (take_training_work()).
+  void leave_training(std::shared_ptr<TrainingWork> work) { training_work_ = std::move(work); }
+
   struct TrainingTimer : PhaseTimer {
     explicit TrainingTimer(Emitter& emitter) : PhaseTimer(emitter, &EmitterTimes::training_s) {}
   };
@@ -158,6 +170,7 @@ class Emitter {
   std::function<void()> keepalive_;
   bool defer_policy_gradients_ = false;
   std::shared_ptr<PolicyGradientWork> policy_gradient_work_;
+  std::shared_ptr<TrainingWork> training_work_;
   std::chrono::steady_clock::time_point last_keepalive_{};
   EmitterTimes times_;
   double phases_in_call_ = 0;  // PhaseTimer seconds inside the ask() or tell() running now

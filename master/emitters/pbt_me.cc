@@ -9,6 +9,7 @@
 #include "common/rng.h"
 #include "common/exploration.h"
 #include "master/emitters/policy_gradient.h"
+#include "master/learning/training_work.h"
 
 namespace qdfleet {
 
@@ -136,6 +137,12 @@ PopulationEmitter::PopulationEmitter(PopulationSettings settings, const TaskSpec
   const int p = static_cast<int>(settings_.agents.population());
   agents_.reserve(p);
   for (int i = 0; i < p; ++i) agents_.emplace_back(shape_, draw_hyperparameters(0, i), key_of(seed_, kAgentInit));
+  reset_buffer_origins();
+}
+
+void PopulationEmitter::reset_buffer_origins() {
+  buffer_origins_.resize(agents_.size());
+  for (size_t i = 0; i < buffer_origins_.size(); ++i) buffer_origins_[i] = static_cast<int>(i);
 }
 
 AgentHyperparameters PopulationEmitter::draw_hyperparameters(uint64_t generation, int agent) const {
@@ -243,10 +250,22 @@ InsertStats PopulationEmitter::do_tell(uint64_t generation, const CandidateBatch
     const int episodes = static_cast<int>(settings_.agents.exploration_episodes());
     {
       const TrainingTimer timer(*this);
+      std::vector<int64_t> added_before;
+      for (const Agent& a : agents_) added_before.push_back(a.buffer().added());
       for (int i = 0; i < n; ++i) {
         if (recorded(i)) agents_[static_cast<size_t>(i / episodes)].buffer().add(evaluations.trajectories[i]);
       }
-      train_all(generation);
+      if (defer_training_) {
+        std::vector<TrainingWork::Job> jobs;
+        for (int i = 0; i < population(); ++i)
+          jobs.push_back({i, static_cast<int>(settings_.agents.training_steps()),
+                          key_of(seed_, kTraining, generation, static_cast<uint64_t>(i))});
+        leave_training(std::make_shared<TrainingWork>(agents_, shape_, std::move(jobs), buffer_origins_,
+                                                      std::move(added_before)));
+      } else {
+        train_all(generation);
+      }
+      reset_buffer_origins();
     }
     phase_ = Phase::kEvaluate;
     return {};
@@ -272,6 +291,7 @@ void PopulationEmitter::update_population(uint64_t generation, const Archive& ar
   const PbtPlan plan = pbt_plan(last_fitness_, settings_.counts, rng);
   for (const auto& [replaced, source] : plan.copies) {
     agents_[replaced] = agents_[source];
+    buffer_origins_[static_cast<size_t>(replaced)] = buffer_origins_[static_cast<size_t>(source)];
     agents_[replaced].set_hyperparameters(draw_hyperparameters(generation, replaced));
   }
   for (int a : plan.from_archive) {
@@ -357,6 +377,7 @@ void PopulationEmitter::load_state(const std::string& bytes) {
       elites[e.cell()] = std::move(g);
     }
     agents_ = std::move(agents);
+    reset_buffer_origins();
     elites_ = std::move(elites);
     // Checkpoints of earlier versions hold the buffers in the state; the others, as attachments.
     buffers_pending_ = !state.agents().empty() && !state.agents(0).has_replay_buffer();

@@ -56,6 +56,10 @@ class PopulationEmitter : public Emitter {
   PopulationEmitter(PopulationSettings settings, const TaskSpec& spec, uint64_t seed, const std::string& where);
 
   bool wants_trajectories() const override { return true; }
+  bool defer_training(bool defer) override {
+    defer_training_ = defer;
+    return true;
+  }
   int counted_evaluations(const CandidateBatch& candidates) const override;
   uint64_t counted_environment_steps(const CandidateBatch& candidates, const Evaluations& evaluations) const override;
   std::string save_state() const override;
@@ -102,6 +106,11 @@ class PopulationEmitter : public Emitter {
   uint64_t seed_;
   int threads_;
   bool buffers_pending_ = false;  // load_state left the buffers to load_attachments
+  bool defer_training_ = false;
+  // For deferred training (TrainingWork): the agent whose buffer each agent's was at the
+  // last training (its own unless it became a copy since).
+  std::vector<int> buffer_origins_;
+  void reset_buffer_origins();
   std::vector<Agent> agents_;
   std::vector<double> last_fitness_;
   std::map<int, AgentGenes> elites_;  // by archive cell

@@ -6,6 +6,7 @@ add_library(qdfleet_learning STATIC
   td3.cc
   sac.cc
   agent.cc
+  training_work.cc
   state_archive.cc
 )
 target_link_libraries(qdfleet_learning PUBLIC qdfleet_common PRIVATE PkgConfig::NANOFLANN)

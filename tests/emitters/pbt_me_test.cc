@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "master/learning/training_work.h"
 #include "master/run/checkpoint.h"
 #include "tests/emitters/emitter_fixture.h"
 #include "tests/run/in_process_fleet.h"
@@ -152,6 +153,64 @@ TEST(PbtMe, TheFleetGivesTheLocalLoopsArchiveAndAgents) {
   EXPECT_EQ(agent_digests(local), agent_digests(fleet));
   EXPECT_EQ(local.emitter->save_state(), fleet.emitter->save_state());
   EXPECT_TRUE(r.summary.rejected.empty());
+}
+
+TEST(PbtMe, DeferredTrainingGivesTheSameAgentsWhoeverTrainsEachOne) {
+  // As the master spreads the agents over the fleet (FleetTraining): some trained in place,
+  // the others on copies whose learners are handed back, a second copy refused. And what a
+  // worker's buffer rests on: an agent's buffer is the one its origin had at the last
+  // training, plus the transitions added since.
+  Experiment own = make_pbt(pbt_me()), deferred = make_pbt(pbt_me());
+  ASSERT_TRUE(deferred.emitter->defer_training(true));
+  std::vector<std::string> buffers_at_training;  // by agent
+  int works = 0, copies_seen = 0;
+  for (int g = 0; g < 9; ++g) {
+    const CandidateBatch a = own.emitter->ask(own.generation, *own.archive);
+    const CandidateBatch b = deferred.emitter->ask(deferred.generation, *deferred.archive);
+    ASSERT_EQ(a.genotypes(), b.genotypes()) << "generation " << g;
+    own.emitter->tell(own.generation, a, evaluate(own, a, own.generation), *own.archive);
+    deferred.emitter->tell(deferred.generation, b, evaluate(deferred, b, deferred.generation), *deferred.archive);
+    std::shared_ptr<TrainingWork> work = deferred.emitter->take_training_work();
+    EXPECT_EQ(work != nullptr, g % 2 == 1) << "training after each exploring generation, generation " << g;
+    if (work) {
+      ++works;
+      ASSERT_EQ(work->size(), 10);
+      for (int i = 0; i < work->size(); ++i) {
+        const int agent = work->job(i).agent;
+        const int origin = work->buffer_origin(agent);
+        copies_seen += origin != agent;
+        if (buffers_at_training.empty()) continue;
+        const ReplayBuffer& now = work->agent_of(i).buffer();
+        ReplayBuffer rebuilt(now.capacity(), now.obs_dim(), now.action_dim(), now.state_dim());
+        rebuilt.load(buffers_at_training[static_cast<size_t>(origin)]);
+        ASSERT_EQ(rebuilt.added(), work->added_before(agent));
+        rebuilt.append(now.save_since(work->added_before(agent)));
+        EXPECT_EQ(rebuilt.save(), now.save()) << "agent " << agent << " from " << origin;
+      }
+      for (int i = work->size() - 1; i >= 0; --i) {
+        if (i % 3 == 0) {
+          work->train_in_place(i);
+        } else {
+          std::string learner = work->train_copy(i);
+          ASSERT_FALSE(learner.empty());
+          EXPECT_TRUE(work->set_learner(i, learner));
+          EXPECT_FALSE(work->set_learner(i, "a second copy"));
+          EXPECT_TRUE(work->train_copy(i).empty()) << "a copy of a job already done stops";
+        }
+      }
+      ASSERT_TRUE(work->complete());
+      work->apply();
+      buffers_at_training.clear();
+      for (const Agent& agent : population(deferred).agents()) buffers_at_training.push_back(agent.buffer().save());
+    }
+    own.generation += 1;
+    deferred.generation += 1;
+    EXPECT_EQ(agent_digests(own), agent_digests(deferred)) << "generation " << g;
+  }
+  EXPECT_EQ(works, 4);
+  EXPECT_GT(copies_seen, 0) << "no agent became a copy: the origins went untested";
+  expect_same_archive(own.to_checkpoint().archive(), deferred.to_checkpoint().archive());
+  EXPECT_EQ(own.emitter->save_state(), deferred.emitter->save_state());
 }
 
 TEST(PbtMe, TheBuffersAreTheCheckpointsAttachmentsAndEarlierLayoutsStillResume) {
