@@ -5,6 +5,7 @@ add_library(qdfleet_run STATIC
   scheduler.cc
   trajectory_assembly.cc
   fleet_variation.cc
+  fleet_training.cc
   fleet_routes.cc
   parent_announcer.cc
   master.cc

@@ -158,6 +158,8 @@ void validate_config(const config::ExperimentConfig& c) {
   require(!s.policy_gradients_on_workers() || c.emitter().has_pga_me() || c.emitter().has_qd_pg(),
           "config: scheduler.policy_gradients_on_workers: " + emitter.where +
               " has no policy-gradient children (it is for pga_me and qd_pg)");
+  require(!s.agents_on_workers() || c.emitter().has_pbt_me() || c.emitter().has_pbt(),
+          "config: scheduler.agents_on_workers: " + emitter.where + " trains no agents (it is for pbt_me and pbt)");
   require(c.output().progress_period_s() > 0, "config: output.progress_period_s must be > 0");
   require(c.output().status_period_s() > 0, "config: output.status_period_s must be > 0");
   require(!c.channel_prefix().empty() &&

@@ -8,6 +8,7 @@
 #include <csignal>
 #include <iostream>
 
+#include "common/config_error.h"
 #include "common/rng.h"
 #include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
@@ -51,6 +52,10 @@ std::string task_bytes(const Experiment& e) {
 // The master's own threads for policy-gradient children: the emitter's setting.
 int policy_gradient_threads(const config::EmitterConfig& e) {
   return learner_threads(e.has_qd_pg() ? e.qd_pg().threads() : e.pga_me().threads());
+}
+
+int agent_training_threads(const config::EmitterConfig& e) {
+  return learner_threads(e.has_pbt() ? e.pbt().agents().threads() : e.pbt_me().agents().threads());
 }
 
 }  // namespace
@@ -100,6 +105,14 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
         static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
         static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
         exp_.config.scheduler().lease_floor_s(), reporter_);
+  }
+  if (exp_.config.scheduler().agents_on_workers()) {
+    if (!exp_.emitter->defer_training(true))
+      throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
+    training_ = std::make_unique<FleetTraining>(
+        io, routes_, channels_, run_id_, static_cast<int32_t>(exp_.epoch),
+        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), agent_training_threads(exp_.config.emitter()),
+        reporter_);
   }
 }
 
@@ -174,6 +187,14 @@ void Master::subscribe_answers(LcmBus& bus, bool via_reply) {
         channels_.variation_result(),
         [this, via_reply](qdwire::variation_result_t& r, size_t n) { variation_->on_result(r, n, via_reply); },
         [this](const uint8_t*, size_t) { reporter_.reject("malformed variation result"); });
+  if (training_)
+    bus.subscribe_message<qdwire::train_result_t>(
+        channels_.train_result(),
+        [this, via_reply](qdwire::train_result_t& r, size_t n) {
+          TallyScope busy(busy_);
+          training_->on_result(r, n, via_reply);
+        },
+        [this](const uint8_t*, size_t) { reporter_.reject("malformed train result"); });
 }
 
 void Master::open_reply_bus() {
@@ -580,9 +601,20 @@ void Master::complete_batch(uint64_t index) {
     const Unheard unheard(*this);
     exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
     exp_.evaluations += static_cast<uint64_t>(batch.results.size());
+    if (training_)
+      if (std::shared_ptr<TrainingWork> work = exp_.emitter->take_training_work()) {
+        // The io thread goes on serving the fleet meanwhile: nothing to excuse.
+        training_->start(std::move(work), index, scheduler_.live_workers(), [this] { end_generation(); });
+        return;
+      }
   }
+  end_generation();
+}
+
+void Master::end_generation() {
   exp_.generation += 1;
   reporter_.generation_done(loop_seconds());
+  if (ending_mid_training_) return;  // finish() writes the outputs
   if (exp_.finished() && outstanding_ == 0) {
     finish(0);
     return;
@@ -689,6 +721,12 @@ bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
 
 void Master::finish(int exit_code) {
   if (finished_) return;
+  if (training_ && training_->running()) {
+    // The generation's training ends here, so that the checkpoint holds trained agents.
+    ending_mid_training_ = true;
+    training_->complete_now();
+    ending_mid_training_ = false;
+  }
   finish_time_ = now();
   finished_ = true;
   exp_.emitter->set_keepalive(nullptr);
@@ -755,6 +793,7 @@ RunSummary Master::summary() {
   RunSummary s = reporter_.summary(loop_seconds() - loop_base_,
                                    state_ == qdwire::master_status_t::STATE_COMPLETED, failure_);
   if (variation_) s.variation = variation_->counts();
+  if (training_) s.training = training_->counts();
   if (parents_) s.parents = parents_->counts();
   s.loop_times.master_busy_s = busy_.seconds;
   s.loop_times.master_dispatch_s = dispatching_.seconds;

@@ -26,6 +26,7 @@
 #include "common/wire/work_unit.h"
 #include "master/run/experiment.h"
 #include "master/run/fleet_routes.h"
+#include "master/run/fleet_training.h"
 #include "master/run/fleet_variation.h"
 #include "master/run/parent_announcer.h"
 #include "master/run/run_reporter.h"
@@ -104,6 +105,8 @@ class Master {
   // `count` candidates of batch `index` are back (or given up on).
   void account(uint64_t index, int count);
   void complete_batch(uint64_t index);
+  // The rest of a generation, once the emitter was told (and its agents trained).
+  void end_generation();
   // Accounts for units the scheduler gave up on; true when there were any.
   bool drop_quarantined();
   void dispatch();
@@ -157,6 +160,9 @@ class Master {
   UnitCost unit_cost_;
   // Policy-gradient children over the fleet (scheduler.policy_gradients_on_workers).
   std::unique_ptr<FleetVariation> variation_;
+  // PBT agents trained over the fleet (scheduler.agents_on_workers).
+  std::unique_ptr<FleetTraining> training_;
+  bool ending_mid_training_ = false;  // finish() completes a generation's training itself
   // Parents by reference (scheduler.parent_references).
   std::unique_ptr<ParentAnnouncer> parents_;
   // Per worker: the announcements published before it was first heard (it has none of them).

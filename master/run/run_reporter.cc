@@ -52,6 +52,13 @@ std::string summary_json(const RunSummary& s) {
      << ",\"pg_variation_units\":" << s.variation.units << ",\"pg_variation_stale\":" << s.variation.stale
      << ",\"pg_chunks_republished\":" << s.variation.republished
      << ",\"pg_variation_s\":" << json_number(s.variation.seconds)
+     << ",\"agents_trained_by_workers\":" << s.training.by_workers
+     << ",\"agents_trained_by_master\":" << s.training.by_master
+     << ",\"agents_taken_over\":" << s.training.taken_over << ",\"train_units\":" << s.training.units
+     << ",\"train_stale\":" << s.training.stale << ",\"train_bytes_sent\":" << s.training.bytes_sent
+     << ",\"train_buffers_whole\":" << s.training.buffers_whole
+     << ",\"train_buffers_updated\":" << s.training.buffers_updated
+     << ",\"training_s\":" << json_number(s.training.seconds)
      << ",\"rejected\":" << json_counts(s.rejected) << "}";
   return os.str();
 }

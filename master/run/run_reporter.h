@@ -64,6 +64,19 @@ struct VariationCounts {
   double seconds = 0;        // wall time from publishing the learners to the last child in
 };
 
+// PBT agents trained over the fleet (FleetTraining).
+struct TrainingCounts {
+  uint64_t by_workers = 0;   // agents whose trained learner came from a worker
+  uint64_t by_master = 0;    // agents the master trained itself
+  uint64_t taken_over = 0;   // ... of them, of the workers' share (their lease ran out)
+  uint64_t units = 0;        // train units sent (resends included)
+  uint64_t stale = 0;        // answers from workers that lacked a learner or buffer
+  uint64_t bytes_sent = 0;   // learners, buffers and transitions sent to the workers
+  uint64_t buffers_whole = 0;    // units whose buffer went whole
+  uint64_t buffers_updated = 0;  // ... or as the transitions added to one the worker held
+  double seconds = 0;        // wall time from the first unit to the last trained agent
+};
+
 struct RunSummary {
   uint64_t evaluations = 0;
   uint64_t paper_evaluations = 0;  // as the algorithm's paper counts them
@@ -89,6 +102,7 @@ struct RunSummary {
   EmitterTimes emitter_times;                // master time in the emitter, this process
   LoopTimes loop_times;                      // this epoch
   VariationCounts variation;                 // policy-gradient children over the fleet
+  TrainingCounts training;                   // PBT agents trained over the fleet
   std::map<std::string, uint64_t> rejected;  // messages dropped, by reason
 };
 

@@ -213,6 +213,33 @@ TEST(PbtMe, DeferredTrainingGivesTheSameAgentsWhoeverTrainsEachOne) {
   EXPECT_EQ(own.emitter->save_state(), deferred.emitter->save_state());
 }
 
+TEST(PbtMe, AgentsTrainedOnTheWorkersGiveTheLocalLoopsArchiveAndAgents) {
+  // scheduler.agents_on_workers over the in-process bus: train units, learners and buffers
+  // sent whole the first time and as new transitions after, learners back.
+  config::ExperimentConfig c = parse_config_text(pbt_config(pbt_me()), "test");
+  c.mutable_budget()->set_max_evaluations(160);  // init and four iterations
+  Experiment local = Experiment::create(c);
+  c.mutable_scheduler()->set_agents_on_workers(true);
+  Experiment fleet = Experiment::create(c);
+  run_local(local, 100);
+  const InProcessRun r = run_in_process(fleet, 2, false);
+  ASSERT_EQ(r.exit_code, 0);
+  EXPECT_EQ(fleet.evaluations, 160u);
+  expect_same_archive(local.to_checkpoint().archive(), fleet.to_checkpoint().archive());
+  EXPECT_EQ(agent_digests(local), agent_digests(fleet));
+  EXPECT_EQ(local.emitter->save_state(), fleet.emitter->save_state());
+  EXPECT_TRUE(r.summary.rejected.empty());
+  const TrainingCounts& t = r.summary.training;
+  EXPECT_EQ(t.by_workers + t.by_master, 4u * 10u);
+  EXPECT_GT(t.by_workers, 0u);
+  EXPECT_GE(t.units, t.by_workers);
+  // After the first training a worker holds the buffers of the agents it trained: their
+  // next units bring the transitions added since, not the whole buffer.
+  EXPECT_EQ(t.buffers_whole + t.buffers_updated, t.units);
+  EXPECT_GT(t.buffers_updated, 0u);
+  EXPECT_LT(t.buffers_whole, t.units);
+}
+
 TEST(PbtMe, TheBuffersAreTheCheckpointsAttachmentsAndEarlierLayoutsStillResume) {
   // The paper's 80 agents hold 2-3.5 GB of buffers, more than a protobuf message may: each
   // agent's buffer is an attachment of the checkpoint, outside its message.

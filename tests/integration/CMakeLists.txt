@@ -25,6 +25,8 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
              pga_me_workers_kill_one_worker pga_me_workers_loss10 pga_me_workers_kill_master
              qd_pg_workers_loss10
              pbt_me_kill_one_worker pbt_me_kill_master
+             pbt_me_workers_kill_one_worker pbt_me_workers_loss10 pbt_me_workers_kill_master
+             pbt_me_workers_interrupt_master
              cma_me_kill_one_worker cma_me_kill_master)
   add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh ${case})
   set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300

@@ -9,10 +9,14 @@ enter_private_netns "$@"
 
 url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 cfg="$WORK/faults.pbtxt"
-# *_workers_*: the policy-gradient children are computed on the workers as well (the
-# reference computes them all on its master's threads: the archives must still be equal).
+# *_workers_*: the policy-gradient children are computed on the workers as well, or
+# (pbt_me_workers_*) the agents are trained on the workers as well (the reference does it all
+# on its master's threads: the archives and agents must still be equal).
 fleet_set=()
-if [[ $case_name == *_workers_* ]]; then
+if [[ $case_name == pbt_me_workers_* ]]; then
+  fleet_set=(--set 'scheduler { agents_on_workers: true }')
+  case_name=${case_name/workers_/}
+elif [[ $case_name == *_workers_* ]]; then
   fleet_set=(--set 'scheduler { policy_gradients_on_workers: true }')
   case_name=${case_name/workers_/}
 fi
@@ -21,13 +25,17 @@ if [[ $case_name == pbt_me_* ]]; then
   # transitions feed the agents' own buffers, agents trained on the master between
   # generations, and (kill_master) agents and their buffers through a checkpoint. The digest
   # holds every agent's networks, moments, hyperparameters and buffer, and the elites' genes.
+  # With the agents trained on the workers, training takes most of each iteration (400 steps),
+  # so a worker killed at a random moment most likely dies holding agents.
   case_name=${case_name#pbt_me_}
-  cat >"$cfg" <<'CFG'
+  steps=10
+  [ ${#fleet_set[@]} -gt 0 ] && steps=400
+  cat >"$cfg" <<CFG
 name: "faults_pbt_me"
 seed: 21
 task { name: "halfcheetah_uni" robot { episode_length: 10 hidden_sizes: [8, 8] policy_head: TANH_GAUSSIAN } }
 archive { grid { shape: [5, 5] } }
-emitter { pbt_me { agents { population: 6 training_steps: 10 exploration_episodes: 2 transitions_batch_size: 16
+emitter { pbt_me { agents { population: 6 training_steps: $steps exploration_episodes: 2 transitions_batch_size: 16
                             critic_hidden: [16, 16] replay_buffer_size: 2000 }
                    offspring: 6 worst_fraction: 0.2 best_fraction: 0.2 archive_fraction: 0.4 } }
 budget { max_evaluations: 1500 }
@@ -142,7 +150,13 @@ check_result() {
   want=$(digest_of "$WORK/reference/checkpoint.pb")
   got=$(digest_of "$WORK/fleet/checkpoint.pb")
   [ "$want" = "$got" ] || fail "archive $got differs from the fault-free reference $want"
-  if [ ${#fleet_set[@]} -gt 0 ]; then
+  if [ ${#fleet_set[@]} -gt 0 ] && [ "$(json_field "$WORK/fleet.json" train_units)" != 0 ]; then
+    # The same agents and archive when qd-run trains them on its own workers too.
+    "$QD_RUN" "$cfg" --workers 2 --out "$WORK/embedded" --quiet --no-plot "${extra[@]}" "${fleet_set[@]}" >/dev/null
+    [ "$(digest_of "$WORK/embedded/checkpoint.pb")" = "$want" ] || fail "qd-run with the agents on its workers differs"
+    [ "$(json_field "$WORK/fleet.json" agents_trained_by_workers)" -ge 1 ] || fail "no agent came from a worker: $(cat "$WORK/fleet.json")"
+    echo "faults/$case_name: agents trained $(json_field "$WORK/fleet.json" agents_trained_by_workers) by workers, $(json_field "$WORK/fleet.json" agents_trained_by_master) by the master ($(json_field "$WORK/fleet.json" agents_taken_over) of the workers' share), $(json_field "$WORK/fleet.json" train_stale) stale answers, $(json_field "$WORK/fleet.json" train_bytes_sent) bytes sent"
+  elif [ ${#fleet_set[@]} -gt 0 ]; then
     [ "$(json_field "$WORK/fleet.json" pg_children_by_workers)" -ge 1 ] || fail "no child came from a worker: $(cat "$WORK/fleet.json")"
     echo "faults/$case_name: policy-gradient children $(json_field "$WORK/fleet.json" pg_children_by_workers) from workers, $(json_field "$WORK/fleet.json" pg_children_by_master) from the master, $(json_field "$WORK/fleet.json" pg_variation_stale) stale answers"
   fi
@@ -165,8 +179,8 @@ case "$case_name" in
     # Its evaluation units went to the others: as backup copies once they were late, or when
     # it was forgotten; or (killed while the policy-gradient children were out) the master
     # computed its share of them when their lease ran out.
-    taken=$(json_field "$WORK/fleet.json" pg_children_taken_over)
-    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + $(json_field "$WORK/fleet.json" units_backed_up) + ${taken:-0} )) -ge 1 ] \
+    taken=$(( $(json_field "$WORK/fleet.json" pg_children_taken_over) + $(json_field "$WORK/fleet.json" agents_taken_over) ))
+    [ $(( $(json_field "$WORK/fleet.json" units_reissued_worker_lost) + $(json_field "$WORK/fleet.json" units_backed_up) + taken )) -ge 1 ] \
       || fail "the dead worker's units were not re-issued: $(cat "$WORK/fleet.json")" ;;
   kill_all_workers)  # all workers die, new ones take over
     start_worker w1; start_worker w2
@@ -206,7 +220,7 @@ case "$case_name" in
     # A lost unit or result goes again as a backup copy (or, the last resort, at its lease).
     recovered=$(( $(json_field "$WORK/fleet.json" units_reissued) + $(json_field "$WORK/fleet.json" units_backed_up) ))
     [ "$recovered" -ge 1 ] || fail "no unit was lost at $pct% loss? $(cat "$WORK/fleet.json")"
-    if [ ${#fleet_set[@]} -gt 0 ]; then  # lost learner chunks were asked for again
+    if [ ${#fleet_set[@]} -gt 0 ] && [ "$(json_field "$WORK/fleet.json" train_units)" = 0 ]; then  # lost learner chunks were asked for again
       [ "$(json_field "$WORK/fleet.json" pg_variation_stale)" -ge 1 ] || fail "no learner chunk was lost at $pct% loss? $(cat "$WORK/fleet.json")"
       [ "$(json_field "$WORK/fleet.json" pg_chunks_republished)" -ge 1 ] || fail "no learner chunk was published again: $(cat "$WORK/fleet.json")"
     fi ;;
@@ -227,6 +241,22 @@ case "$case_name" in
     start_master --resume "$WORK/fleet/checkpoint.pb"
     wait_master
     "$QD_ARCHIVE" info "$WORK/fleet/checkpoint.pb" | grep -q "^epoch: 1$" || fail "epoch not 1" ;;
+  interrupt_master)  # SIGINT the master (most likely mid-training), then --resume
+    start_worker w1; start_worker w2
+    start_master "$cfg"
+    wait_generation 40
+    kill -INT "$master_pid"
+    set +e
+    wait "$master_pid"
+    code=$?
+    set -e
+    [ "$code" = 130 ] || fail "interrupted master exit $code, want 130: $(cat "$WORK/master.err")"
+    # Its checkpoint is of a whole generation: with the agents trained (a phase in progress
+    # was finished on the master's threads), the run resumes to the reference's archive.
+    gen=$("$QD_ARCHIVE" info "$WORK/fleet/checkpoint.pb" | sed -n 's/^generation: //p')
+    [ "$gen" -ge 40 ] || fail "checkpoint at generation $gen, expected >= 40"
+    start_master --resume "$WORK/fleet/checkpoint.pb"
+    wait_master ;;
   rogue)  # a publisher without manners: garbage on every channel
     start_worker w1; start_worker w2
     start_master "$cfg"

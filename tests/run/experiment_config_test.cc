@@ -96,6 +96,7 @@ TEST(Config, EveryValidationRuleRefusesItsBadValueByName) {
       {"channel_prefix: \"my run\"", "channel_prefix"},
       {"scheduler { mode: ASYNCHRONOUS } emitter { memes { } }", "ASYNCHRONOUS"},
       {"scheduler { policy_gradients_on_workers: true }", "scheduler.policy_gradients_on_workers"},
+      {"scheduler { agents_on_workers: true }", "scheduler.agents_on_workers"},
   };
   for (const Case& c : cases) {
     auto cfg = parse_config_text(kMinimal, "base");

@@ -16,6 +16,8 @@
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
 #include "master/run/master.h"
+#include "common/wire/agent_training.h"
+#include "master/emitters/pbt_me.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -65,6 +67,20 @@ emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 
 budget { max_evaluations: 120 }
 scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000
             policy_gradients_on_workers: true }
+output { checkpoint_every: 0 }
+)";
+
+// PBT-ME with its agents trained on the worker too (scheduler.agents_on_workers).
+const char* kPbtMeConfig = R"(
+name: "hostile_pbt_me"
+seed: 8
+task { name: "ant_uni" robot { episode_length: 8 hidden_sizes: [8, 8] policy_head: TANH_GAUSSIAN } }
+archive { grid { shape: [3, 3, 3, 3] } }
+emitter { pbt_me { agents { population: 6 training_steps: 30 exploration_episodes: 2 transitions_batch_size: 16
+                            critic_hidden: [16, 16] replay_buffer_size: 500 threads: 1 }
+                   offspring: 6 worst_fraction: 0.2 best_fraction: 0.2 archive_fraction: 0.4 } }
+budget { max_evaluations: 150 }
+scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
 output { checkpoint_every: 0 }
 )";
 
@@ -161,7 +177,58 @@ std::vector<std::pair<std::string, std::vector<uint8_t>>> templates(const Channe
   vr.children.assign(10, 0.5f);
   vr.n_child_values = 10;
   t.emplace_back(ch.variation_result(), encode_message(vr));
+  qdwire::agent_blob_t blob = blob_pieces(999, 0, qdwire::agent_blob_t::KIND_BUFFER,
+                                          agent_training::digest_of("abcd"), "abcd", 1000)[0];
+  t.emplace_back(ch.agent("w"), encode_message(blob));
+  qdwire::train_unit_t tu{};
+  tu.run_id = 999;
+  tu.unit_id = 4;
+  tu.obs_dim = 27;
+  tu.action_dim = 8;
+  tu.batch_size = 4;
+  tu.tau = 0.005;
+  tu.buffer_capacity = 500;
+  tu.hyperparameters.assign(AgentHyperparameters::kCount, 0.5);
+  tu.n_hyperparameters = AgentHyperparameters::kCount;
+  tu.steps = 3;
+  tu.learner_digest = agent_training::digest_of("a learner");
+  tu.buffer_id = tu.buffer_blob = blob.digest;
+  tu.piece_bytes = 60000;
+  t.emplace_back(ch.train("w"), encode_message(tu));
+  qdwire::train_result_t tr{};
+  tr.run_id = 12345;
+  tr.unit_id = 5;
+  tr.worker_id = "w";
+  tr.learner_digest = agent_training::digest_of("abc");
+  tr.total = 3;
+  tr.bytes = {1, 2, 3};
+  tr.n_bytes = 3;
+  t.emplace_back(ch.train_result(), encode_message(tr));
   return t;
+}
+
+// Well-formed answers to a live train unit that beat the worker's, each whole in one piece:
+// from the worker it was sent to, a learner of the right size that is not a learner (its
+// digest right), one whose bytes do not hash to the digest it names, one of another size;
+// and one from a worker it was not sent to. All must be refused.
+std::vector<std::vector<uint8_t>> forged_train_results(const qdwire::train_unit_t& unit, size_t learner_size,
+                                                       Rng& rng) {
+  std::vector<std::vector<uint8_t>> out;
+  for (int k = 0; k < 4; ++k) {
+    qdwire::train_result_t r{};
+    r.run_id = unit.run_id;
+    r.epoch = unit.epoch;
+    r.unit_id = unit.unit_id;
+    r.worker_id = k == 3 ? "intruder" : "w";
+    std::string bytes(k == 2 ? learner_size + 4 : learner_size, '\0');
+    for (char& b : bytes) b = static_cast<char>(rng.next_u64());
+    r.learner_digest = agent_training::digest_of(k == 1 ? bytes + "x" : bytes);
+    r.total = static_cast<int64_t>(bytes.size());
+    r.bytes.assign(bytes.begin(), bytes.end());
+    r.n_bytes = static_cast<int32_t>(r.bytes.size());
+    out.push_back(encode_message(r));
+  }
+  return out;
 }
 
 // Well-formed answers to a live variation unit that beat the worker's: a NaN child from the
@@ -215,6 +282,9 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
   Experiment e = Experiment::create(parse_config_text(config, "test"));
   const bool trajectories = e.emitter->wants_trajectories();
   const bool variation = e.config.scheduler().policy_gradients_on_workers();
+  const bool training = e.config.scheduler().agents_on_workers();
+  const auto* agents = dynamic_cast<const PopulationEmitter*>(e.emitter.get());
+  const size_t learner_size = agents ? agents->agents().front().save_learner().size() : 0;
   char tmpl[] = "/tmp/qdfleet-hostile-XXXXXX";
   const std::string dir = mkdtemp(tmpl);
   boost::asio::io_context io;
@@ -288,6 +358,14 @@ Outcome run(int hostile_messages, const char* config = kConfig) {
       for (const std::vector<uint8_t>& m : forged_variation_results(unit, holder))
         bus.publish(ch.variation_result(), m.data(), m.size());
     });
+  Rng forger(derive_key(77, 2));
+  if (training && hostile_messages > 0)
+    bus.subscribe(ch.train(".*"), [&](const std::string&, const uint8_t* d, size_t n) {
+      qdwire::train_unit_t unit;
+      if (!decode_exact(d, n, unit) || unit.run_id != master.run_id()) return;
+      for (const std::vector<uint8_t>& m : forged_train_results(unit, learner_size, forger))
+        bus.publish(ch.train_result(), m.data(), m.size());
+    });
   bus.start();
   worker.start();
   master.start();
@@ -355,6 +433,27 @@ TEST(HostileInput, PolicyGradientsOnTheWorkersSurviveHostileVariationTraffic) {
       << "the learner or its buffer changed under hostile input";
   EXPECT_GT(hostile.summary.variation.by_workers, 0u) << "the worker computed no child";
   EXPECT_GT(hostile.worker_rejected, 10) << "the worker refused no hostile learner chunk or variation unit";
+}
+
+TEST(HostileInput, AgentsOnTheWorkersSurviveHostileTrainingTraffic) {
+  const Outcome clean = run(0, kPbtMeConfig);  // the agents trained on the master's threads only
+  config::ExperimentConfig c = parse_config_text(kPbtMeConfig, "test");
+  c.mutable_scheduler()->set_agents_on_workers(true);
+  const std::string workers_config = c.DebugString();
+  const Outcome hostile = run(4000, workers_config.c_str());
+  EXPECT_EQ(hostile.summary.evaluations, 150u);
+  EXPECT_TRUE(hostile.summary.completed);
+  // Each kind of forged answer was refused (those that came after their agent was trained
+  // are of no consequence either way).
+  for (const char* reason : {"train result with a learner of another shape",
+                             "train result whose learner does not hash to its digest",
+                             "train result with a learner of another size", "train result from another worker"})
+    EXPECT_GE(hostile.summary.rejected.count(reason) ? hostile.summary.rejected.at(reason) : 0, 1u) << reason;
+  expect_refused_and_unchanged(clean, hostile, {"malformed train result", "train result from another run or epoch"});
+  EXPECT_EQ(clean.checkpoint.emitter_state(), hostile.checkpoint.emitter_state())
+      << "an agent changed under hostile input";
+  EXPECT_GT(hostile.summary.training.by_workers, 0u) << "the worker trained no agent";
+  EXPECT_GT(hostile.worker_rejected, 10) << "the worker refused no hostile agent piece or train unit";
 }
 
 }  // namespace
