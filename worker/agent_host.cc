@@ -3,7 +3,7 @@
 #include <stdexcept>
 
 #include "common/wire/agent_training.h"
-#include "master/learning/agent.h"
+#include "master/learning/agent_unit.h"
 
 namespace qdfleet {
 
@@ -105,17 +105,7 @@ AgentHost::Trained AgentHost::train(const qdwire::train_unit_t& u) {
   }
   if (!out.missing.empty()) return out;
 
-  AgentShape shape;
-  shape.kind = u.kind == 1 ? AgentKind::kTd3 : AgentKind::kSac;
-  shape.obs_dim = u.obs_dim;
-  shape.action_dim = u.action_dim;
-  shape.state_dim = u.state_dim;
-  shape.policy_hidden.assign(u.policy_hidden.begin(), u.policy_hidden.end());
-  shape.critic_hidden.assign(u.critic_hidden.begin(), u.critic_hidden.end());
-  shape.batch_size = u.batch_size;
-  shape.tau = u.tau;
-  shape.buffer_capacity = u.buffer_capacity;
-  Agent agent(shape, AgentHyperparameters::from_values(u.hyperparameters), 0);
+  Agent agent(agent_shape_of(u), agent_hyperparameters_of(u), 0);
   agent.load_learner(*learner);
   if (buffer) {
     agent.buffer().load(*buffer);

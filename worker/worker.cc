@@ -632,16 +632,7 @@ void Worker::train_unit(const qdwire::train_unit_t& unit) {
       // The trained learner in pieces, each a whole answer.
       r.status = qdwire::train_result_t::STATUS_OK;
       r.learner_digest = trained.digest;
-      r.total = static_cast<int64_t>(trained.learner.size());
-      const int64_t per = agent_training::piece_bytes(unit.piece_bytes);
-      for (int64_t at = 0; at < r.total; at += per) {
-        qdwire::train_result_t piece = r;
-        piece.offset = at;
-        const int64_t n = std::min(per, r.total - at);
-        piece.bytes.assign(trained.learner.begin() + at, trained.learner.begin() + at + n);
-        piece.n_bytes = static_cast<int32_t>(n);
-        answers.push_back(std::move(piece));
-      }
+      answers = cut_into_pieces(r, trained.learner, unit.piece_bytes);
       ++agents_trained_;
     }
   } catch (const std::exception& e) {

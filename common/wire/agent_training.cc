@@ -29,24 +29,13 @@ int64_t piece_bytes(int max_bytes) { return std::max<int64_t>(1, max_bytes - 256
 
 std::vector<qdwire::agent_blob_t> blob_pieces(int64_t run_id, int32_t epoch, int8_t kind, const std::string& digest,
                                               const std::string& bytes, int max_bytes) {
-  const int64_t per = agent_training::piece_bytes(max_bytes);
-  const int64_t total = static_cast<int64_t>(bytes.size());
-  std::vector<qdwire::agent_blob_t> pieces;
-  for (int64_t at = 0; at < total || (total == 0 && pieces.empty()); at += per) {
-    qdwire::agent_blob_t p{};
-    p.utime = utime_now();
-    p.run_id = run_id;
-    p.epoch = epoch;
-    p.kind = kind;
-    p.digest = digest;
-    p.total = total;
-    p.offset = at;
-    const int64_t n = std::min(per, total - at);
-    p.bytes.assign(bytes.begin() + at, bytes.begin() + at + n);
-    p.n_bytes = static_cast<int32_t>(n);
-    pieces.push_back(std::move(p));
-  }
-  return pieces;
+  qdwire::agent_blob_t header{};
+  header.utime = utime_now();
+  header.run_id = run_id;
+  header.epoch = epoch;
+  header.kind = kind;
+  header.digest = digest;
+  return cut_into_pieces(header, bytes, max_bytes);
 }
 
 namespace {

@@ -7,6 +7,7 @@ add_library(qdfleet_learning STATIC
   sac.cc
   agent.cc
   training_work.cc
+  agent_unit.cc
   state_archive.cc
 )
-target_link_libraries(qdfleet_learning PUBLIC qdfleet_common PRIVATE PkgConfig::NANOFLANN)
+target_link_libraries(qdfleet_learning PUBLIC qdfleet_common qdfleet_lcm_types PRIVATE PkgConfig::NANOFLANN)

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "common/wire/agent_training.h"
+#include "master/learning/agent_unit.h"
 #include "qdwire/agent_blob_t.hpp"
 #include "qdwire/train_unit_t.hpp"
 
@@ -144,7 +145,6 @@ void FleetTraining::send(int64_t unit_id, bool whole) {
   Unit& u = units_.at(unit_id);
   const TrainingWork::Job& job = work_->job(u.job);
   const Agent& agent = work_->agent_of(u.job);
-  const AgentShape& shape = work_->shape();
   std::set<std::string>& held = held_[u.worker];
 
   const std::string learner = agent.save_learner();
@@ -186,19 +186,7 @@ void FleetTraining::send(int64_t unit_id, bool whole) {
   m.unit_id = unit_id;
   m.generation = static_cast<int64_t>(generation_);
   m.agent = job.agent;
-  m.kind = shape.kind == AgentKind::kTd3 ? 1 : 0;
-  m.obs_dim = shape.obs_dim;
-  m.action_dim = shape.action_dim;
-  m.state_dim = shape.state_dim;
-  m.policy_hidden.assign(shape.policy_hidden.begin(), shape.policy_hidden.end());
-  m.n_policy_hidden = static_cast<int32_t>(m.policy_hidden.size());
-  m.critic_hidden.assign(shape.critic_hidden.begin(), shape.critic_hidden.end());
-  m.n_critic_hidden = static_cast<int32_t>(m.critic_hidden.size());
-  m.batch_size = shape.batch_size;
-  m.tau = shape.tau;
-  m.buffer_capacity = shape.buffer_capacity;
-  m.hyperparameters = agent.hyperparameters().values();
-  m.n_hyperparameters = static_cast<int32_t>(m.hyperparameters.size());
+  write_agent_fields(work_->shape(), agent.hyperparameters(), m);
   m.steps = job.steps;
   m.key = static_cast<int64_t>(job.key);
   m.learner_digest = learner_digest;

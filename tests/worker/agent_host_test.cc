@@ -12,7 +12,7 @@
 
 #include "common/rng.h"
 #include "common/wire/agent_training.h"
-#include "master/learning/agent.h"
+#include "master/learning/agent_unit.h"
 
 namespace qdfleet {
 namespace {
@@ -65,19 +65,7 @@ qdwire::train_unit_t unit_for(const Agent& a, const AgentShape& s, int steps, ui
   qdwire::train_unit_t u{};
   u.run_id = 7;
   u.unit_id = 1;
-  u.kind = s.kind == AgentKind::kTd3 ? 1 : 0;
-  u.obs_dim = s.obs_dim;
-  u.action_dim = s.action_dim;
-  u.state_dim = s.state_dim;
-  u.policy_hidden.assign(s.policy_hidden.begin(), s.policy_hidden.end());
-  u.n_policy_hidden = static_cast<int32_t>(u.policy_hidden.size());
-  u.critic_hidden.assign(s.critic_hidden.begin(), s.critic_hidden.end());
-  u.n_critic_hidden = static_cast<int32_t>(u.critic_hidden.size());
-  u.batch_size = s.batch_size;
-  u.tau = s.tau;
-  u.buffer_capacity = s.buffer_capacity;
-  u.hyperparameters = a.hyperparameters().values();
-  u.n_hyperparameters = static_cast<int32_t>(u.hyperparameters.size());
+  write_agent_fields(s, a.hyperparameters(), u);
   u.steps = steps;
   u.key = static_cast<int64_t>(key);
   u.learner_digest = digest_of(a.save_learner());
