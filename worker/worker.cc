@@ -168,7 +168,7 @@ void Worker::subscribe_variation(LcmBus& bus) {
       [this](const uint8_t*, size_t) { reject_learner_chunk("an undecodable agent piece"); });
   bus.subscribe_message<qdwire::train_unit_t>(
       channels_.train(options_.id), [this](qdwire::train_unit_t& unit, size_t) { on_train(unit); },
-      [this](const uint8_t*, size_t) { reject_variation_unit(); });
+      [this](const uint8_t*, size_t) { reject_train_unit(); });
 }
 
 void Worker::subscribe_parents(LcmBus& bus) {
@@ -601,8 +601,13 @@ void Worker::on_agent_piece(const qdwire::agent_blob_t& piece) {
   if (!refused.empty()) reject_learner_chunk(refused);
 }
 
+void Worker::reject_train_unit() {
+  ++units_rejected_;
+  log_warning("unit", "rejected a malformed train unit");
+}
+
 void Worker::on_train(qdwire::train_unit_t& unit) {
-  if (!well_formed(unit)) return reject_variation_unit();
+  if (!well_formed(unit)) return reject_train_unit();
   open_reply_bus(unit.reply_address);
   {
     std::lock_guard<std::mutex> lock(mutex_);

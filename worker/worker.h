@@ -101,7 +101,6 @@ class Worker {
   // PBT agents trained for train units, and train units answered as stale.
   int64_t agents_trained() const { return agents_trained_; }
   int64_t train_stale() const { return train_stale_; }
-  const AgentHost& agent_host() const { return agents_; }
   // Parent announcements refused as malformed, and units given up on for want of parents.
   int64_t parents_rejected() const { return parents_rejected_; }
   int64_t parents_missing_units() const { return parents_missing_units_; }
@@ -134,6 +133,7 @@ class Worker {
   // Counted and warned of: malformed messages, or (learner chunks) refused ones.
   void reject_work_unit();
   void reject_variation_unit();
+  void reject_train_unit();
   void reject_parents();
   void reject_learner_chunk(const std::string& why);
   // The genotypes of the parents a unit names (rebuilding those held as recipes within the

@@ -8,7 +8,8 @@
 //     evaluated; every one offered; the P agents' trajectories start their buffers.
 //   explore: each agent's exploration_episodes exploring episodes (TD3: its exploration
 //     noise; SAC: its own policy's scale), whose transitions go into its buffer and nowhere
-//     else; then training_steps training steps of every agent, in parallel.
+//     else; then training_steps training steps of every agent, in parallel (or, deferred,
+//     by the caller: TrainingWork, scheduler.agents_on_workers).
 //   evaluate: the agents, and `offspring` isoline children of uniformly drawn elites (over
 //     the policy, the critics and SAC's log temperature, one line draw a child, the first
 //     parent's hyperparameters), evaluated once, deterministically, and offered.
@@ -99,6 +100,7 @@ class PopulationEmitter : public Emitter {
   InsertStats offer(const CandidateBatch& candidates, const Evaluations& evaluations, Archive& archive);
   void update_population(uint64_t generation, const Archive& archive);
   void train_all(uint64_t generation);
+  void reset_buffer_origins();
 
   PopulationSettings settings_;
   TaskSpec spec_;
@@ -110,7 +112,6 @@ class PopulationEmitter : public Emitter {
   // For deferred training (TrainingWork): the agent whose buffer each agent's was at the
   // last training (its own unless it became a copy since).
   std::vector<int> buffer_origins_;
-  void reset_buffer_origins();
   std::vector<Agent> agents_;
   std::vector<double> last_fitness_;
   std::map<int, AgentGenes> elites_;  // by archive cell
