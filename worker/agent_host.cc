@@ -90,12 +90,11 @@ uint64_t AgentHost::evicted() const {
 AgentHost::Trained AgentHost::train(const qdwire::train_unit_t& u) {
   Trained out;
   const Bytes learner = find(u.learner_digest);
+  // A whole buffer's name is its digest (well_formed): it is found by its name.
   Bytes buffer = find(u.buffer_id), base, transitions;
   if (!buffer && !u.base_id.empty()) {
     base = find(u.base_id);
     if (!u.buffer_blob.empty()) transitions = find(u.buffer_blob);
-  } else if (!buffer) {
-    buffer = find(u.buffer_blob);  // a whole buffer: its name is its digest
   }
   if (!learner) out.missing.push_back(u.learner_digest);
   if (!buffer) {

@@ -165,7 +165,7 @@ void Worker::subscribe_variation(LcmBus& bus) {
       [this](const uint8_t*, size_t) { reject_variation_unit(); });
   bus.subscribe_message<qdwire::agent_blob_t>(
       channels_.agent(options_.id), [this](qdwire::agent_blob_t& piece, size_t) { on_agent_piece(piece); },
-      [this](const uint8_t*, size_t) { reject_learner_chunk("an undecodable agent piece"); });
+      [this](const uint8_t*, size_t) { reject_agent_piece("undecodable"); });
   bus.subscribe_message<qdwire::train_unit_t>(
       channels_.train(options_.id), [this](qdwire::train_unit_t& unit, size_t) { on_train(unit); },
       [this](const uint8_t*, size_t) { reject_train_unit(); });
@@ -596,9 +596,14 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
 }
 
 void Worker::on_agent_piece(const qdwire::agent_blob_t& piece) {
-  if (!well_formed(piece)) return reject_learner_chunk("a malformed agent piece");
+  if (!well_formed(piece)) return reject_agent_piece("malformed");
   const std::string refused = agents_.add(piece);
-  if (!refused.empty()) reject_learner_chunk(refused);
+  if (!refused.empty()) reject_agent_piece(refused);
+}
+
+void Worker::reject_agent_piece(const std::string& why) {
+  ++units_rejected_;
+  log_warning("agent", "rejected an agent piece (" + why + ")");
 }
 
 void Worker::reject_train_unit() {

@@ -134,6 +134,7 @@ class Worker {
   void reject_work_unit();
   void reject_variation_unit();
   void reject_train_unit();
+  void reject_agent_piece(const std::string& why);
   void reject_parents();
   void reject_learner_chunk(const std::string& why);
   // The genotypes of the parents a unit names (rebuilding those held as recipes within the

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <boost/asio/post.hpp>
-#include <cmath>
 
 #include "common/wire/agent_training.h"
 #include "master/learning/agent_unit.h"
@@ -59,64 +58,22 @@ void FleetTraining::start(std::shared_ptr<TrainingWork> work, uint64_t generatio
     }
   after_.assign(static_cast<size_t>(p), BufferName{});
 
-  // The workers' share: about as many agents a thread as the master's threads take.
-  int worker_threads = 0;
-  std::map<std::string, int> threads_of;
-  for (const auto& w : workers) {
-    worker_threads += w.second;
-    threads_of[w.first] = std::max(1, w.second);
-  }
-  const int worker_jobs = worker_threads == 0 ? 0 : (n * worker_threads) / (worker_threads + threads_);
-  std::map<std::string, int> room;  // jobs each worker may still take, by its threads
-  for (const auto& w : workers)
-    room[w.first] = (worker_jobs * w.second + worker_threads - 1) / std::max(1, worker_threads);
-  to_worker_.assign(static_cast<size_t>(n), 0);
-  std::vector<std::pair<int, std::string>> assigned;
-  std::vector<std::pair<int, int>> reached;  // (when the worker should reach it, job)
-  std::map<std::string, int> queued;
-  auto assign = [&](int job, const std::string& worker) {
-    to_worker_[static_cast<size_t>(job)] = 1;
-    --room[worker];
-    assigned.emplace_back(job, worker);
-    reached.emplace_back(queued[worker]++ / threads_of[worker], job);
-  };
-  // First the agents whose buffer a worker holds, to that worker; then the others in turn.
-  for (int j = 0; j < n && static_cast<int>(assigned.size()) < worker_jobs; ++j) {
-    const BufferName& b = before_[static_cast<size_t>(work_->job(j).agent)];
-    if (b.added < 0) continue;
-    for (const auto& w : workers)
-      if (room[w.first] > 0 && held_[w.first].count(b.name) > 0) {
-        assign(j, w.first);
-        break;
-      }
-  }
-  size_t turn = 0;
-  for (int j = 0; j < n && static_cast<int>(assigned.size()) < worker_jobs; ++j) {
-    if (to_worker_[static_cast<size_t>(j)]) continue;
-    for (size_t k = 0; k < workers.size(); ++k, ++turn) {
-      const std::string& w = workers[turn % workers.size()].first;
-      if (room[w] > 0) {
-        assign(j, w);
-        ++turn;
-        break;
-      }
-    }
-  }
-  for (const auto& [job, worker] : assigned) {
+  // The workers' units, then the master's own share and the order of its backups.
+  std::vector<uint8_t> to_worker(static_cast<size_t>(n), 0);
+  backup_jobs_.clear();
+  for (const Assignment& a : assign_jobs(workers)) {
     const int64_t id = next_unit_id_++;
     Unit& u = units_[id];
-    u.worker = worker;
-    u.job = job;
+    u.worker = a.worker;
+    u.job = a.job;
     send(id, false);
+    to_worker[static_cast<size_t>(a.job)] = 1;
+    backup_jobs_.push_back(a.job);
   }
   own_jobs_.clear();
   for (int j = 0; j < n; ++j)
-    if (!to_worker_[static_cast<size_t>(j)]) own_jobs_.push_back(j);
+    if (!to_worker[static_cast<size_t>(j)]) own_jobs_.push_back(j);
   next_own_ = static_cast<int>(own_jobs_.size()) - 1;
-  // Backups from the back: the agents the workers would reach last first.
-  std::stable_sort(reached.begin(), reached.end());
-  backup_jobs_.clear();
-  for (const auto& r : reached) backup_jobs_.push_back(r.second);
   next_backup_ = static_cast<int>(backup_jobs_.size()) - 1;
   taken_over_ = 0;
   by_master_ = 0;
@@ -126,6 +83,46 @@ void FleetTraining::start(std::shared_ptr<TrainingWork> work, uint64_t generatio
   boost::asio::post(io_, [this, phase] {
     if (phase == phase_ && work_) check_complete();
   });
+}
+
+std::vector<FleetTraining::Assignment> FleetTraining::assign_jobs(
+    const std::vector<std::pair<std::string, int>>& workers) {
+  const int n = work_->size();
+  int worker_threads = 0;
+  for (const auto& w : workers) worker_threads += std::max(1, w.second);
+  // About as many agents a thread as the master's threads take, each worker by its threads.
+  const int share = worker_threads == 0 ? 0 : (n * worker_threads) / (worker_threads + threads_);
+  std::map<std::string, int> room, queued, threads_of;
+  for (const auto& w : workers) {
+    threads_of[w.first] = std::max(1, w.second);
+    room[w.first] = (share * threads_of[w.first] + worker_threads - 1) / std::max(1, worker_threads);
+  }
+  std::vector<Assignment> out;
+  std::vector<uint8_t> taken(static_cast<size_t>(n), 0);
+  auto assign = [&](int job, const std::string& worker) {
+    taken[static_cast<size_t>(job)] = 1;
+    --room[worker];
+    out.push_back({job, worker, queued[worker]++ / threads_of[worker]});
+  };
+  // First the agents whose buffer a worker holds, to that worker; then the others in turn.
+  for (int j = 0; j < n && static_cast<int>(out.size()) < share; ++j) {
+    const BufferName& b = before_[static_cast<size_t>(work_->job(j).agent)];
+    if (b.added < 0) continue;
+    for (const auto& w : workers)
+      if (room[w.first] > 0 && held_[w.first].count(b.name) > 0) {
+        assign(j, w.first);
+        break;
+      }
+  }
+  size_t turn = 0;
+  for (int j = 0; j < n && static_cast<int>(out.size()) < share; ++j) {
+    if (taken[static_cast<size_t>(j)]) continue;
+    while (room[workers[turn % workers.size()].first] <= 0) ++turn;  // some worker has room
+    assign(j, workers[turn++ % workers.size()].first);
+  }
+  // Backups are taken from the back: the agents the workers reach last at the end.
+  std::stable_sort(out.begin(), out.end(), [](const Assignment& a, const Assignment& b) { return a.reached < b.reached; });
+  return out;
 }
 
 void FleetTraining::send_string(const std::string& worker, int8_t kind, const std::string& digest,

@@ -82,6 +82,15 @@ class FleetTraining {
     int64_t learner_size = 0;  // the trained learner has the untrained one's size
     std::map<std::string, Assembly> learners;
   };
+  // A worker's share of the jobs: job `job` to `worker`, which should reach it after
+  // `reached` rounds of its threads.
+  struct Assignment {
+    int job = 0;
+    std::string worker;
+    int reached = 0;
+  };
+  // The jobs the live workers get (by before_ and held_), in backup order.
+  std::vector<Assignment> assign_jobs(const std::vector<std::pair<std::string, int>>& workers);
   // Sends job's agent to `worker` as unit `unit_id`; `whole`: learner and buffer whole,
   // whatever the worker is believed to hold.
   void send(int64_t unit_id, bool whole);
@@ -109,7 +118,6 @@ class FleetTraining {
   std::chrono::steady_clock::time_point started_;
   std::map<int64_t, Unit> units_;  // by unit id, this generation's
   int64_t next_unit_id_ = 1;
-  std::vector<uint8_t> to_worker_;   // by job: sent to a worker
   std::vector<BufferName> before_;   // by agent: the name its buffer had, held by some worker
   std::vector<BufferName> after_;    // by agent: the name of its buffer as trained (for the next generation)
   std::map<std::string, std::set<std::string>> held_;  // names each worker is believed to hold
