@@ -38,7 +38,7 @@ cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
   for h in "${hosts[@]}"; do ip netns del "$tag$h" 2>/dev/null || true; done
-  rm -rf "$out"
+  if [ "${QD_KEEP:-}" = 1 ]; then echo "kept $out" >&2; else rm -rf "$out"; fi
 }
 trap cleanup EXIT
 
@@ -111,6 +111,8 @@ printf 'master CPU           %.2f s (%.0f%% of one core over the run)\n' "$cpu" 
 echo "master -> fleet      $(per "$m_sent_b") bytes, $(per "$m_sent_p") packets per evaluation (link); work payload $(field work_bytes_per_eval) bytes, of which parents $(per "$(field parent_bytes)")"
 echo "fleet -> master      $(per "$m_recv_b") bytes, $(per "$m_recv_p") packets per evaluation (link); result payload $(field result_bytes_per_eval) bytes"
 echo "results              $(field results_via_reply_address) heard on the master's own address"
+[ "$(field parents_announced)" = 0 ] && [ "$(field parents_as_recipes)" = 0 ] ||
+  echo "parents              $(field parents_announced) announced whole, $(field parents_as_recipes) as recipes ($(field parents_recipes_repeated) again), $(field parents_repeated) sent again on request, $(field parent_requests_unknown) unknown"
 echo "recovery             $(field units_backed_up) backup copies, $(field units_reissued) units re-issued (both follow lost datagrams)"
 # Per worker: what its link received against the work addressed to it.
 ratios=()

@@ -13,6 +13,7 @@ bool ParentCache::select_run(int64_t run_id, int32_t epoch) {
     entries_.clear();
     order_.clear();
     unknown_.clear();
+    retired_early_.clear();
     newest_ = 0;
     bytes_ = 0;
     run_id_ = run_id;
@@ -94,6 +95,19 @@ bool ParentCache::add_recipe(int64_t run_id, int32_t epoch, int64_t elite, const
 void ParentCache::retire(int64_t run_id, int32_t epoch, const std::vector<int64_t>& elites) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (run_id != run_id_ || epoch != epoch_) return;
+  if (lower_.empty()) {
+    // The recipes held cannot be rebuilt before the bounds come (with the first unit): their
+    // parents stay until then.
+    retired_early_.insert(retired_early_.end(), elites.begin(), elites.end());
+    if (retired_early_.size() <= kMaxRetiredEarly) return;
+    erase(retired_early_);
+    retired_early_.clear();
+    return;
+  }
+  erase(elites);
+}
+
+void ParentCache::erase(const std::vector<int64_t>& elites) {
   for (int64_t elite : elites) {
     const auto it = entries_.find(elite);
     if (it == entries_.end()) continue;
@@ -137,8 +151,19 @@ bool ParentCache::any_unknown(int64_t run_id, int32_t epoch, const std::vector<i
 
 void ParentCache::set_bounds(const std::vector<float>& lower, const std::vector<float>& upper) {
   std::lock_guard<std::mutex> lock(mutex_);
+  const bool first = lower_.empty();
   lower_ = lower;
   upper_ = upper;
+  if (!first || lower_.empty()) return;
+  // Rebuild what came before the bounds, oldest first, then let the retired parents go.
+  std::vector<int64_t> recipes;
+  for (const auto& [elite, entry] : entries_)
+    if (!entry.values) recipes.push_back(elite);
+  std::sort(recipes.begin(), recipes.end());
+  for (int64_t elite : recipes)
+    if (entries_.count(elite) > 0) resolve(elite, lower_.size(), lower_.data(), upper_.data());
+  erase(retired_early_);
+  retired_early_.clear();
 }
 
 ParentCache::Genotype ParentCache::resolve(int64_t elite, size_t dim, const float* lower, const float* upper) {

@@ -41,7 +41,8 @@ class ParentCache {
   // can be. False (nothing added) unless both parents are older elites (lower ids), as the
   // master numbers them.
   bool add_recipe(int64_t run_id, int32_t epoch, int64_t elite, const ParentRecipe& recipe);
-  // The archive replaced these elites: drop them.
+  // The archive replaced these elites: drop them (once the bounds are known: a recipe held
+  // may need them).
   void retire(int64_t run_id, int32_t epoch, const std::vector<int64_t>& elites);
   // The master no longer has these elites for anyone: no batch in flight named them when it
   // answered. A later batch may name one again (an elite chosen as a parent anew), so the
@@ -84,6 +85,8 @@ class ParentCache {
   bool select_run(int64_t run_id, int32_t epoch);
   void insert(int64_t elite, Entry entry);
   void evict_to_fit(int64_t keep);
+  // Drops these elites.
+  void erase(const std::vector<int64_t>& elites);
   // The genotype of `elite`, rebuilt (with its missing ancestors) if needed; null if it
   // cannot be.
   Genotype resolve(int64_t elite, size_t dim, const float* lower, const float* upper);
@@ -103,6 +106,8 @@ class ParentCache {
   uint64_t rebuilt_ = 0;
   int64_t newest_ = 0;
   std::vector<float> lower_, upper_;
+  std::vector<int64_t> retired_early_;  // retired before the bounds came: erased with them
+  static constexpr size_t kMaxRetiredEarly = size_t{1} << 20;
   // elite -> unknown_marks_ once it was said (bounded: cleared past kMaxUnknown)
   std::unordered_map<int64_t, uint64_t> unknown_;
   uint64_t unknown_marks_ = 0;

@@ -256,6 +256,8 @@ void Worker::on_status(const qdwire::master_status_t& status) {
                                        channels_.prefix + ": give one its own channel_prefix");
     last_run_id_ = status.run_id;
     last_run_seen_ = now;
+    status_run_id_ = status.run_id;
+    status_epoch_ = status.epoch;
   }
   if (status.run_id != announced_run_id_ && !status.done) {
     // A master we have not talked to yet (new or restarted): announce at once instead of
@@ -683,10 +685,15 @@ void Worker::on_parents(const qdwire::parent_genotypes_t& m, size_t size) {
     ok = std::isfinite(m.recipe_iso_sigma[r]) && std::isfinite(m.recipe_line_sigma[r]) && m.recipe_elite[r] > 0;
   if (!ok) return reject_parents();
   {
-    // Only the run whose units it holds: an announcement of another (late, or forged) must
-    // not displace its parents.
+    // The run whose units it holds, or the one the master's STATUS names (or, before it has
+    // heard of any, the first it hears of): a worker that gets its first unit generations
+    // into the run must hold what was announced before it. An announcement of another run
+    // (late, or forged) must not displace its parents.
     std::lock_guard<std::mutex> lock(mutex_);
-    if (m.run_id != seq_run_id_ || m.epoch != seq_epoch_) return;
+    const bool units_run = m.run_id == seq_run_id_ && m.epoch == seq_epoch_;
+    const bool status_run = m.run_id == status_run_id_ && m.epoch == status_epoch_;
+    const bool none_known = seq_run_id_ == 0 && status_run_id_ == 0;
+    if (!units_run && !status_run && !none_known) return;
   }
   const size_t g = static_cast<size_t>(m.genotype_dim);
   for (int i = 0; i < m.count; ++i)
@@ -769,6 +776,8 @@ std::vector<ParentCache::Genotype> Worker::unit_parents(const qdwire::eval_batch
       const size_t bytes_each = 4 * std::max<size_t>(1, static_cast<size_t>(unit.genotype_dim));
       const size_t most = std::clamp<size_t>(kMaxMissingBytesAsked / bytes_each, 1, kMaxMissingAsked);
       if (missing.size() > most) missing.resize(most);
+      ++parent_requests_;
+      parents_asked_ += static_cast<int64_t>(missing.size());
       send_request(missing);
       next_ask = now + std::chrono::microseconds(static_cast<int64_t>(backoff_s * 1e6));
       backoff_s = std::min(kLastBackoffS, 2 * backoff_s);

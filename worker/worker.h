@@ -107,6 +107,9 @@ class Worker {
   // Units dropped unanswered because their generation was complete (the master said it no
   // longer has their parents).
   int64_t late_units() const { return late_units_; }
+  // Requests for missing parents sent, and the elites they asked for.
+  int64_t parent_requests() const { return parent_requests_; }
+  int64_t parents_asked() const { return parents_asked_; }
   const ParentCache& parent_cache() const { return parents_; }
   // Bytes of the work units addressed to this worker (its own share of the work traffic;
   // the network's receive counters say what else reached it).
@@ -230,6 +233,7 @@ class Worker {
   uint64_t parents_evicted_ = 0;  // io thread: evictions warned of
   std::atomic<int64_t> parents_missing_units_{0};
   std::atomic<int64_t> late_units_{0};
+  std::atomic<int64_t> parent_requests_{0}, parents_asked_{0};
   std::mutex log_mutex_;  // log_ is shared by the io thread and the pool
   RateLimitedLog log_;
   int64_t done_run_id_ = 0;
@@ -240,6 +244,10 @@ class Worker {
   std::map<std::string, std::chrono::steady_clock::time_point> other_prefixes_;
   uint64_t auth_rejected_ = 0;
   int64_t announced_run_id_ = 0;
+  // io thread: the run and epoch the master's last STATUS (not done) named, whose parent
+  // announcements a worker keeps before its first unit of them arrives.
+  int64_t status_run_id_ = 0;
+  int32_t status_epoch_ = 0;
   int64_t seq_run_id_ = 0;  // guarded by mutex_, with seq_epoch_ and last_seq_
   int32_t seq_epoch_ = 0;
   std::string request_address_;  // guarded by mutex_: the newest unit's reply address

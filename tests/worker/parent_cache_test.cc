@@ -139,5 +139,37 @@ TEST(ParentCache, RebuildsEliteFromTheirRecipesWhenAUnitNeedsThem) {
   EXPECT_TRUE(cache.find(7, 0, {10}, {digest(c3)}, 3, lower.data(), upper.data(), missing).empty());
 }
 
+// A worker's first unit may come generations into the run: the recipes it heard before it
+// knew the task's bounds must still be rebuilt, though the archive has replaced their parents.
+TEST(ParentCache, RecipesHeardBeforeTheBoundsOutliveTheirRetiredParents) {
+  ParentCache cache(1 << 20);
+  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, lower(3, -0.35f), upper(3, 0.35f);
+  cache.add(7, 0, 1, a.data(), 3);
+  cache.add(7, 0, 2, b.data(), 3);
+  std::vector<float> c3(3);
+  isoline_child(a.data(), b.data(), 3, 11, 5, 0.05f, 17, 0.3f, lower.data(), upper.data(), c3.data());
+  ParentRecipe r;
+  r.parent1 = 1;
+  r.parent2 = 2;
+  r.iso_sigma = 0.05f;
+  r.line_sigma = 0.3f;
+  r.key = 11;
+  r.iso_element = 5;
+  r.line_element = 17;
+  r.digest = genotype_digest(c3.data(), 3);
+  ASSERT_TRUE(cache.add_recipe(7, 0, 3, r));
+  cache.retire(7, 0, {1, 2});  // elite 3 replaced both in the archive
+  cache.set_bounds(lower, upper);
+  std::vector<int64_t> missing;
+  const auto found = cache.find(7, 0, {3}, {digest(c3)}, 3, lower.data(), upper.data(), missing);
+  ASSERT_EQ(found.size(), 1u) << "the recipe's parents went before it could be rebuilt";
+  EXPECT_EQ(*found[0], c3);
+  // Once the bounds are known the retired parents are gone, and later retirements go at once.
+  EXPECT_TRUE(cache.find(7, 0, {1}, {digest(a)}, 3, lower.data(), upper.data(), missing).empty());
+  cache.retire(7, 0, {3});
+  EXPECT_TRUE(cache.find(7, 0, {3}, {digest(c3)}, 3, lower.data(), upper.data(), missing).empty());
+  EXPECT_EQ(cache.bytes(), 0u);
+}
+
 }  // namespace
 }  // namespace qdfleet

@@ -13,6 +13,7 @@
 #include "common/wire/work_unit.h"
 #include "proto/config.pb.h"
 #include "qdwire/eval_result_t.hpp"
+#include "qdwire/master_status_t.hpp"
 #include "qdwire/parent_genotypes_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "common/genotype_digest.h"
@@ -157,6 +158,49 @@ TEST_F(WorkerReports, IgnoresParentsOfAnotherRun) {
   io_.run_for(std::chrono::milliseconds(100));
   EXPECT_EQ(worker_->parent_cache().bytes(), 0u);
   EXPECT_EQ(worker_->parents_rejected(), 1);
+}
+
+// With many workers a worker's first unit may come generations into the run: it must hold
+// the parents announced before, so it keeps the announcements of the run the master's STATUS
+// names (or, before it has heard of any run, of the first it hears of), not another run's.
+TEST_F(WorkerReports, KeepsTheParentsOfItsMastersRunBeforeItsFirstUnit) {
+  auto parents = [&](int64_t run, int64_t elite, std::vector<float> values) {
+    qdwire::parent_genotypes_t p{};
+    p.run_id = run;
+    p.epoch = 0;
+    p.genotype_dim = 2;
+    p.count = 1;
+    p.elite = {elite};
+    p.values = values;
+    p.n_values = 2;
+    bus_.publish_message("QD/PARENTS", p);
+    io_.run_for(std::chrono::milliseconds(50));
+  };
+  parents(kRun + 1, 3, {0.2f, 0.1f});  // no run known yet: the first one heard of
+  EXPECT_GT(worker_->parent_cache().bytes(), 0u);
+  qdwire::master_status_t status{};
+  status.run_id = kRun;
+  status.epoch = 0;
+  status.state = qdwire::master_status_t::STATE_RUNNING;
+  bus_.publish_message("QD/STATUS", status);
+  io_.run_for(std::chrono::milliseconds(50));
+  const std::vector<float> parent{0.3f, -0.2f}, partner{-0.1f, 0.4f};
+  parents(kRun, 5, parent);
+  parents(kRun, 6, partner);
+  parents(kRun + 1, 4, {0.5f, 0.5f});  // another run's: ignored
+  EXPECT_EQ(worker_->parent_cache().bytes(), 4 * sizeof(float));
+  WorkUnitWriter writer(kRun, 0, task_, 2);
+  writer.set_parent_refs(true);
+  writer.begin(1, 0, 0, 1);
+  writer.add_isoline(WorkUnitWriter::Base{0, parent.data(), 5, genotype_digest(parent.data(), 2)},
+                     WorkUnitWriter::Base{1, partner.data(), 6, genotype_digest(partner.data(), 2)}, 0.05f, 0.3f,
+                     123, 4, 9, 1);
+  bus_.publish_message("QD/WORK/w", writer.unit());
+  io_.run_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(results_.count(1), 1u);
+  EXPECT_EQ(results_[1].status, qdwire::eval_result_t::STATUS_OK);
+  EXPECT_TRUE(asked_.empty()) << "asked for a parent announced before its first unit";
+  EXPECT_EQ(worker_->parent_requests(), 0);
 }
 
 }  // namespace
