@@ -167,6 +167,11 @@ void validate_config(const config::ExperimentConfig& c) {
           "config: channel_prefix must be non-empty without spaces or regex characters");
 }
 
+bool parent_references_on(const config::SchedulerConfig& scheduler, int genotype_dim, bool networked) {
+  if (scheduler.has_parent_references()) return scheduler.parent_references();
+  return networked && genotype_dim >= kParentReferencesMinGenes;
+}
+
 std::string config_to_text(const config::ExperimentConfig& config) {
   std::string out;
   pb::TextFormat::PrintToString(config, &out);

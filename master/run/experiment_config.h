@@ -30,6 +30,14 @@ config::ExperimentConfig set_fragments(const std::vector<std::string>& fragments
 // scheduler values, and so on. Throws ConfigError naming the field.
 void validate_config(const config::ExperimentConfig& config);
 
+// Whether work units name their MAP-Elites parents (scheduler.parent_references) when the
+// workers are `networked` (udpm; not qd-run's, which share the master's process): as the
+// config sets it, else for genotypes of kParentReferencesMinGenes floats or more over a
+// network, where a parent whole costs a hundred times its reference and a network's loss
+// costs little against the episodes (README "MAP-Elites children on the wire").
+constexpr int kParentReferencesMinGenes = 1024;
+bool parent_references_on(const config::SchedulerConfig& scheduler, int genotype_dim, bool networked);
+
 // The config with every default made explicit, as text (for logs and --print-config).
 std::string config_to_text(const config::ExperimentConfig& config);
 

@@ -14,6 +14,7 @@
 #include "common/wire/own_address.h"
 #include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
+#include "master/run/experiment_config.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -78,10 +79,12 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       reporter_(experiment, scheduler_, std::move(options)),
       writer_(run_id_, static_cast<int32_t>(experiment.epoch), task_bytes(experiment),
               experiment.spec.genotype_dim),
+      parent_refs_(parent_references_on(experiment.config.scheduler(), experiment.spec.genotype_dim,
+                                        bus.url().rfind("memq", 0) != 0)),
       unit_cost_{work_unit::overhead_bytes(task_bytes(experiment).size()),
                  work_unit::kBytesPerCandidate, work_unit::base_bytes(experiment.spec.genotype_dim),
                  work_unit::kMaxBases, work_unit::kBytesPerIsoline,
-                 experiment.config.scheduler().parent_references() ? work_unit::kBytesPerParentRef : 0},
+                 parent_refs_ ? work_unit::kBytesPerParentRef : 0},
       tick_timer_(io),
       backup_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
@@ -93,8 +96,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
     trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
   }
-  writer_.set_parent_refs(exp_.config.scheduler().parent_references());
-  if (exp_.config.scheduler().parent_references())
+  writer_.set_parent_refs(parent_refs_);
+  if (parent_refs_)
     parents_ = std::make_unique<ParentAnnouncer>(bus, channels_, run_id_, static_cast<int32_t>(exp_.epoch),
                                                  exp_.spec.genotype_dim,
                                                  static_cast<int>(exp_.config.scheduler().max_unit_bytes()));

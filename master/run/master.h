@@ -157,6 +157,8 @@ class Master {
   std::unique_ptr<LcmBus> reply_bus_;  // the master's own address, when the workers answer there
   RunReporter reporter_;
   WorkUnitWriter writer_;
+  // Whether units name their parents (parent_references_on).
+  bool parent_refs_;
   UnitCost unit_cost_;
   // Policy-gradient children over the fleet (scheduler.policy_gradients_on_workers).
   std::unique_ptr<FleetVariation> variation_;

@@ -3,7 +3,7 @@
 # processes in a private network namespace. Every case must complete with the exact
 # evaluation count and an archive bit-identical to a fault-free qd-run with the same seed.
 source "$(dirname "$0")/lib.sh"
-case_name=${1:?usage: faults.sh [pga_me_|qd_pg_|pbt_me_|cma_me_][workers_]CASE}
+case_name=${1:?usage: faults.sh [pga_me_|qd_pg_|pbt_me_|cma_me_|refs_][workers_]CASE}
 enter_private_netns "$@"
 : "${QD_INJECT:?}"
 
@@ -87,6 +87,24 @@ scheduler { unit_size: 4 lease_floor_s: 0.15 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=4000
+elif [[ $case_name == refs_* ]]; then
+  # The same case with genotypes large enough (1,024 genes) that, by default, the children
+  # name their parents (scheduler.parent_references unset): announcements lost, a worker that
+  # joins late, a resumed master's new epoch. The reference (qd-run, in one process) sends
+  # its parents whole: the archives must still be equal.
+  case_name=${case_name#refs_}
+  cat >"$cfg" <<'CFG'
+name: "faults_refs"
+seed: 21
+task { name: "arm" arm { dof: 1024 } }
+archive { cvt { cells: 128 samples: 4000 } }
+emitter { map_elites { batch_size: 120 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
+budget { max_evaluations: 12000 }
+scheduler { worker_timeout_s: 1.2 }
+output { checkpoint_every: 20 progress_period_s: 0.2 }
+CFG
+  budget=12000
+  refs=1
 else
   cat >"$cfg" <<'CFG'
 name: "faults"
@@ -159,6 +177,10 @@ check_result() {
   elif [ ${#fleet_set[@]} -gt 0 ]; then
     [ "$(json_field "$WORK/fleet.json" pg_children_by_workers)" -ge 1 ] || fail "no child came from a worker: $(cat "$WORK/fleet.json")"
     echo "faults/$case_name: policy-gradient children $(json_field "$WORK/fleet.json" pg_children_by_workers) from workers, $(json_field "$WORK/fleet.json" pg_children_by_master) from the master, $(json_field "$WORK/fleet.json" pg_variation_stale) stale answers"
+  fi
+  if [ "${refs:-}" = 1 ]; then
+    [ "$(json_field "$WORK/fleet.json" parents_as_recipes)" -gt 0 ] || fail "no parent went as a recipe: $(cat "$WORK/fleet.json")"
+    echo "faults/$case_name: parents $(json_field "$WORK/fleet.json" parents_announced) whole, $(json_field "$WORK/fleet.json" parents_as_recipes) as recipes, $(json_field "$WORK/fleet.json" parents_repeated) sent again on request, $(json_field "$WORK/fleet.json" work_bytes_per_eval) work bytes per evaluation"
   fi
   echo "faults/$case_name: ok, $(sed -n 's/.*"units_reissued":\([0-9]*\).*"results_duplicate":\([0-9]*\).*"rejected":\({[^}]*}\).*/reissued \1, duplicates \2, rejected \3/p' "$WORK/fleet.json")"
 }
