@@ -14,6 +14,7 @@ bool ParentCache::select_run(int64_t run_id, int32_t epoch) {
     order_.clear();
     unknown_.clear();
     retired_early_.clear();
+    dependents_.clear();
     newest_ = 0;
     bytes_ = 0;
     run_id_ = run_id;
@@ -86,7 +87,21 @@ bool ParentCache::add_recipe(int64_t run_id, int32_t epoch, int64_t elite, const
     // A genotype already held with that digest is worth more than a recipe.
     if (held != entries_.end() && held->second.values && held->second.digest == recipe.digest) return true;
     insert(elite, Entry{nullptr, recipe, recipe.digest});
-    if (!lower_.empty()) resolve(elite, lower_.size(), lower_.data(), upper_.data());
+    // Rebuilt when a unit needs it, or when a parent is retired (retire): a worker rebuilds
+    // the elites its own units name, not every elite of the run.
+    for (const int64_t parent : {recipe.parent1, recipe.parent2}) {
+      std::vector<int64_t>& children = dependents_[parent];
+      if (!children.empty() && children.back() == elite) continue;  // both parents the same
+      // A parent the archive keeps long collects many children: forget those rebuilt or gone.
+      if (children.size() >= 64 && (children.size() & (children.size() - 1)) == 0)
+        children.erase(std::remove_if(children.begin(), children.end(),
+                                      [&](int64_t c) {
+                                        const auto e = entries_.find(c);
+                                        return e == entries_.end() || e->second.values != nullptr;
+                                      }),
+                       children.end());
+      children.push_back(elite);
+    }
   }
   added_.notify_all();
   return true;
@@ -104,11 +119,27 @@ void ParentCache::retire(int64_t run_id, int32_t epoch, const std::vector<int64_
     retired_early_.clear();
     return;
   }
+  retire_held(elites);
+}
+
+void ParentCache::retire_held(const std::vector<int64_t>& elites) {
+  for (int64_t elite : elites) {
+    // The recipes still held that need it are rebuilt before it goes.
+    const auto children = dependents_.find(elite);
+    if (children == dependents_.end()) continue;
+    const std::vector<int64_t> waiting = std::move(children->second);
+    dependents_.erase(children);
+    for (int64_t child : waiting) {
+      const auto c = entries_.find(child);
+      if (c != entries_.end() && !c->second.values) resolve(child, lower_.size(), lower_.data(), upper_.data());
+    }
+  }
   erase(elites);
 }
 
 void ParentCache::erase(const std::vector<int64_t>& elites) {
   for (int64_t elite : elites) {
+    dependents_.erase(elite);
     const auto it = entries_.find(elite);
     if (it == entries_.end()) continue;
     bytes_ -= entry_bytes(it->second);
@@ -155,15 +186,10 @@ void ParentCache::set_bounds(const std::vector<float>& lower, const std::vector<
   lower_ = lower;
   upper_ = upper;
   if (!first || lower_.empty()) return;
-  // Rebuild what came before the bounds, oldest first, then let the retired parents go.
-  std::vector<int64_t> recipes;
-  for (const auto& [elite, entry] : entries_)
-    if (!entry.values) recipes.push_back(elite);
-  std::sort(recipes.begin(), recipes.end());
-  for (int64_t elite : recipes)
-    if (entries_.count(elite) > 0) resolve(elite, lower_.size(), lower_.data(), upper_.data());
-  erase(retired_early_);
-  retired_early_.clear();
+  // What was retired before the bounds goes now, once the recipes that need it are rebuilt.
+  std::vector<int64_t> retired;
+  retired.swap(retired_early_);
+  retire_held(retired);
 }
 
 ParentCache::Genotype ParentCache::resolve(int64_t elite, size_t dim, const float* lower, const float* upper) {

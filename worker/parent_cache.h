@@ -1,7 +1,8 @@
 // A worker's copies of the archive elites that work units name as parents
 // (scheduler.parent_references; proto/lcm/parent_genotypes_t.lcm): genotypes, or recipes
-// that it rebuilds from their parents as soon as it knows the task's bounds (else when a
-// unit first needs them), so that the parents may then be retired. Entries belong to one
+// that it rebuilds from their parents when a unit first needs them, or before one of those
+// parents is retired (so a worker rebuilds the elites its units name, and those whose
+// parents the archive replaces first, not every elite of the run). Entries belong to one
 // run and epoch (a resumed master numbers its elites anew) and are checked against the
 // digest the unit or the recipe names, so a stale, mixed-up or forged entry is never used:
 // it counts as missing, and the worker asks the master for it again. Memory is bounded; the
@@ -37,9 +38,9 @@ class ParentCache {
   // Elite `elite` of run (run_id, epoch) has this genotype. An older epoch of the run held
   // is ignored; another run or a newer epoch replaces everything held.
   void add(int64_t run_id, int32_t epoch, int64_t elite, const float* values, size_t dim);
-  // Elite `elite` is made by this recipe; rebuilt at once when the bounds are known and it
-  // can be. False (nothing added) unless both parents are older elites (lower ids), as the
-  // master numbers them.
+  // Elite `elite` is made by this recipe; rebuilt when a unit needs it or before one of its
+  // parents is retired. False (nothing added) unless both parents are older elites (lower
+  // ids), as the master numbers them.
   bool add_recipe(int64_t run_id, int32_t epoch, int64_t elite, const ParentRecipe& recipe);
   // The archive replaced these elites: drop them (once the bounds are known: a recipe held
   // may need them).
@@ -85,6 +86,8 @@ class ParentCache {
   bool select_run(int64_t run_id, int32_t epoch);
   void insert(int64_t elite, Entry entry);
   void evict_to_fit(int64_t keep);
+  // Drops these elites, once the recipes held that name them as parents are rebuilt.
+  void retire_held(const std::vector<int64_t>& elites);
   // Drops these elites.
   void erase(const std::vector<int64_t>& elites);
   // The genotype of `elite`, rebuilt (with its missing ancestors) if needed; null if it
@@ -107,6 +110,8 @@ class ParentCache {
   int64_t newest_ = 0;
   std::vector<float> lower_, upper_;
   std::vector<int64_t> retired_early_;  // retired before the bounds came: erased with them
+  // elite -> the recipes held that name it as a parent (some rebuilt or gone since)
+  std::unordered_map<int64_t, std::vector<int64_t>> dependents_;
   static constexpr size_t kMaxRetiredEarly = size_t{1} << 20;
   // elite -> unknown_marks_ once it was said (bounded: cleared past kMaxUnknown)
   std::unordered_map<int64_t, uint64_t> unknown_;

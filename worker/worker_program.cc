@@ -81,6 +81,9 @@ int qd_worker_program(int argc, char** argv) {
     std::cerr << "qd-worker " << wo.id << ": " << worker.units_done() << " units, "
               << worker.evaluations_done() << " evaluations, " << worker.work_bytes_received()
               << " work bytes received, " << worker.parent_bytes_received() << " parent bytes received, "
+              << (worker.parent_cache().rebuilt() > 0
+                      ? std::to_string(worker.parent_cache().rebuilt()) + " parents rebuilt from recipes, "
+                      : std::string())
               << (worker.parent_requests() > 0 ? std::to_string(worker.parent_requests()) + " requests for " +
                                                      std::to_string(worker.parents_asked()) + " missing parents, "
                                                : std::string())

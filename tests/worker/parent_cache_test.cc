@@ -171,5 +171,49 @@ TEST(ParentCache, RecipesHeardBeforeTheBoundsOutliveTheirRetiredParents) {
   EXPECT_EQ(cache.bytes(), 0u);
 }
 
+// A worker rebuilds the elites its units name, and an elite whose parent the archive
+// replaces before any unit named it, not every elite it hears of.
+TEST(ParentCache, RebuildsARecipeWhenAUnitNeedsItOrBeforeItsParentGoes) {
+  ParentCache cache(1 << 20);
+  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, lower(3, -0.35f), upper(3, 0.35f);
+  cache.set_bounds(lower, upper);
+  cache.add(7, 0, 1, a.data(), 3);
+  cache.add(7, 0, 2, b.data(), 3);
+  auto recipe = [&](int64_t p1, int64_t p2, const std::vector<float>& x1, const std::vector<float>& x2,
+                    std::vector<float>& child, uint64_t key) {
+    child.resize(3);
+    isoline_child(x1.data(), x2.data(), 3, key, 5, 0.05f, 17, 0.3f, lower.data(), upper.data(), child.data());
+    ParentRecipe r;
+    r.parent1 = p1;
+    r.parent2 = p2;
+    r.iso_sigma = 0.05f;
+    r.line_sigma = 0.3f;
+    r.key = key;
+    r.iso_element = 5;
+    r.line_element = 17;
+    r.digest = genotype_digest(child.data(), 3);
+    return r;
+  };
+  std::vector<float> c3, c4, c5;
+  ASSERT_TRUE(cache.add_recipe(7, 0, 3, recipe(1, 2, a, b, c3, 11)));
+  ASSERT_TRUE(cache.add_recipe(7, 0, 4, recipe(1, 2, a, b, c4, 12)));
+  ASSERT_TRUE(cache.add_recipe(7, 0, 5, recipe(3, 2, c3, b, c5, 13)));  // a child of a recipe
+  EXPECT_EQ(cache.rebuilt(), 0u) << "rebuilt before anything needed them";
+  std::vector<int64_t> missing;
+  auto found = cache.find(7, 0, {3}, {digest(c3)}, 3, lower.data(), upper.data(), missing);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(*found[0], c3);
+  EXPECT_EQ(cache.rebuilt(), 1u);
+  cache.retire(7, 0, {2});  // elites 4 and 5 are rebuilt before their parent goes
+  EXPECT_EQ(cache.rebuilt(), 3u);
+  cache.retire(7, 0, {1, 3});
+  found = cache.find(7, 0, {4, 5}, {digest(c4), digest(c5)}, 3, lower.data(), upper.data(), missing);
+  ASSERT_EQ(found.size(), 2u) << "missing " << missing.size();
+  EXPECT_EQ(*found[0], c4);
+  EXPECT_EQ(*found[1], c5);
+  EXPECT_EQ(cache.rebuilt(), 3u);
+  EXPECT_EQ(cache.bytes(), 2 * 3 * sizeof(float));
+}
+
 }  // namespace
 }  // namespace qdfleet
