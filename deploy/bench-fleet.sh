@@ -11,7 +11,9 @@
 #   bash deploy/bench-fleet.sh [CONFIG] [WORKERS] [EVALUATIONS]
 # Default: deploy/configs/arm.pbtxt, 32 workers, 1000000 evaluations. QD_SHARED_GROUP=1 runs
 # master and workers with --shared-group-only (every unit on the shared group, as lcm-logger
-# needs), for the comparison. The README's figures come from this script. Every process is
+# needs), for the comparison. QD_NULL_RECIPES=1 runs the workers with --null-recipes: they
+# answer from each candidate's recipe without rebuilding it (no parent held), so that the
+# master alone sets the pace. The README's figures come from this script. Every process is
 # bounded by QD_RUN_TIMEOUT seconds (default 300). Needs root (unshare -n, ip netns).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +26,8 @@ evaluations=${3:-1000000}
 bin=${QD_BUILD_DIR:-build}
 shared=${QD_SHARED_GROUP:-}  # 1: everything on the shared group (--shared-group-only), as before own addresses
 [ "$shared" = 1 ] || shared=""
+recipes=${QD_NULL_RECIPES:-}  # 1: workers answer from each candidate's recipe (--null-recipes)
+[ "$recipes" = 1 ] || recipes=""
 limit=${QD_RUN_TIMEOUT:-300}
 for b in qd-master qd-worker; do
   [ -x "$bin/$b" ] || { echo "$0: $bin/$b not found; build first (README) or set QD_BUILD_DIR" >&2; exit 2; }
@@ -77,10 +81,11 @@ done
 
 for ((i = 1; i <= workers; ++i)); do
   ip netns exec "${tag}w$i" timeout "$limit" "$bin/qd-worker" --lcm-url "$url" --threads 1 \
-    --id "bench-w$i" --null-evaluator --exit-on-done ${shared:+--shared-group-only} 2>"$out/w$i.err" &
+    --id "bench-w$i" --null-evaluator ${recipes:+--null-recipes} --exit-on-done ${shared:+--shared-group-only} \
+    2>"$out/w$i.err" &
   pids+=($!)
 done
-echo "config $config, $evaluations evaluations, 1 master + $workers null workers (one namespace each) on a bridge, URL $url${shared:+, shared group only}"
+echo "config $config, $evaluations evaluations, 1 master + $workers null workers${recipes:+ (answering from recipes)} (one namespace each) on a bridge, URL $url${shared:+, shared group only}"
 set +e
 # The subshell's `times` gives the master's CPU (its only child).
 ( ip netns exec "${tag}m" timeout "$limit" "$bin/qd-master" "$config" --lcm-url "$url" --out "$out/run" \

@@ -30,6 +30,7 @@
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
 #include "worker/evaluators/evaluator_registry.h"
+#include "worker/evaluators/null_evaluator.h"
 #include "worker/evaluators/external_evaluator.h"
 
 namespace qdfleet {
@@ -407,32 +408,44 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
       total += std::chrono::duration_cast<std::chrono::microseconds>(now - lap).count();
       lap = now;
     };
-    const std::vector<ParentCache::Genotype> held =
-        unit.n_parent_refs > 0 ? unit_parents(unit, bounds.lower.data(), bounds.upper.data())
-                               : std::vector<ParentCache::Genotype>{};
-    std::vector<const float*> parents;
-    for (const ParentCache::Genotype& p : held) parents.push_back(p->data());
-    // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
-    // samples of a large policy never needs all of them in memory at once.
-    const size_t g = static_cast<size_t>(unit.genotype_dim);
-    const int chunk = static_cast<int>(std::max<size_t>(1, (size_t{4} << 20) / std::max<size_t>(1, 4 * g)));
-    std::vector<float> genotypes(static_cast<size_t>(std::min(n, chunk)) * g);
-    for (int first = 0; first < n; first += chunk) {
-      const int m = std::min(chunk, n - first);
-      rebuild_genotypes(unit, first, m, genotypes.data(), parents, bounds.lower.data(), bounds.upper.data());
-      count_lap(variation_us_);
-      double* fitness = result.fitness.data() + first;
-      double* descriptors = result.descriptors.data() + static_cast<size_t>(first) * dd;
-      uint8_t* valid = reinterpret_cast<uint8_t*>(result.valid.data()) + first;
-      if (record)
-        evaluator->evaluate_recording(genotypes.data(), m, unit.episode_seeds.data() + first,
-                                      unit.n_exploration > 0 ? unit.exploration.data() + first : nullptr, fitness,
-                                      descriptors, valid, rows, steps.data() + first,
-                                      terminated.data() + first);
-      else
-        evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
-                            descriptors, valid, counted ? steps.data() + first : nullptr);
+    if (options_.null_recipes) {
+      // The master's capacity alone: each candidate's pseudo-result from its recipe, nothing
+      // rebuilt and no parent needed.
+      const std::vector<uint64_t> digests = base_digests(unit);
+      std::vector<uint64_t> identities(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) identities[i] = recipe_identity(unit, digests, i);
+      static_cast<const NullEvaluator&>(*evaluator)
+          .evaluate_identities(identities.data(), n, result.fitness.data(), result.descriptors.data(),
+                               reinterpret_cast<uint8_t*>(result.valid.data()), counted ? steps.data() : nullptr);
       count_lap(evaluation_us_);
+    } else {
+      const std::vector<ParentCache::Genotype> held =
+          unit.n_parent_refs > 0 ? unit_parents(unit, bounds.lower.data(), bounds.upper.data())
+                                 : std::vector<ParentCache::Genotype>{};
+      std::vector<const float*> parents;
+      for (const ParentCache::Genotype& p : held) parents.push_back(p->data());
+      // Rebuild the genotypes (bases plus ES noise) a chunk at a time, so a unit of many ES
+      // samples of a large policy never needs all of them in memory at once.
+      const size_t g = static_cast<size_t>(unit.genotype_dim);
+      const int chunk = static_cast<int>(std::max<size_t>(1, (size_t{4} << 20) / std::max<size_t>(1, 4 * g)));
+      std::vector<float> genotypes(static_cast<size_t>(std::min(n, chunk)) * g);
+      for (int first = 0; first < n; first += chunk) {
+        const int m = std::min(chunk, n - first);
+        rebuild_genotypes(unit, first, m, genotypes.data(), parents, bounds.lower.data(), bounds.upper.data());
+        count_lap(variation_us_);
+        double* fitness = result.fitness.data() + first;
+        double* descriptors = result.descriptors.data() + static_cast<size_t>(first) * dd;
+        uint8_t* valid = reinterpret_cast<uint8_t*>(result.valid.data()) + first;
+        if (record)
+          evaluator->evaluate_recording(genotypes.data(), m, unit.episode_seeds.data() + first,
+                                        unit.n_exploration > 0 ? unit.exploration.data() + first : nullptr, fitness,
+                                        descriptors, valid, rows, steps.data() + first,
+                                        terminated.data() + first);
+        else
+          evaluator->evaluate(genotypes.data(), m, unit.episode_seeds.data() + first, fitness,
+                              descriptors, valid, counted ? steps.data() + first : nullptr);
+        count_lap(evaluation_us_);
+      }
     }
     // A candidate whose fitness or descriptor is not finite is invalid, whatever the task
     // said: the master refuses a result claiming a valid non-finite value (a forgery).
@@ -677,6 +690,7 @@ void Worker::reject_parents() {
 
 void Worker::on_parents(const qdwire::parent_genotypes_t& m, size_t size) {
   parent_bytes_received_ += static_cast<int64_t>(size);
+  if (options_.null_recipes) return;  // it needs no parent
   bool ok = m.genotype_dim > 0 && m.count >= 0 && m.n_recipes >= 0 &&
             m.n_values == static_cast<int64_t>(m.count) * m.genotype_dim;
   for (int i = 0; ok && i < m.count; ++i) ok = m.elite[i] > 0;

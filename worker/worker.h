@@ -48,6 +48,10 @@ struct WorkerOptions {
   // Benchmarks of the master and the network: answer every unit at once with the
   // NullEvaluator's pseudo-results instead of running the task.
   bool null_evaluator = false;
+  // With it: the pseudo-result of each candidate's recipe (common/wire/work_unit.h
+  // recipe_identity), without rebuilding the candidate or holding its parents, so that a
+  // benchmark measures the master and the network alone.
+  bool null_recipes = false;
   // Also hear its units on an address of its own (common/wire/own_address.h) on a udpm bus,
   // so that it does not receive the whole fleet's work, and send its results and requests to
   // the reply address units name (the master's own), so that no other worker receives

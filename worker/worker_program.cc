@@ -36,6 +36,9 @@ int qd_worker_program(int argc, char** argv) {
                       {"plugin", "LIB", "load the task plugin LIB (qdfleet/task.h) and serve its task too", true},
                       {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
                                              "(a hash of the genotype) instead of running the task"},
+                      {"null-recipes", "", "with --null-evaluator: the pseudo-result of each candidate's recipe "
+                                           "(its parents' digests and noise positions), nothing rebuilt and no "
+                                           "parent held: the master and the network alone are measured"},
                   });
   if (!cli.parse(argc, argv)) return 0;
   if (!cli.positionals().empty())
@@ -49,6 +52,8 @@ int qd_worker_program(int argc, char** argv) {
   wo.exit_on_done = cli.has("exit-on-done");
   wo.quiet = cli.has("quiet");
   wo.null_evaluator = cli.has("null-evaluator");
+  wo.null_recipes = cli.has("null-recipes");
+  if (wo.null_recipes && !wo.null_evaluator) throw qdfleet::ConfigError("--null-recipes needs --null-evaluator");
   wo.own_address = !cli.has("shared-group-only");
   wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.parent_cache_bytes = static_cast<size_t>(cli.get_int("parent-cache-mb", 1024, 1, 1 << 20)) << 20;

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "common/es_noise.h"
+#include "common/genotype_digest.h"
+#include "common/rng.h"
 #include "common/wire/own_address.h"
 #include "common/wire/transport.h"
 
@@ -185,6 +188,34 @@ void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, f
       perturb(base(unit.base_index[i]), g, key, unit.noise_scale[i], x);
     }
   }
+}
+
+std::vector<uint64_t> base_digests(const qdwire::eval_batch_t& unit) {
+  std::vector<uint64_t> digests;
+  digests.reserve(static_cast<size_t>(unit.n_bases + unit.n_parent_refs));
+  const size_t g = static_cast<size_t>(unit.genotype_dim);
+  for (int b = 0; b < unit.n_bases; ++b) digests.push_back(genotype_digest(unit.bases.data() + b * g, g));
+  for (int r = 0; r < unit.n_parent_refs; ++r) digests.push_back(static_cast<uint64_t>(unit.parent_digest[r]));
+  return digests;
+}
+
+uint64_t recipe_identity(const qdwire::eval_batch_t& unit, const std::vector<uint64_t>& base_digests, int i) {
+  auto bits = [](float x) {
+    uint32_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return static_cast<uint64_t>(b);
+  };
+  uint64_t h = mix64(static_cast<uint64_t>(unit.episode_seeds[i]) ^ kGoldenGamma);
+  h = mix64(h ^ base_digests.at(static_cast<size_t>(unit.base_index[i])));
+  h = mix64(h ^ static_cast<uint64_t>(unit.noise_key[i]));
+  h = mix64(h ^ bits(unit.noise_scale[i]));
+  if (unit.n_line > 0 && unit.partner_index[i] >= 0) {
+    h = mix64(h ^ base_digests.at(static_cast<size_t>(unit.partner_index[i])));
+    h = mix64(h ^ bits(unit.line_scale[i]));
+    h = mix64(h ^ static_cast<uint64_t>(unit.iso_element[i]));
+    h = mix64(h ^ static_cast<uint64_t>(unit.line_element[i]));
+  }
+  return h;
 }
 
 WorkResult::WorkResult(const qdwire::eval_batch_t& unit, const std::string& worker_id) {

@@ -109,6 +109,14 @@ class WorkUnitWriter {
 // reply address that is empty or valid (valid_own_address).
 bool well_formed(const qdwire::eval_batch_t& unit);
 
+// Candidate i's identity in `unit`, a hash of its recipe: its bases' genotype digests (a base
+// travelling whole is hashed, one named by reference has its digest in the unit), noise key,
+// scales, isoline positions and episode seed: the same whether its parents travel whole or by
+// reference, and different for different candidates but for hash collisions.
+uint64_t recipe_identity(const qdwire::eval_batch_t& unit, const std::vector<uint64_t>& base_digests, int i);
+// The digests of the unit's bases, in base-index order (whole ones first, then references).
+std::vector<uint64_t> base_digests(const qdwire::eval_batch_t& unit);
+
 // Writes the genotypes of candidates [first, first + count) of a well-formed unit to `out`
 // (genotype_dim floats each), bit for bit the master's. `parents[r]` is the genotype of
 // parent reference r (unit.n_parent_refs of them, checked by the caller); `lower` and

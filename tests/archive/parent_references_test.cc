@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -80,6 +81,31 @@ TEST(ParentReferences, AWorkerRebuildsEveryChildAsTheMastersBatch) {
   // With references the parents cost their references, not their genotypes.
   EXPECT_EQ(write_unit(c, false).getEncodedSize() - write_unit(c, true).getEncodedSize(),
             2 * work_unit::base_bytes(kDim) - 2 * work_unit::kBytesPerParentRef);
+}
+
+// The null workers' recipe mode (qd-worker --null-recipes) answers from a candidate's recipe:
+// the same identity whether its parents travel whole or by reference, another for every
+// other candidate, and another when any part of the recipe changes.
+TEST(ParentReferences, ACandidatesRecipeIdentityIsTheSameWholeOrByReference) {
+  const CandidateBatch c = sample_batch();
+  const qdwire::eval_batch_t whole = write_unit(c, false), referenced = write_unit(c, true);
+  const std::vector<uint64_t> whole_digests = base_digests(whole), referenced_digests = base_digests(referenced);
+  std::vector<uint64_t> seen;
+  for (int i = 0; i < c.size(); ++i) {
+    const uint64_t id = recipe_identity(whole, whole_digests, i);
+    EXPECT_EQ(id, recipe_identity(referenced, referenced_digests, i)) << i;
+    EXPECT_EQ(std::count(seen.begin(), seen.end(), id), 0) << i;
+    seen.push_back(id);
+  }
+  for (int part = 0; part < 5; ++part) {
+    qdwire::eval_batch_t changed = referenced;
+    if (part == 0) changed.episode_seeds[0] += 1;
+    if (part == 1) changed.noise_key[0] += 1;
+    if (part == 2) changed.iso_element[0] += 1;
+    if (part == 3) changed.line_scale[0] *= 2;
+    if (part == 4) changed.parent_digest[1] += 1;  // the partner's
+    EXPECT_NE(recipe_identity(changed, base_digests(changed), 0), seen[0]) << part;
+  }
 }
 
 TEST(ParentReferences, SlicesAndRepeatsKeepTheRecipes) {

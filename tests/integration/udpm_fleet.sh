@@ -164,4 +164,30 @@ n1=$(digest_of "$WORK/null1/checkpoint.pb")
 [ "$n1" = "$(digest_of "$WORK/null2/checkpoint.pb")" ] || fail "two null-evaluator runs differ"
 [ "$n1" != "$a" ] || fail "the null evaluator's archive is the task's"
 
+# Null workers answering from the candidates' recipes (--null-recipes, the capacity
+# benchmark's): nothing rebuilt, no parent held, and the same archive whether the parents
+# travel whole or by reference.
+recipes_run() {  # recipes_run NAME [qd-master args...]
+  local name=$1
+  shift
+  PIDS=()
+  for i in 1 2; do
+    timeout 120 "$QD_WORKER" --lcm-url "$url" --threads 1 --id "r$i" --null-evaluator --null-recipes --exit-on-done \
+      2>"$WORK/$name-w$i.err" &
+    PIDS+=("$!")
+  done
+  expect_exit 0 timeout 120 "$QD_MASTER" "$cfg" --lcm-url "$url" --out "$WORK/$name" --quiet --no-plot "$@"
+  for p in "${PIDS[@]}"; do wait "$p" || fail "recipe-answering worker exit $?"; done
+  [ "$(json_field "$WORK/stdout" evaluations)" = 30000 ] || fail "null-recipes fleet evaluations: $(cat "$WORK/stdout")"
+  ! grep -q "parents rebuilt" "$WORK/$name-w1.err" || fail "a recipe-answering worker rebuilt parents: $(tail -1 "$WORK/$name-w1.err")"
+}
+recipes_run recipes-whole
+recipes_run recipes-refs --set "scheduler { parent_references: true }"
+[ "$(json_field "$WORK/stdout" parents_as_recipes)" -gt 0 ] || fail "no parent sent as a recipe: $(cat "$WORK/stdout")"
+r1=$(digest_of "$WORK/recipes-whole/checkpoint.pb")
+[ "$r1" = "$(digest_of "$WORK/recipes-refs/checkpoint.pb")" ] || fail "null-recipes archives differ with parents whole and by reference"
+[ "$r1" != "$n1" ] || fail "the null-recipes archive is the genotype-hashing null evaluator's"
+expect_exit 2 "$QD_WORKER" --lcm-url "$url" --null-recipes
+expect_stderr "--null-recipes needs --null-evaluator"
+
 echo "udpm_fleet: ok (digest $a, $(json_field "$WORK/fleet.json" eval_per_s) eval/s over udpm)"

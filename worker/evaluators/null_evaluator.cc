@@ -36,9 +36,17 @@ NullEvaluator::NullEvaluator(TaskSpec spec) : spec_(std::move(spec)) {}
 
 void NullEvaluator::evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
                              double* descriptors, uint8_t* valid, int32_t* steps) {
-  const int g = spec_.genotype_dim, d = spec_.descriptor_dim;
+  const int g = spec_.genotype_dim;
+  std::vector<uint64_t> identities(static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i) identities[i] = hash_of(genotypes + static_cast<size_t>(i) * g, g, seeds[i]);
+  evaluate_identities(identities.data(), count, fitness, descriptors, valid, steps);
+}
+
+void NullEvaluator::evaluate_identities(const uint64_t* identities, int count, double* fitness,
+                                        double* descriptors, uint8_t* valid, int32_t* steps) const {
+  const int d = spec_.descriptor_dim;
   for (int i = 0; i < count; ++i) {
-    uint64_t h = hash_of(genotypes + static_cast<size_t>(i) * g, g, seeds[i]);
+    uint64_t h = identities[i];
     fitness[i] = unit_interval(h) - spec_.qd_offset;
     for (int k = 0; k < d; ++k) {
       h = mix64(h + kGoldenGamma);
