@@ -87,36 +87,26 @@ scheduler { unit_size: 4 lease_floor_s: 0.15 worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
   budget=4000
-elif [[ $case_name == refs_* ]]; then
-  # The same case with genotypes large enough (1,024 genes) that, by default, the children
-  # name their parents (scheduler.parent_references unset): announcements lost, a worker that
-  # joins late, a resumed master's new epoch. The reference (qd-run, in one process) sends
-  # its parents whole: the archives must still be equal.
-  case_name=${case_name#refs_}
-  cat >"$cfg" <<'CFG'
-name: "faults_refs"
-seed: 21
-task { name: "arm" arm { dof: 1024 } }
-archive { cvt { cells: 128 samples: 4000 } }
-emitter { map_elites { batch_size: 120 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
-budget { max_evaluations: 12000 }
-scheduler { worker_timeout_s: 1.2 }
-output { checkpoint_every: 20 progress_period_s: 0.2 }
-CFG
-  budget=12000
-  refs=1
 else
-  cat >"$cfg" <<'CFG'
+  # The arm of 30 genes; refs_*: the same case with genotypes large enough (1,024 genes) that,
+  # by default, the children name their parents (scheduler.parent_references unset):
+  # announcements lost, a worker that joins late, a resumed master's new epoch. The reference
+  # (qd-run, in one process) sends its parents whole: the archives must still be equal.
+  dof=30 budget=24000 refs=""
+  if [[ $case_name == refs_* ]]; then
+    case_name=${case_name#refs_}
+    dof=1024 budget=12000 refs=1
+  fi
+  cat >"$cfg" <<CFG
 name: "faults"
 seed: 21
-task { name: "arm" arm { dof: 30 } }
+task { name: "arm" arm { dof: $dof } }
 archive { cvt { cells: 128 samples: 4000 } }
 emitter { map_elites { batch_size: 120 isoline { iso_sigma: 0.01 line_sigma: 0.2 } } }
-budget { max_evaluations: 24000 }
+budget { max_evaluations: $budget }
 scheduler { worker_timeout_s: 1.2 }
 output { checkpoint_every: 20 progress_period_s: 0.2 }
 CFG
-  budget=24000
 fi
 extra=()
 slow="delay_ms=10"

@@ -14,6 +14,26 @@ namespace {
 
 int64_t digest(const std::vector<float>& x) { return static_cast<int64_t>(genotype_digest(x.data(), x.size())); }
 
+const std::vector<float> kLower(3, -0.35f), kUpper(3, 0.35f);
+
+// The recipe of the isoline child of x1 (elite p1) and x2 (elite p2) at noise key `key`,
+// with the child it makes in `child`.
+ParentRecipe recipe(int64_t p1, int64_t p2, const std::vector<float>& x1, const std::vector<float>& x2,
+                    std::vector<float>& child, uint64_t key) {
+  child.resize(3);
+  isoline_child(x1.data(), x2.data(), 3, key, 5, 0.05f, 17, 0.3f, kLower.data(), kUpper.data(), child.data());
+  ParentRecipe r;
+  r.parent1 = p1;
+  r.parent2 = p2;
+  r.iso_sigma = 0.05f;
+  r.line_sigma = 0.3f;
+  r.key = key;
+  r.iso_element = 5;
+  r.line_element = 17;
+  r.digest = genotype_digest(child.data(), 3);
+  return r;
+}
+
 TEST(ParentCache, GivesTheParentsOnlyWhenItHoldsThemAll) {
   ParentCache cache(1 << 20);
   const std::vector<float> a{1, 2, 3}, b{4, 5, 6};
@@ -98,24 +118,9 @@ TEST(ParentCache, StaysWithinItsMemoryDroppingTheOldestFirst) {
 
 TEST(ParentCache, RebuildsEliteFromTheirRecipesWhenAUnitNeedsThem) {
   ParentCache cache(1 << 20);
-  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, lower(3, -0.35f), upper(3, 0.35f);
+  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, &lower = kLower, &upper = kUpper;
   cache.add(7, 0, 1, a.data(), 3);
   cache.add(7, 0, 2, b.data(), 3);
-  auto recipe = [&](int64_t p1, int64_t p2, const std::vector<float>& x1, const std::vector<float>& x2,
-                    std::vector<float>& child, uint64_t key) {
-    child.resize(3);
-    isoline_child(x1.data(), x2.data(), 3, key, 5, 0.05f, 17, 0.3f, lower.data(), upper.data(), child.data());
-    ParentRecipe r;
-    r.parent1 = p1;
-    r.parent2 = p2;
-    r.iso_sigma = 0.05f;
-    r.line_sigma = 0.3f;
-    r.key = key;
-    r.iso_element = 5;
-    r.line_element = 17;
-    r.digest = genotype_digest(child.data(), 3);
-    return r;
-  };
   std::vector<float> c3, c4;
   ASSERT_TRUE(cache.add_recipe(7, 0, 3, recipe(1, 2, a, b, c3, 11)));
   ASSERT_TRUE(cache.add_recipe(7, 0, 4, recipe(3, 1, c3, a, c4, 12)));  // a child of a recipe
@@ -143,21 +148,11 @@ TEST(ParentCache, RebuildsEliteFromTheirRecipesWhenAUnitNeedsThem) {
 // knew the task's bounds must still be rebuilt, though the archive has replaced their parents.
 TEST(ParentCache, RecipesHeardBeforeTheBoundsOutliveTheirRetiredParents) {
   ParentCache cache(1 << 20);
-  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, lower(3, -0.35f), upper(3, 0.35f);
+  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, &lower = kLower, &upper = kUpper;
   cache.add(7, 0, 1, a.data(), 3);
   cache.add(7, 0, 2, b.data(), 3);
-  std::vector<float> c3(3);
-  isoline_child(a.data(), b.data(), 3, 11, 5, 0.05f, 17, 0.3f, lower.data(), upper.data(), c3.data());
-  ParentRecipe r;
-  r.parent1 = 1;
-  r.parent2 = 2;
-  r.iso_sigma = 0.05f;
-  r.line_sigma = 0.3f;
-  r.key = 11;
-  r.iso_element = 5;
-  r.line_element = 17;
-  r.digest = genotype_digest(c3.data(), 3);
-  ASSERT_TRUE(cache.add_recipe(7, 0, 3, r));
+  std::vector<float> c3;
+  ASSERT_TRUE(cache.add_recipe(7, 0, 3, recipe(1, 2, a, b, c3, 11)));
   cache.retire(7, 0, {1, 2});  // elite 3 replaced both in the archive
   cache.set_bounds(lower, upper);
   std::vector<int64_t> missing;
@@ -175,25 +170,10 @@ TEST(ParentCache, RecipesHeardBeforeTheBoundsOutliveTheirRetiredParents) {
 // replaces before any unit named it, not every elite it hears of.
 TEST(ParentCache, RebuildsARecipeWhenAUnitNeedsItOrBeforeItsParentGoes) {
   ParentCache cache(1 << 20);
-  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, lower(3, -0.35f), upper(3, 0.35f);
+  const std::vector<float> a{0.1f, 0.2f, 0.3f}, b{-0.3f, 0.0f, 0.4f}, &lower = kLower, &upper = kUpper;
   cache.set_bounds(lower, upper);
   cache.add(7, 0, 1, a.data(), 3);
   cache.add(7, 0, 2, b.data(), 3);
-  auto recipe = [&](int64_t p1, int64_t p2, const std::vector<float>& x1, const std::vector<float>& x2,
-                    std::vector<float>& child, uint64_t key) {
-    child.resize(3);
-    isoline_child(x1.data(), x2.data(), 3, key, 5, 0.05f, 17, 0.3f, lower.data(), upper.data(), child.data());
-    ParentRecipe r;
-    r.parent1 = p1;
-    r.parent2 = p2;
-    r.iso_sigma = 0.05f;
-    r.line_sigma = 0.3f;
-    r.key = key;
-    r.iso_element = 5;
-    r.line_element = 17;
-    r.digest = genotype_digest(child.data(), 3);
-    return r;
-  };
   std::vector<float> c3, c4, c5;
   ASSERT_TRUE(cache.add_recipe(7, 0, 3, recipe(1, 2, a, b, c3, 11)));
   ASSERT_TRUE(cache.add_recipe(7, 0, 4, recipe(1, 2, a, b, c4, 12)));
