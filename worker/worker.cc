@@ -408,15 +408,15 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
       total += std::chrono::duration_cast<std::chrono::microseconds>(now - lap).count();
       lap = now;
     };
-    if (options_.null_recipes) {
+    const auto* null = options_.null_recipes ? dynamic_cast<const NullEvaluator*>(evaluator.get()) : nullptr;
+    if (null != nullptr) {
       // The master's capacity alone: each candidate's pseudo-result from its recipe, nothing
       // rebuilt and no parent needed.
       const std::vector<uint64_t> digests = base_digests(unit);
       std::vector<uint64_t> identities(static_cast<size_t>(n));
       for (int i = 0; i < n; ++i) identities[i] = recipe_identity(unit, digests, i);
-      static_cast<const NullEvaluator&>(*evaluator)
-          .evaluate_identities(identities.data(), n, result.fitness.data(), result.descriptors.data(),
-                               reinterpret_cast<uint8_t*>(result.valid.data()), counted ? steps.data() : nullptr);
+      null->evaluate_identities(identities.data(), n, result.fitness.data(), result.descriptors.data(),
+                                reinterpret_cast<uint8_t*>(result.valid.data()), counted ? steps.data() : nullptr);
       count_lap(evaluation_us_);
     } else {
       const std::vector<ParentCache::Genotype> held =

@@ -22,8 +22,9 @@ class NullEvaluator final : public Evaluator {
   bool runs_episodes() const override { return spec_.episode_length > 0; }
   void evaluate(const float* genotypes, int count, const int64_t* seeds, double* fitness,
                 double* descriptors, uint8_t* valid, int32_t* steps) override;
-  // The same from each candidate's identity (common/wire/work_unit.h recipe_identity) instead of its genotype, so
-  // that a worker answers without rebuilding the candidates (qd-worker --null-recipes).
+  // The same from each candidate's identity (common/wire/work_unit.h recipe_identity)
+  // instead of its genotype, so that a worker answers without rebuilding the candidates
+  // (qd-worker --null-recipes).
   void evaluate_identities(const uint64_t* identities, int count, double* fitness, double* descriptors,
                            uint8_t* valid, int32_t* steps) const;
 
