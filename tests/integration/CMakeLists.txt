@@ -28,7 +28,7 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
              pbt_me_workers_kill_one_worker pbt_me_workers_loss10 pbt_me_workers_kill_master
              pbt_me_workers_interrupt_master
              cma_me_kill_one_worker cma_me_kill_master
-             refs_loss30 refs_kill_master refs_join_midrun)
+             refs_loss30 refs_kill_master refs_join_midrun refs_rogue refs_rogue_hmac)
   add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh ${case})
   set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
                        LABELS "integration;faults" SKIP_RETURN_CODE 77)

@@ -101,6 +101,7 @@ int qd_inject(int argc, char** argv) {
   std::deque<std::pair<int64_t, int32_t>> live_units;
   // And the elites they name as parents, so that forged announcements can name real ones.
   std::deque<int64_t> live_elites;
+  int32_t live_dim = 100;  // their genotypes' size, once heard
   bus.subscribe(ch.prefix + "/WORK/.*", [&](const std::string&, const uint8_t* d, size_t n) {
     qdwire::eval_batch_t u;
     if (!decode_exact(d, n, u) || u.run_id != run_id) return;
@@ -108,6 +109,17 @@ int qd_inject(int argc, char** argv) {
     if (live_units.size() > 64) live_units.pop_front();
     for (int64_t e : u.parent_elite) live_elites.push_back(e);
     while (live_elites.size() > 256) live_elites.pop_front();
+    live_dim = u.genotype_dim;
+  });
+  // The master's own announcements name them too (units go to the workers' own addresses,
+  // which this tool does not hear).
+  bus.subscribe(ch.parents(), [&](const std::string&, const uint8_t* d, size_t n) {
+    qdwire::parent_genotypes_t p;
+    if (!decode_exact(d, n, p) || p.run_id != run_id) return;
+    for (int64_t e : p.elite) live_elites.push_back(e);
+    for (int64_t e : p.recipe_elite) live_elites.push_back(e);
+    while (live_elites.size() > 256) live_elites.pop_front();
+    live_dim = p.genotype_dim;
   });
   bus.start();
 
@@ -211,7 +223,7 @@ int qd_inject(int argc, char** argv) {
           qdwire::parent_genotypes_t p{};
           p.run_id = run_id;
           p.epoch = epoch;
-          p.genotype_dim = static_cast<int32_t>(rng.index(2) ? 100 : rng.index(8));
+          p.genotype_dim = static_cast<int32_t>(rng.index(2) ? live_dim : rng.index(8));
           p.count = 1 + static_cast<int32_t>(rng.index(2));
           for (int i = 0; i < p.count; ++i)
             p.elite.push_back(live_elites.empty() || rng.index(4) == 0
