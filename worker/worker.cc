@@ -94,7 +94,7 @@ void Worker::start() {
       [this](const uint8_t* d, size_t n) { on_malformed_status(d, n); });
   bus_.subscribe_message<qdwire::learner_chunk_t>(
       channels_.learner(), [this](qdwire::learner_chunk_t& c, size_t) { on_learner(c); },
-      [this](const uint8_t*, size_t) { reject_learner_chunk("undecodable"); });
+      [this](const uint8_t*, size_t) { refuse("learner", "a learner chunk (undecodable)"); });
   subscribe_parents(bus_);
   subscribe_variation(bus_);
   // Where the masters of other prefixes are, to say so when none is heard on its own (their
@@ -156,20 +156,20 @@ void Worker::subscribe_work(LcmBus& bus) {
       channels_.work(options_.id), [this](qdwire::eval_batch_t& unit, size_t n) { on_work(unit, n); },
       [this](const uint8_t*, size_t n) {
         work_bytes_received_ += static_cast<int64_t>(n);
-        reject_work_unit();
+        refuse("unit", "a malformed work unit");
       });
 }
 
 void Worker::subscribe_variation(LcmBus& bus) {
   bus.subscribe_message<qdwire::variation_unit_t>(
       channels_.variation(options_.id), [this](qdwire::variation_unit_t& unit, size_t) { on_variation(unit); },
-      [this](const uint8_t*, size_t) { reject_variation_unit(); });
+      [this](const uint8_t*, size_t) { refuse("unit", "a malformed variation unit"); });
   bus.subscribe_message<qdwire::agent_blob_t>(
       channels_.agent(options_.id), [this](qdwire::agent_blob_t& piece, size_t) { on_agent_piece(piece); },
-      [this](const uint8_t*, size_t) { reject_agent_piece("undecodable"); });
+      [this](const uint8_t*, size_t) { refuse("agent", "an agent piece (undecodable)"); });
   bus.subscribe_message<qdwire::train_unit_t>(
       channels_.train(options_.id), [this](qdwire::train_unit_t& unit, size_t) { on_train(unit); },
-      [this](const uint8_t*, size_t) { reject_train_unit(); });
+      [this](const uint8_t*, size_t) { refuse("unit", "a malformed train unit"); });
 }
 
 void Worker::subscribe_parents(LcmBus& bus) {
@@ -181,14 +181,9 @@ void Worker::subscribe_parents(LcmBus& bus) {
       });
 }
 
-void Worker::reject_work_unit() {
-  ++units_rejected_;
-  log_warning("unit", "rejected a malformed work unit");
-}
-
 void Worker::on_work(qdwire::eval_batch_t& unit, size_t size) {
   work_bytes_received_ += static_cast<int64_t>(size);
-  if (!well_formed(unit)) return reject_work_unit();
+  if (!well_formed(unit)) return refuse("unit", "a malformed work unit");
   open_reply_bus(unit.reply_address);
   {
     // Counted under the lock with the queue, so a request's (free_slots, units_received)
@@ -505,21 +500,11 @@ void Worker::on_learner(const qdwire::learner_chunk_t& chunk) {
     std::unique_lock<std::shared_mutex> lock(replica_mutex_);
     refused = replica_.add(chunk);
   }
-  if (!refused.empty()) reject_learner_chunk(refused);
-}
-
-void Worker::reject_learner_chunk(const std::string& why) {
-  ++units_rejected_;
-  log_warning("learner", "rejected a learner chunk (" + why + ")");
-}
-
-void Worker::reject_variation_unit() {
-  ++units_rejected_;
-  log_warning("unit", "rejected a malformed variation unit");
+  if (!refused.empty()) refuse("learner", "a learner chunk (" + refused + ")");
 }
 
 void Worker::on_variation(qdwire::variation_unit_t& unit) {
-  if (!well_formed(unit)) return reject_variation_unit();
+  if (!well_formed(unit)) return refuse("unit", "a malformed variation unit");
   open_reply_bus(unit.reply_address);
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -611,23 +596,13 @@ void Worker::vary_unit(const qdwire::variation_unit_t& unit) {
 }
 
 void Worker::on_agent_piece(const qdwire::agent_blob_t& piece) {
-  if (!well_formed(piece)) return reject_agent_piece("malformed");
+  if (!well_formed(piece)) return refuse("agent", "an agent piece (malformed)");
   const std::string refused = agents_.add(piece);
-  if (!refused.empty()) reject_agent_piece(refused);
-}
-
-void Worker::reject_agent_piece(const std::string& why) {
-  ++units_rejected_;
-  log_warning("agent", "rejected an agent piece (" + why + ")");
-}
-
-void Worker::reject_train_unit() {
-  ++units_rejected_;
-  log_warning("unit", "rejected a malformed train unit");
+  if (!refused.empty()) refuse("agent", "an agent piece (" + refused + ")");
 }
 
 void Worker::on_train(qdwire::train_unit_t& unit) {
-  if (!well_formed(unit)) return reject_train_unit();
+  if (!well_formed(unit)) return refuse("unit", "a malformed train unit");
   open_reply_bus(unit.reply_address);
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -682,6 +657,11 @@ namespace {
 constexpr size_t kMaxMissingAsked = 256;
 constexpr size_t kMaxMissingBytesAsked = size_t{1} << 20;
 }  // namespace
+
+void Worker::refuse(const std::string& key, const std::string& what) {
+  ++units_rejected_;
+  log_warning(key, "rejected " + what);
+}
 
 void Worker::reject_parents() {
   ++parents_rejected_;

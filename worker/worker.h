@@ -137,13 +137,10 @@ class Worker {
   void on_agent_piece(const qdwire::agent_blob_t& piece);
   void on_train(qdwire::train_unit_t& unit);
   void on_parents(const qdwire::parent_genotypes_t& m, size_t size);
-  // Counted and warned of: malformed messages, or (learner chunks) refused ones.
-  void reject_work_unit();
-  void reject_variation_unit();
-  void reject_train_unit();
-  void reject_agent_piece(const std::string& why);
+  // A malformed or refused message: counted as a unit rejected, warned of under `key` as
+  // "rejected <what>".
+  void refuse(const std::string& key, const std::string& what);
   void reject_parents();
-  void reject_learner_chunk(const std::string& why);
   // The genotypes of the parents a unit names (rebuilding those held as recipes within the
   // task's bounds), asking the master for those it lacks and waiting for them (pool thread).
   // Throws std::runtime_error when they do not come.

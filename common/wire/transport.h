@@ -108,6 +108,8 @@ class LcmBus {
   void stop();
 
   const std::string& url() const { return url_; }
+  // A memq:// bus: every subscriber shares this process.
+  bool in_process() const { return memq_; }
   // Incoming messages dropped for a missing or wrong HMAC tag (io thread).
   uint64_t auth_rejected() const { return auth_rejected_; }
   // The channel of the last one (who sent it: a master publishes STATUS and WORK).
