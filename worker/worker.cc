@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "common/config_error.h"
+#include "common/spin_wait.h"
 #include "common/nn/policy_improvement.h"
 #include "common/tasks/task_spec.h"
 #include "common/tasks/task_table.h"
@@ -60,7 +61,7 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
       idle_timer_(io),
       agents_(options_.agent_cache_bytes),
       parents_(options_.parent_cache_bytes) {
-  if (options_.threads < 1) throw std::invalid_argument("worker needs at least one thread");
+  if (options_.threads < 0 || evaluating_threads() < 1) throw std::invalid_argument("worker needs at least one thread");
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
   if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
   for (const TaskRow& row : task_table()) served_tasks_.push_back(task_key(row));
@@ -147,7 +148,7 @@ Worker::Credit Worker::credit() {
   std::lock_guard<std::mutex> lock(mutex_);
   const int held = static_cast<int>(queue_.size()) + running_units_;
   reported_seq_ = last_seq_;
-  return {std::max(0, options_.threads * options_.slots_per_thread - held), seq_run_id_, seq_epoch_, last_seq_,
+  return {std::max(0, evaluating_threads() * options_.slots_per_thread - held), seq_run_id_, seq_epoch_, last_seq_,
           request_address_};
 }
 
@@ -202,6 +203,7 @@ void Worker::on_work(qdwire::eval_batch_t& unit, size_t size) {
       request_address_ = unit.reply_address;
     }
     queue_.push_back(std::move(unit));
+    work_posted_.fetch_add(1, std::memory_order_release);
   }
   cv_.notify_one();
   // Acknowledge at once: the master then knows this unit arrived (credits, and whether a
@@ -270,57 +272,76 @@ void Worker::on_status(const qdwire::master_status_t& status) {
   }
 }
 
+bool Worker::nothing_queued() const {
+  return queue_.empty() && variation_queue_.empty() && train_queue_.empty();
+}
+
 void Worker::thread_main() {
-  std::string last_task;
-  std::unique_ptr<Evaluator> evaluator;
+  EvaluatorSlot slot;
+  std::unique_lock<std::mutex> lock(mutex_);
   for (;;) {
-    qdwire::eval_batch_t unit;
-    bool unreported = false;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [this] {
-        return stopping_ || !queue_.empty() || !variation_queue_.empty() || !train_queue_.empty();
-      });
-      if (stopping_) return;
-      if (!variation_queue_.empty()) {
-        // The master waits for children before it can evaluate anything: they go first.
-        const qdwire::variation_unit_t v = std::move(variation_queue_.front());
-        variation_queue_.pop_front();
-        lock.unlock();
-        vary_unit(v);
-        continue;
-      }
-      if (!train_queue_.empty()) {  // in a PBT run's training phase nothing else is out
-        const qdwire::train_unit_t t = std::move(train_queue_.front());
-        train_queue_.pop_front();
-        lock.unlock();
-        train_unit(t);
-        continue;
-      }
-      unit = std::move(queue_.front());
-      queue_.pop_front();
-      ++running_units_;
-      Running& running = running_[std::this_thread::get_id()];
-      running.since = std::chrono::steady_clock::now();
-      running.unit.run_id = unit.run_id;
-      running.unit.epoch = unit.epoch;
-      running.unit.unit_id = unit.unit_id;
-      running.unit.reply_address = unit.reply_address;
-      unreported = unit.worker_seq > reported_seq_;
+    if (options_.spin_us > 0 && nothing_queued() && !stopping_) {
+      const uint64_t seen = work_posted_.load(std::memory_order_acquire);
+      lock.unlock();
+      spin_until_changed(work_posted_, seen, options_.spin_us);
+      lock.lock();
     }
-    // The master must know a unit arrived before it runs: should the task kill this process,
-    // the unit's attempt is then spent (a poison unit is quarantined), not taken for lost.
-    // on_work acknowledges every unit, but a free thread may take it before that.
-    if (unreported) send_request();
-    evaluate_unit(unit, last_task, evaluator);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      --running_units_;
-      running_.erase(std::this_thread::get_id());
-    }
-    send_request();
-    boost::asio::post(io_, [this] { start_idle_requests(); });
+    cv_.wait(lock, [this] { return stopping_ || !nothing_queued(); });
+    if (stopping_) return;
+    serve_queued(lock, slot);
   }
+}
+
+bool Worker::evaluate_queued() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (stopping_ || nothing_queued()) return false;
+  const auto t0 = std::chrono::steady_clock::now();
+  serve_queued(lock, io_slot_);
+  io_thread_us_ += std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count();
+  return true;
+}
+
+void Worker::serve_queued(std::unique_lock<std::mutex>& lock, EvaluatorSlot& slot) {
+  if (!variation_queue_.empty()) {
+    // The master waits for children before it can evaluate anything: they go first.
+    const qdwire::variation_unit_t v = std::move(variation_queue_.front());
+    variation_queue_.pop_front();
+    lock.unlock();
+    vary_unit(v);
+    lock.lock();
+    return;
+  }
+  if (!train_queue_.empty()) {  // in a PBT run's training phase nothing else is out
+    const qdwire::train_unit_t t = std::move(train_queue_.front());
+    train_queue_.pop_front();
+    lock.unlock();
+    train_unit(t);
+    lock.lock();
+    return;
+  }
+  const qdwire::eval_batch_t unit = std::move(queue_.front());
+  queue_.pop_front();
+  ++running_units_;
+  Running& running = running_[std::this_thread::get_id()];
+  running.since = std::chrono::steady_clock::now();
+  running.unit.run_id = unit.run_id;
+  running.unit.epoch = unit.epoch;
+  running.unit.unit_id = unit.unit_id;
+  running.unit.reply_address = unit.reply_address;
+  const bool unreported = unit.worker_seq > reported_seq_;
+  lock.unlock();
+  // The master must know a unit arrived before it runs: should the task kill this process,
+  // the unit's attempt is then spent (a poison unit is quarantined), not taken for lost.
+  // on_work acknowledges every unit, but a free thread may take it before that.
+  if (unreported) send_request();
+  evaluate_unit(unit, slot.task, slot.evaluator);
+  lock.lock();
+  --running_units_;
+  running_.erase(std::this_thread::get_id());
+  lock.unlock();
+  send_request();
+  boost::asio::post(io_, [this] { start_idle_requests(); });
+  lock.lock();
 }
 
 void Worker::start_idle_requests() {
@@ -509,6 +530,7 @@ void Worker::on_variation(qdwire::variation_unit_t& unit) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     variation_queue_.push_back(std::move(unit));
+    work_posted_.fetch_add(1, std::memory_order_release);
   }
   cv_.notify_one();
 }
@@ -607,6 +629,7 @@ void Worker::on_train(qdwire::train_unit_t& unit) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     train_queue_.push_back(std::move(unit));
+    work_posted_.fetch_add(1, std::memory_order_release);
   }
   cv_.notify_one();
 }
@@ -859,7 +882,7 @@ void Worker::send_heartbeat() {
   hb.worker_id = options_.id;
   hb.host = host_;
   hb.pid = static_cast<int32_t>(getpid());
-  hb.threads = options_.threads;
+  hb.threads = evaluating_threads();
   const Credit c = credit();
   hb.run_id = c.run_id;
   hb.epoch = c.epoch;

@@ -38,7 +38,7 @@ namespace qdfleet {
 
 struct WorkerOptions {
   std::string id;               // unique on the bus; default: host-pid
-  int threads = 1;
+  int threads = 1;              // pool threads (evaluating units)
   int slots_per_thread = 2;     // units held per thread (one running, one queued)
   double heartbeat_period_s = 1.0;
   std::string channel_prefix = "QD";
@@ -68,6 +68,13 @@ struct WorkerOptions {
   // process with exit code 3 for its supervisor to restart it (the master counts the unit's
   // attempt and sends it elsewhere). 0: never.
   double unit_timeout_s = 600.0;
+  // How long an idle pool thread polls for the next unit before it sleeps (0: it sleeps at
+  // once): waking a sleeping thread costs tens of microseconds, a whole unit of a cheap task.
+  int spin_us = 0;
+  // Whether the io thread also evaluates, in evaluate_queued() (qd-run's master thread
+  // between its handlers, for tasks that cannot hang): it counts as one of the worker's
+  // threads, and `threads` (the pool) may then be 0.
+  bool io_thread_evaluates = false;
 };
 
 class Worker {
@@ -80,6 +87,9 @@ class Worker {
 
   void start();
   void stop();
+  // Runs one queued unit (of any kind) on the calling thread, the io thread, and returns
+  // true; false when none is queued. Only with io_thread_evaluates.
+  bool evaluate_queued();
   // Called on the io thread when a master's STATUS says its run completed (only with
   // exit_on_done; an interrupted run is left to be resumed).
   std::function<void()> on_done;
@@ -96,6 +106,8 @@ class Worker {
   // evaluator, over all units so far.
   double variation_seconds() const { return static_cast<double>(variation_us_) * 1e-6; }
   double evaluation_seconds() const { return static_cast<double>(evaluation_us_) * 1e-6; }
+  // Of those, the io thread's (io_thread_evaluates), with its hand-offs; read on the io thread.
+  double io_thread_seconds() const { return static_cast<double>(io_thread_us_) * 1e-6; }
   // Work units refused as malformed (never evaluated).
   int64_t units_rejected() const { return units_rejected_; }
   // Policy-gradient children computed, and variation units answered as stale (the replica
@@ -200,6 +212,7 @@ class Worker {
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<qdwire::eval_batch_t> queue_;
+  std::atomic<uint64_t> work_posted_{0};  // units of any kind queued so far (spinning threads watch it)
   std::deque<qdwire::variation_unit_t> variation_queue_;  // served first
   std::deque<qdwire::train_unit_t> train_queue_;          // then these
   int running_units_ = 0;
@@ -213,6 +226,18 @@ class Worker {
   void check_hung_units();
   bool stopping_ = false;
   std::vector<std::thread> pool_;
+  // A thread's evaluator, kept from unit to unit while the task stays the same.
+  struct EvaluatorSlot {
+    std::string task;
+    std::unique_ptr<class Evaluator> evaluator;
+  };
+  EvaluatorSlot io_slot_;  // the io thread's, with io_thread_evaluates
+  int64_t io_thread_us_ = 0;
+  int evaluating_threads() const { return options_.threads + (options_.io_thread_evaluates ? 1 : 0); }
+  bool nothing_queued() const;  // under mutex_
+  // Takes the next queued unit (variation, then train, then evaluation units) and runs it on
+  // this thread, unlocking `lock` meanwhile.
+  void serve_queued(std::unique_lock<std::mutex>& lock, EvaluatorSlot& slot);
 
   std::atomic<int64_t> units_received_{0};
   int64_t work_bytes_received_ = 0;  // io thread

@@ -4,11 +4,28 @@
 #include <iostream>
 
 #include "master/run/experiment_config.h"
+#include "common/tasks/task_table.h"
 #include "master/run/launch.h"
 #include "worker/evaluators/external_evaluator.h"
 #include "worker/worker.h"
 
 namespace qdfleet {
+namespace {
+
+// How long qd-run's idle threads poll for work before they sleep, for a microsecond task:
+// longer than a hand-off's wake-up (33-45 us on the development machine), short enough that
+// an idle run does not keep a core busy.
+constexpr int kHandOffSpinUs = 300;
+
+// The arm and the benchmark functions: analytic, microseconds a candidate, no loop that can
+// hang (which only a pool thread's watchdog could report).
+bool microsecond_units(const config::TaskConfig& task) {
+  if (task.has_external() || task.has_plugin()) return false;
+  const TaskRow* row = lookup_task(task.name());
+  return row != nullptr && (row->family == TaskFamily::kArm || row->family == TaskFamily::kFunction);
+}
+
+}  // namespace
 
 int qd_run_program(int argc, char** argv, std::string* out_dir) {
   const auto process_start = std::chrono::steady_clock::now();
@@ -41,10 +58,18 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   apply_key_file(cli, bus);
   WorkerOptions wo;
   wo.id = "embedded";
-  wo.threads = workers;
+  // A task that evaluates in microseconds and cannot hang: the master's thread is one of the
+  // evaluation threads (it evaluates between its handlers) and idle threads poll before they
+  // sleep, so that a unit's hand-offs cost less than its evaluations.
+  const bool microsecond_task = microsecond_units(experiment.config.task());
+  IoLoop loop;
+  wo.io_thread_evaluates = microsecond_task;
+  wo.threads = workers - (microsecond_task ? 1 : 0);
+  wo.spin_us = loop.spin_us = microsecond_task ? kHandOffSpinUs : 0;
   wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.channel_prefix = experiment.config.channel_prefix();
   Worker worker(io, bus, wo);
+  if (microsecond_task) loop.idle_work = [&worker] { return worker.evaluate_queued(); };
   // A hung task cannot be stopped in this process: the run ends where its last checkpoint
   // left it.
   worker.on_hung = [&](const std::string& what) {
@@ -56,6 +81,7 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   mo.local_worker_times = [&worker](LoopTimes& t) {
     t.worker_variation_s = worker.variation_seconds();
     t.worker_evaluation_s = worker.evaluation_seconds();
+    t.master_evaluating_s = worker.io_thread_seconds();
   };
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
@@ -63,7 +89,7 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
               << " worker thread(s), output in " << launch.out_dir << "\n";
   bus.start();
   worker.start();
-  const int code = run_master(io, master, launch, cli);
+  const int code = run_master(io, master, launch, cli, loop);
   worker.stop();
   return code;
 }

@@ -254,7 +254,8 @@ void apply_key_file(const CommandLine& cli, LcmBus& bus) {
     bus.set_auth(std::make_shared<const MessageAuth>(MessageAuth::from_file(cli.get("key-file"))));
 }
 
-int run_master(boost::asio::io_context& io, Master& master, Launch& launch, const CommandLine& cli) {
+int run_master(boost::asio::io_context& io, Master& master, Launch& launch, const CommandLine& cli,
+               const IoLoop& loop) {
   int exit_code = 1;
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code& ec, int sig) {
@@ -266,7 +267,7 @@ int run_master(boost::asio::io_context& io, Master& master, Launch& launch, cons
     io.stop();
   };
   master.start();
-  io.run();
+  run_io(io, loop);
   const std::string& out_dir = launch.out_dir;
   if (launch.reevaluation) {
     const RunSummary summary = master.summary();

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/spin_wait.h"
 #include "common/wire/transport.h"
 #include "master/run/experiment.h"
 #include "master/run/master.h"
@@ -70,7 +71,9 @@ void apply_key_file(const CommandLine& cli, LcmBus& bus);
 // <out_dir>/archive.png and <out_dir>/curves.png (unless --no-plot) and prints the summary
 // JSON on stdout. A completed re-evaluation instead writes the corrected checkpoint.pb,
 // elites.csv, corrected.json and archive.png to out_dir and prints the corrected-metrics
-// JSON; an interrupted one writes nothing. Returns the exit code.
-int run_master(boost::asio::io_context& io, Master& master, Launch& launch, const CommandLine& cli);
+// JSON; an interrupted one writes nothing. `loop`: how this thread runs `io` (qd-run's
+// master thread also evaluates). Returns the exit code.
+int run_master(boost::asio::io_context& io, Master& master, Launch& launch, const CommandLine& cli,
+               const IoLoop& loop = {});
 
 }  // namespace qdfleet

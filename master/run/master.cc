@@ -1,5 +1,7 @@
 #include "master/run/master.h"
 
+#include <boost/asio/post.hpp>
+
 #include <algorithm>
 #include <cmath>
 
@@ -633,8 +635,13 @@ void Master::end_generation() {
   if (finished_) return;
   // A batch that completed within refill() (an empty one) has written newer outputs.
   if (exp_.generation != generation) snapshot.reset();
-  write_outputs(std::move(snapshot));
-  if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) finish(kExitOutputFailed);
+  // Posted: the units just published reach in-process workers first (their deliveries are
+  // handlers queued before this one), so the outputs are written while they evaluate.
+  boost::asio::post(io_, [this, snapshot = std::move(snapshot)]() mutable {
+    if (finished_) return;
+    write_outputs(std::move(snapshot));
+    if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) finish(kExitOutputFailed);
+  });
 }
 
 void Master::tick() {

@@ -46,6 +46,7 @@ std::string summary_json(const RunSummary& s) {
      << ",\"master_outputs_s\":" << json_number(s.loop_times.master_outputs_s)
      << ",\"worker_variation_s\":" << json_number(s.loop_times.worker_variation_s)
      << ",\"worker_evaluation_s\":" << json_number(s.loop_times.worker_evaluation_s)
+     << ",\"master_evaluating_s\":" << json_number(s.loop_times.master_evaluating_s)
      << ",\"pg_children_by_workers\":" << s.variation.by_workers
      << ",\"pg_children_by_master\":" << s.variation.by_master
      << ",\"pg_children_taken_over\":" << s.variation.taken_over

@@ -31,6 +31,8 @@ struct LoopTimes {
   double master_outputs_s = 0;   // ... of it, metrics rows and checkpoints
   double worker_variation_s = std::numeric_limits<double>::quiet_NaN();   // rebuilding genotypes
   double worker_evaluation_s = std::numeric_limits<double>::quiet_NaN();  // the task's evaluator
+  // Of both, the master's own thread's (qd-run's, for a task whose units it evaluates too).
+  double master_evaluating_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct MasterOptions {

@@ -37,6 +37,15 @@ head -1 "$WORK/full/metrics.csv" | grep -q "generation,evaluations,wall_s,loop_s
   || fail "metrics.csv header"
 "$QD_ARCHIVE" info "$WORK/full/checkpoint.pb" | grep -q "^evaluations: 20000$" || fail "checkpoint evaluations"
 
+# One thread: the master's own thread evaluates every unit (the arm's units take
+# microseconds, no pool thread is started), and the archive is the same.
+expect_exit 0 "$QD_RUN" "$cfg" --workers 1 --out "$WORK/one" --quiet --no-plot
+[ "$(digest_of "$WORK/one/checkpoint.pb")" = "$(digest_of "$WORK/full/checkpoint.pb")" ] \
+  || fail "--workers 1: the archive differs from --workers 2's"
+awk -v io="$(json_field "$WORK/stdout" master_evaluating_s)" -v wvar="$(json_field "$WORK/stdout" worker_variation_s)" \
+    -v weval="$(json_field "$WORK/stdout" worker_evaluation_s)" 'BEGIN { exit !(weval > 0 && wvar + weval <= io) }' ||
+  fail "--workers 1: the master's thread did not evaluate every unit: $(cat "$WORK/stdout")"
+
 # --cvt-cache: the first run writes the centroids, the second loads them; both archives are
 # the run's without a cache.
 for run in cached1 cached2; do
