@@ -60,7 +60,8 @@ build_sanitized() {
 echo "== Release build and tests"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j "$jobs"
-run_ctest build
+# The tests that need a CUDA device are deploy/gpu-check.sh's (label gpu).
+run_ctest build -LE gpu
 
 if [ "${QDFLEET_SANITIZE:-1}" != 0 ]; then
   echo "== ASan + UBSan build and tests"
@@ -69,7 +70,7 @@ if [ "${QDFLEET_SANITIZE:-1}" != 0 ]; then
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:log_path=$logs/asan \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:log_path=$logs/ubsan \
     LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp:print_suppressions=0 \
-    run_ctest build-asan
+    run_ctest build-asan -LE gpu
 
   echo "== ThreadSanitizer build: unit tests and a fleet of worker processes"
   build_sanitized build-tsan -DQDFLEET_TSAN=ON

@@ -118,6 +118,13 @@ qdfleet_add_test(worker/parent_cache_test.cc qdfleet_worker)
 qdfleet_add_test(worker/agent_host_test.cc qdfleet_worker qdfleet_learning)
 qdfleet_add_test(evaluators/arm_evaluator_test.cc qdfleet_evaluators)
 qdfleet_add_test(evaluators/evaluator_registry_test.cc qdfleet_evaluators)
+qdfleet_add_test(evaluators/cuda_kernel_math_test.cc qdfleet_evaluators)
+# Needs a CUDA device: not in the suite (a skipped test proves nothing), run by
+# deploy/gpu-check.sh, which says why each one skips where no device is usable.
+add_executable(cuda_evaluator_test evaluators/cuda_evaluator_test.cc)
+target_include_directories(cuda_evaluator_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(cuda_evaluator_test PRIVATE qdfleet_evaluators GTest::gtest GTest::gtest_main)
+gtest_discover_tests(cuda_evaluator_test DISCOVERY_TIMEOUT 30 PROPERTIES LABELS gpu)
 
 add_subdirectory(integration)
 add_subdirectory(physics)

@@ -30,6 +30,7 @@
 #include "qdwire/parent_genotypes_t.hpp"
 #include "qdwire/work_request_t.hpp"
 #include "qdwire/worker_heartbeat_t.hpp"
+#include "worker/evaluators/cuda_evaluator.h"
 #include "worker/evaluators/evaluator_registry.h"
 #include "worker/evaluators/null_evaluator.h"
 #include "worker/evaluators/external_evaluator.h"
@@ -64,8 +65,13 @@ Worker::Worker(boost::asio::io_context& io, LcmBus& bus, WorkerOptions options)
   if (options_.threads < 0 || evaluating_threads() < 1) throw std::invalid_argument("worker needs at least one thread");
   if (options_.id.empty()) throw std::invalid_argument("worker id must not be empty");
   if (options_.slots_per_thread < 1) options_.slots_per_thread = 1;
-  for (const TaskRow& row : task_table()) served_tasks_.push_back(task_key(row));
-  for (const std::string& key : external_task_keys()) served_tasks_.push_back(key);
+  for (const TaskRow& row : task_table()) {
+    config::TaskConfig task;
+    task.set_name(row.name);
+    if (!options_.cuda || cuda_kernel_missing(task).empty()) served_tasks_.push_back(task_key(row));
+  }
+  if (!options_.cuda)
+    for (const std::string& key : external_task_keys()) served_tasks_.push_back(key);
 }
 
 Worker::~Worker() { stop(); }
@@ -379,7 +385,9 @@ void Worker::evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_t
     if (!evaluator || task_bytes != last_task) {
       config::TaskConfig task;
       if (!task.ParseFromString(task_bytes)) throw ConfigError("undecodable task config");
-      evaluator = options_.null_evaluator ? make_null_evaluator(task) : make_evaluator(task);
+      evaluator = options_.null_evaluator ? make_null_evaluator(task)
+                  : options_.cuda         ? make_cuda_evaluator(task)
+                                          : make_evaluator(task);
       last_task = task_bytes;
     }
     if (unit.genotype_dim != evaluator->genotype_dim())

@@ -75,6 +75,9 @@ struct WorkerOptions {
   // between its handlers, for tasks that cannot hang): it counts as one of the worker's
   // threads, and `threads` (the pool) may then be 0.
   bool io_thread_evaluates = false;
+  // Evaluates on the CUDA back-end (cuda_evaluator.h), and announces only the tasks that have
+  // a kernel. The caller checks that a device is usable (cuda_unavailable()).
+  bool cuda = false;
 };
 
 class Worker {

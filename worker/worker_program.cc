@@ -7,6 +7,7 @@
 #include "common/cli.h"
 #include "common/config_error.h"
 #include "common/tasks/task_plugin.h"
+#include "worker/evaluators/cuda_evaluator.h"
 #include "worker/worker.h"
 
 namespace qdfleet {
@@ -34,6 +35,9 @@ int qd_worker_program(int argc, char** argv) {
                                                   "the worker exits with code 3 for its supervisor to restart it "
                                                   "(default 600; 0: never)"},
                       {"plugin", "LIB", "load the task plugin LIB (qdfleet/task.h) and serve its task too", true},
+                      {"device", "cpu|cuda", "where the tasks are evaluated (default cpu); cuda: the CUDA "
+                                             "back-end, for the arm and the benchmark functions only (exit 2 "
+                                             "without a CUDA device or a build with it)"},
                       {"null-evaluator", "", "benchmarks only: answer every unit at once with a pseudo-result "
                                              "(a hash of the genotype) instead of running the task"},
                       {"null-recipes", "", "with --null-evaluator: the pseudo-result of each candidate's recipe "
@@ -54,6 +58,8 @@ int qd_worker_program(int argc, char** argv) {
   wo.null_evaluator = cli.has("null-evaluator");
   wo.null_recipes = cli.has("null-recipes");
   if (wo.null_recipes && !wo.null_evaluator) throw qdfleet::ConfigError("--null-recipes needs --null-evaluator");
+  wo.cuda = cuda_device_option(cli.get("device", "cpu"));
+  if (wo.cuda && wo.null_evaluator) throw qdfleet::ConfigError("--device cuda and --null-evaluator exclude each other");
   wo.own_address = !cli.has("shared-group-only");
   wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.parent_cache_bytes = static_cast<size_t>(cli.get_int("parent-cache-mb", 1024, 1, 1 << 20)) << 20;
@@ -77,7 +83,8 @@ int qd_worker_program(int argc, char** argv) {
   worker.start();
   if (!wo.quiet)
     std::cerr << "qd-worker " << wo.id << ": " << wo.threads << " thread(s)"
-              << (wo.null_evaluator ? " with the null evaluator (pseudo-results, for benchmarks)" : "") << " on "
+              << (wo.null_evaluator ? " with the null evaluator (pseudo-results, for benchmarks)" : "")
+              << (wo.cuda ? " on the CUDA device" : "") << " on "
               << (bus.url().empty() ? "LCM default URL" : bus.url())
               << (worker.own_address().empty() ? std::string() : ", its units also on " + worker.own_address()) << "\n";
   io.run();

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "common/tasks/function_math.h"
 #include "common/tasks/task_spec.h"
 #include "proto/config.pb.h"
 
@@ -32,6 +33,7 @@ struct FunctionTaskInfo {
   double (*evaluate)(const float* x, int n, double* descriptor) = nullptr;
   // The spec of an n-gene instance (bounds, initial box, descriptor box, offset).
   void (*shape)(int n, TaskSpec& spec) = nullptr;
+  function_math::Function id = function_math::Function::kSphere;  // its arithmetic (function_math.h)
 };
 
 const std::vector<FunctionTaskInfo>& function_tasks();

@@ -4,8 +4,10 @@
 #include <iostream>
 
 #include "master/run/experiment_config.h"
+#include "common/config_error.h"
 #include "common/tasks/task_table.h"
 #include "master/run/launch.h"
+#include "worker/evaluators/cuda_evaluator.h"
 #include "worker/evaluators/external_evaluator.h"
 #include "worker/worker.h"
 
@@ -31,6 +33,9 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   const auto process_start = std::chrono::steady_clock::now();
   std::vector<CliOption> options = experiment_cli_options();
   options.push_back({"workers", "N", "evaluation threads (default: number of CPU cores)"});
+  options.push_back({"device", "cpu|cuda", "where the worker threads evaluate (default cpu); cuda: the CUDA "
+                                           "back-end, for the arm and the benchmark functions only (exit 2 "
+                                           "for another task, without a CUDA device or a build with it)"});
   options.push_back({"unit-timeout", "SECONDS", "a unit still evaluating after this long means a hung task: the "
                                                 "run stops with exit code 3 (default 600; 0: never)"});
   CommandLine cli("qd-run", "[CONFIG] [options]",
@@ -46,6 +51,12 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   // A task this process evaluates with a function of its embedder's (qdfleet.run): one
   // that returns the wrong shapes is bad input, said before the run touches its output.
   if (experiment.config.task().has_external()) check_external_evaluator(experiment.config.task());
+  const std::string device = cli.get("device", "cpu");
+  if (device == "cuda") {
+    const std::string missing = cuda_kernel_missing(experiment.config.task());
+    if (!missing.empty()) throw ConfigError("--device cuda: " + missing);
+  }
+  const bool cuda = cuda_device_option(device);
   MasterOptions mo = master_options(cli, launch, process_start);
   // The only worker shares this process's bus and hears the end at once: no repeats (a
   // fleet's master repeats its final STATUS for a second, for workers that miss one).
@@ -66,6 +77,7 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   wo.io_thread_evaluates = microsecond_task;
   wo.threads = workers - (microsecond_task ? 1 : 0);
   wo.spin_us = loop.spin_us = microsecond_task ? kHandOffSpinUs : 0;
+  wo.cuda = cuda;
   wo.unit_timeout_s = cli.get_double("unit-timeout", 600.0, 0.0, 1e9);
   wo.channel_prefix = experiment.config.channel_prefix();
   Worker worker(io, bus, wo);
@@ -86,7 +98,7 @@ int qd_run_program(int argc, char** argv, std::string* out_dir) {
   Master master(io, bus, experiment, mo);
   if (!mo.quiet)
     std::cerr << "qd-run: " << launch.description() << " with " << workers
-              << " worker thread(s), output in " << launch.out_dir << "\n";
+              << " worker thread(s)" << (cuda ? " on the CUDA device" : "") << ", output in " << launch.out_dir << "\n";
   bus.start();
   worker.start();
   const int code = run_master(io, master, launch, cli, loop);

@@ -94,6 +94,28 @@ expect_stderr "--workers"
 expect_exit 2 "$QD_WORKER" --threads abc
 expect_stderr "--threads"
 
+# The CUDA back-end: another device, a task without a kernel, a machine without a usable
+# device (or a build without the back-end) are refused at start-up.
+expect_exit 2 "$QD_RUN" "$cfg" --device tpu --out "$WORK/o"
+expect_stderr "--device must be cpu or cuda, got 'tpu'"
+expect_exit 2 "$QD_RUN" "$QD_SOURCE_DIR/deploy/configs/hexapod_omni.pbtxt" --device cuda --out "$WORK/o"
+expect_stderr "--device cuda: task 'hexapod_omni' has no CUDA kernel"
+expect_exit 2 "$QD_RUN" "$QD_SOURCE_DIR/deploy/configs/arm_noisy.pbtxt" --device cuda --out "$WORK/o"
+expect_stderr "--device cuda: the noisy arm"
+set +e
+"$QD_RUN" "$cfg" --device cuda --out "$WORK/cuda" --quiet --no-plot >"$WORK/stdout" 2>"$WORK/stderr"
+got=$?
+set -e
+if [ "$got" = 0 ]; then  # a machine with a device: the run completes on it
+  grep -q '"completed":true' "$WORK/stdout" || fail "qd-run --device cuda: $(cat "$WORK/stdout")"
+else
+  [ "$got" = 2 ] || fail "qd-run --device cuda without a device: exit $got, want 2: $(cat "$WORK/stderr")"
+  grep -Eq "qd-run: error: --device cuda: (this build has no CUDA back-end|no usable CUDA device|no CUDA device)" \
+    "$WORK/stderr" || fail "qd-run --device cuda without a device: $(cat "$WORK/stderr")"
+  expect_exit 2 "$QD_WORKER" --device cuda
+  expect_stderr "qd-worker: error: --device cuda: "
+fi
+
 # The effective config prints with defaults filled in.
 expect_exit 0 "$QD_RUN" "$cfg" --print-config
 grep -q "batch_size: 16" "$WORK/stdout" || fail "--print-config lacks the batch size"
