@@ -10,7 +10,7 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcairo2-dev libssl-dev libnanoflann-dev
+  libcairo2-dev libpng-dev libssl-dev libnanoflann-dev
   iproute2 util-linux nftables protobuf-compiler
   liblcm-java libjchart2d-java default-jdk-headless xvfb python3-numpy
   pybind11-dev python3-dev python3-pandas

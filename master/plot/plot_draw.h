@@ -5,6 +5,8 @@
 
 #include <cairo.h>
 
+#include "master/plot/png_file.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -88,15 +90,6 @@ inline std::vector<double> nice_ticks(double lo, double hi, int target) {
   for (double v = std::ceil(lo / step) * step; v <= hi + 1e-9 * step; v += step)
     ticks.push_back(std::fabs(v) < 1e-12 * step ? 0.0 : v);
   return ticks;
-}
-
-// Writes the surface to `path`; throws std::runtime_error naming the file on failure.
-// Writes the surface as PNG and destroys it, whether or not the write succeeds.
-inline void write_png_and_destroy(cairo_surface_t* surface, const std::string& path) {
-  const cairo_status_t st = cairo_surface_write_to_png(surface, path.c_str());
-  cairo_surface_destroy(surface);
-  if (st != CAIRO_STATUS_SUCCESS)
-    throw std::runtime_error("cannot write " + path + ": " + cairo_status_to_string(st));
 }
 
 }  // namespace plot
