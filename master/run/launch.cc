@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <thread>
 
 #include "common/config_error.h"
 #include "master/plot/archive_plot.h"
@@ -288,17 +289,28 @@ int run_master(boost::asio::io_context& io, Master& master, Launch& launch, cons
     return exit_code;
   }
   if (!cli.has("no-plot")) {
-    // Pictures are a convenience: a failure to draw is reported, never fatal.
+    // Pictures are a convenience: a failure to draw is reported, never fatal. The two are
+    // drawn at once, on separate cairo surfaces.
+    std::string curves_error;
+    std::thread curves([&] {
+      try {
+        plot_curves(out_dir + "/metrics.csv", out_dir + "/curves.png");
+      } catch (const std::exception& e) {
+        curves_error = e.what();
+      }
+    });
+    std::string archive_error;
     try {
-      plot_archive(*experiment.archive, experiment.spec, experiment.config.name(),
-                   out_dir + "/archive.png");
-      plot_curves(out_dir + "/metrics.csv", out_dir + "/curves.png");
-      if (!cli.has("quiet"))
-        std::cerr << "archive: " << out_dir << "/checkpoint.pb, plots: " << out_dir
-                  << "/archive.png, " << out_dir << "/curves.png\n";
+      plot_archive(*experiment.archive, experiment.spec, experiment.config.name(), out_dir + "/archive.png");
     } catch (const std::exception& e) {
-      std::cerr << "warning: " << e.what() << "\n";
+      archive_error = e.what();
     }
+    curves.join();
+    for (const std::string& error : {archive_error, curves_error})
+      if (!error.empty()) std::cerr << "warning: " << error << "\n";
+    if (archive_error.empty() && curves_error.empty() && !cli.has("quiet"))
+      std::cerr << "archive: " << out_dir << "/checkpoint.pb, plots: " << out_dir << "/archive.png, " << out_dir
+                << "/curves.png\n";
   }
   std::cout << summary_json(summary) << std::endl;
   return exit_code;
