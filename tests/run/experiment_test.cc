@@ -65,6 +65,19 @@ TEST(EmbeddedRun, ArchiveIsIndependentOfThreadsAndUnitSize) {
   expect_same_archive(ra.checkpoint.archive(), rc.checkpoint.archive());
 }
 
+TEST(EmbeddedRun, TheMastersThreadEvaluatingAndPollingThreadsGiveTheSameArchive) {
+  Experiment a = Experiment::create(parse_config_text(kConfig, "test"));
+  const RunResult reference = run_embedded(a, 2);
+  // No pool thread at all (qd-run --workers 1), one beside it (--workers 2), three that poll.
+  for (const int pool : {0, 1, 3}) {
+    Experiment e = Experiment::create(parse_config_text(kConfig, "test"));
+    const RunResult r = run_in_process(e, pool, true, HandOffs{true, pool == 3 ? 300 : 0});
+    EXPECT_EQ(r.exit_code, 0) << pool;
+    EXPECT_EQ(r.summary.evaluations, 2000u);
+    expect_same_archive(reference.checkpoint.archive(), r.checkpoint.archive());
+  }
+}
+
 TEST(EmbeddedRun, AnotherSeedGivesAnotherArchive) {
   Experiment a = Experiment::create(parse_config_text(kConfig, "test"));
   auto cfg = parse_config_text(kConfig, "test");

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <string>
 
+#include "common/spin_wait.h"
 #include "master/run/checkpoint.h"
 #include "master/run/master.h"
 #include "worker/worker.h"
@@ -18,9 +19,16 @@ struct InProcessRun {
   int exit_code = -1;
 };
 
-// Runs `e` to its end with one worker of `threads` threads. With write_files the master
+// How the worker's threads hand units over (qd-run's choices for a microsecond task: the
+// master's thread evaluates too, idle threads poll before they sleep).
+struct HandOffs {
+  bool master_thread_evaluates = false;
+  int spin_us = 0;
+};
+
+// Runs `e` to its end with one worker of `threads` pool threads. With write_files the master
 // writes its checkpoint and metrics into a temporary directory, read back and removed.
-inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files = true) {
+inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files = true, HandOffs hand_offs = {}) {
   std::string dir;
   if (write_files) {
     char tmpl[] = "/tmp/qdfleet-test-XXXXXX";
@@ -33,7 +41,12 @@ inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files 
   wo.threads = threads;
   wo.quiet = true;
   wo.channel_prefix = e.config.channel_prefix();
+  wo.io_thread_evaluates = hand_offs.master_thread_evaluates;
+  wo.spin_us = hand_offs.spin_us;
   Worker worker(io, bus, wo);
+  IoLoop loop;
+  loop.spin_us = hand_offs.spin_us;
+  if (hand_offs.master_thread_evaluates) loop.idle_work = [&worker] { return worker.evaluate_queued(); };
   MasterOptions mo;
   mo.out_dir = dir;
   mo.quiet = true;
@@ -47,7 +60,7 @@ inline InProcessRun run_in_process(Experiment& e, int threads, bool write_files 
   bus.start();
   worker.start();
   master.start();
-  io.run();
+  run_io(io, loop);
   worker.stop();
   r.summary = master.summary();
   if (write_files) {
