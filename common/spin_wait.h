@@ -4,6 +4,7 @@
 // yields its core to any other runnable thread.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <boost/asio/io_context.hpp>
 #include <chrono>
