@@ -308,23 +308,19 @@ bool Worker::evaluate_queued() {
 }
 
 void Worker::serve_queued(std::unique_lock<std::mutex>& lock, EvaluatorSlot& slot) {
-  if (!variation_queue_.empty()) {
-    // The master waits for children before it can evaluate anything: they go first.
-    const qdwire::variation_unit_t v = std::move(variation_queue_.front());
-    variation_queue_.pop_front();
+  // Runs the front of `queue` with the lock released.
+  auto run_front = [&lock](auto& queue, auto run) {
+    const auto unit = std::move(queue.front());
+    queue.pop_front();
     lock.unlock();
-    vary_unit(v);
+    run(unit);
     lock.lock();
-    return;
-  }
-  if (!train_queue_.empty()) {  // in a PBT run's training phase nothing else is out
-    const qdwire::train_unit_t t = std::move(train_queue_.front());
-    train_queue_.pop_front();
-    lock.unlock();
-    train_unit(t);
-    lock.lock();
-    return;
-  }
+  };
+  // The master waits for children before it can evaluate anything: they go first.
+  if (!variation_queue_.empty())
+    return run_front(variation_queue_, [this](const qdwire::variation_unit_t& u) { vary_unit(u); });
+  // In a PBT run's training phase nothing else is out.
+  if (!train_queue_.empty()) return run_front(train_queue_, [this](const qdwire::train_unit_t& u) { train_unit(u); });
   const qdwire::eval_batch_t unit = std::move(queue_.front());
   queue_.pop_front();
   ++running_units_;

@@ -1,16 +1,12 @@
 // The benchmark functions' arithmetic for one candidate, shared by the CPU evaluator
-// (function_tasks.cc) and the CUDA kernels (worker/evaluators/cuda_evaluator.cu): the same
+// (function_tasks.cc) and the CUDA kernels (worker/evaluators/cuda_kernels.cu): the same
 // operations in the same order, so that device code without fused multiply-adds (nvcc
 // --fmad=false, as built here) gives the CPU's bits wherever the two cos agree.
 #pragma once
 
 #include <cmath>
 
-#ifdef __CUDACC__
-#define QDFLEET_HOST_DEVICE __host__ __device__
-#else
-#define QDFLEET_HOST_DEVICE
-#endif
+#include "common/host_device.h"
 
 namespace qdfleet::function_math {
 

@@ -1,4 +1,4 @@
-// The planar arm's kinematics one link at a time, for the CUDA kernel (cuda_evaluator.cu) and
+// The planar arm's kinematics one link at a time, for the CUDA kernel (cuda_kernels.cu) and
 // its host-side check (tests/unit/cuda_kernel_math_test.cc). The CPU evaluator
 // (arm_evaluator.cc) computes the same quantities with Eigen's vectorised sin and cos and
 // sums them in another order: its descriptors and these agree within kArmDescriptorTolerance,
@@ -8,7 +8,7 @@
 
 #include <cmath>
 
-#include "common/tasks/function_math.h"  // QDFLEET_HOST_DEVICE
+#include "common/host_device.h"
 
 namespace qdfleet::arm_math {
 
