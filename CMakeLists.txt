@@ -62,6 +62,18 @@ if(QDFLEET_TSAN)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
 endif()
+if(QDFLEET_SANITIZE OR QDFLEET_TSAN)
+  # Line tables are all a sanitizer report needs (every frame's file:line); full debug info
+  # (-g) made these builds about a third slower to compile and link, and caught nothing more.
+  add_compile_options(-g1)
+endif()
+# LLVM's linker where it is installed (deploy/install-deps.sh installs it): the same program,
+# linked several times faster than with the default ld.bfd.
+option(QDFLEET_LLD "Link with ld.lld when it is found" ON)
+find_program(QDFLEET_LD_LLD ld.lld)
+if(QDFLEET_LLD AND QDFLEET_LD_LLD)
+  add_link_options("$<$<LINK_LANGUAGE:CXX>:-fuse-ld=lld>")
+endif()
 
 # The optional CUDA back-end of the workers (worker/evaluators/cuda_evaluator.h): AUTO builds
 # it when a CUDA toolkit is found (nvcc on PATH, $CUDACXX or /usr/local/cuda), ON insists,

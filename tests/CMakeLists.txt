@@ -4,15 +4,58 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# qdfleet_add_test(SOURCE LIBS...): one GoogleTest binary named after SOURCE, registered
-# with ctest under the label "unit".
+# Time-outs are safety nets, never verdicts: a sanitized build runs 2-10x slower, so every
+# TIMEOUT below and the scripts' own waits (QD_TIME_SCALE, tests/integration/lib.sh) are
+# scaled for the build.
+if(QDFLEET_TSAN)
+  set(QDFLEET_TIME_SCALE 6)
+elseif(QDFLEET_SANITIZE)
+  set(QDFLEET_TIME_SCALE 4)
+else()
+  set(QDFLEET_TIME_SCALE 1)
+endif()
+# qdfleet_timeout(VAR SECONDS): SECONDS (a Release build's safety net) for this build.
+function(qdfleet_timeout var seconds)
+  math(EXPR scaled "${seconds} * ${QDFLEET_TIME_SCALE}")
+  set(${var} ${scaled} PARENT_SCOPE)
+endfunction()
+qdfleet_timeout(QDFLEET_UNIT_TIMEOUT 60)
+
+# What each pass of deploy/test.sh builds: test-pass-unit every unit test; test-pass-asan
+# those and the programs its integration tests (label asan) start; test-pass-tsan the unit
+# tests whose code starts threads (label threads: a race needs two threads, and the other
+# unit tests start none) and the programs of its integration tests (label tsan).
+add_custom_target(test-pass-unit)
+add_custom_target(test-pass-asan)
+add_custom_target(test-pass-tsan)
+add_dependencies(test-pass-asan test-pass-unit qd-master qd-worker qd-run qd-archive)
+add_dependencies(test-pass-tsan qd-master qd-worker qd-run qd-archive)
+
+# The check that keeps the label honest (thread_probe.cc): in a build without a sanitizer,
+# a binary not labelled THREADS fails when one of its tests starts a thread.
+if(NOT QDFLEET_SANITIZE AND NOT QDFLEET_TSAN)
+  add_library(qdfleet_thread_probe OBJECT thread_probe.cc)
+  target_link_libraries(qdfleet_thread_probe PRIVATE GTest::gtest ${CMAKE_DL_LIBS})
+endif()
+
+# qdfleet_add_test(SOURCE [THREADS] LIBS...): one GoogleTest binary named after SOURCE,
+# registered with ctest under the label "unit", and "threads" when its tests start threads.
 function(qdfleet_add_test source)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "THREADS" "" "")
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS unit)
+  target_link_libraries(${name} PRIVATE ${arg_UNPARSED_ARGUMENTS} GTest::gtest GTest::gtest_main)
+  set(labels unit)
+  if(arg_THREADS)
+    list(APPEND labels threads)
+    add_dependencies(test-pass-tsan ${name})
+  elseif(TARGET qdfleet_thread_probe)
+    target_link_libraries(${name} PRIVATE qdfleet_thread_probe ${CMAKE_DL_LIBS})
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "${labels}" TIMEOUT ${QDFLEET_UNIT_TIMEOUT})
+  add_dependencies(test-pass-unit ${name})
 endfunction()
 
 # Protobuf messages of the tests (the toy emitter's config), generated as proto/ is.
@@ -37,7 +80,7 @@ qdfleet_add_test(wire/work_unit_test.cc qdfleet_wire)
 qdfleet_add_test(wire/message_auth_test.cc qdfleet_wire)
 qdfleet_add_test(wire/fault_injection_test.cc qdfleet_wire)
 qdfleet_add_test(wire/lcm_url_test.cc qdfleet_wire)
-qdfleet_add_test(wire/local_delivery_test.cc qdfleet_wire)
+qdfleet_add_test(wire/local_delivery_test.cc THREADS qdfleet_wire)
 qdfleet_add_test(wire/own_address_test.cc qdfleet_wire)
 # UdpmSender's test opens udpm sockets: one ctest case, inside a private network namespace.
 add_executable(udpm_sender_test wire/udpm_sender_test.cc)
@@ -49,9 +92,11 @@ if(QDFLEET_SANITIZE)
 endif()
 add_test(NAME UdpmSender COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/in_netns.sh
          $<TARGET_FILE:udpm_sender_test>)
-set_tests_properties(UdpmSender PROPERTIES LABELS unit TIMEOUT 60 SKIP_RETURN_CODE 77)
+set_tests_properties(UdpmSender PROPERTIES LABELS "unit;threads" TIMEOUT ${QDFLEET_UNIT_TIMEOUT} SKIP_RETURN_CODE 77)
+add_dependencies(test-pass-unit udpm_sender_test)
+add_dependencies(test-pass-tsan udpm_sender_test)
 qdfleet_add_test(archive/archive_test.cc qdfleet_archive)
-qdfleet_add_test(archive/cell_locator_test.cc qdfleet_archive)
+qdfleet_add_test(archive/cell_locator_test.cc THREADS qdfleet_archive)
 qdfleet_add_test(archive/cvt_cache_test.cc qdfleet_archive)
 qdfleet_add_test(archive/plane_index_test.cc qdfleet_archive)
 qdfleet_add_test(archive/metrics_test.cc qdfleet_archive)
@@ -70,22 +115,22 @@ qdfleet_add_test(emitters/me_sampling_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/es_family_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/me_es_test.cc qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/memes_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/pga_me_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/pbt_me_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/pga_me_test.cc THREADS qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/pbt_me_test.cc THREADS qdfleet_run qdfleet_worker)
 qdfleet_add_test(emitters/pbt_selection_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/qd_pg_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/registry_test.cc qdfleet_run qdfleet_worker qdfleet_test_proto)
+qdfleet_add_test(emitters/qd_pg_test.cc THREADS qdfleet_run qdfleet_worker)
+qdfleet_add_test(emitters/registry_test.cc THREADS qdfleet_run qdfleet_worker qdfleet_test_proto)
 qdfleet_add_test(run/experiment_config_test.cc qdfleet_run)
 qdfleet_add_test(run/scheduler_test.cc qdfleet_run)
 qdfleet_add_test(run/fleet_routes_test.cc qdfleet_run)
 qdfleet_add_test(run/parent_announcer_test.cc qdfleet_run)
 qdfleet_add_test(run/trajectory_assembly_test.cc qdfleet_run)
-qdfleet_add_test(run/experiment_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(run/hostile_input_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(run/reevaluation_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(run/checkpoint_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/experiment_test.cc THREADS qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/hostile_input_test.cc THREADS qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/reevaluation_test.cc THREADS qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/checkpoint_test.cc THREADS qdfleet_run qdfleet_worker)
 qdfleet_add_test(run/memory_estimate_test.cc qdfleet_run)
-qdfleet_add_test(run/es_over_the_wire_test.cc qdfleet_run qdfleet_worker)
+qdfleet_add_test(run/es_over_the_wire_test.cc THREADS qdfleet_run qdfleet_worker)
 qdfleet_add_test(tasks/task_table_test.cc qdfleet_tasks)
 qdfleet_add_test(tasks/function_tasks_test.cc qdfleet_tasks qdfleet_evaluators)
 # Task plugins: the example and the misbehaving test plugins, loaded from the build tree.
@@ -99,12 +144,13 @@ qdfleet_add_test(tasks/external_task_test.cc qdfleet_evaluators)
 if(QDFLEET_PYTHON)
   foreach(suite Run Checkpoints)
     add_test(NAME python_sdk.${suite} COMMAND ${Python3_EXECUTABLE} -m unittest -v test_sdk.${suite})
-    set_tests_properties(python_sdk.${suite} PROPERTIES LABELS "unit;python" TIMEOUT 300 ENVIRONMENT
+    set_tests_properties(python_sdk.${suite} PROPERTIES LABELS "unit;python" TIMEOUT 120 ENVIRONMENT
       "PYTHONPATH=${PROJECT_BINARY_DIR}/python:${CMAKE_CURRENT_SOURCE_DIR}/python;QD_ARCHIVE=$<TARGET_FILE:qd-archive>")
   endforeach()
   # The example of the README, in a scratch directory.
   add_test(NAME python_example COMMAND bash -c "d=$(mktemp -d) && trap 'rm -rf $d' EXIT && ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/deploy/examples/python/rastrigin.py $d/out")
-  set_tests_properties(python_example PROPERTIES LABELS "integration;python" TIMEOUT 300
+  add_dependencies(test-pass-unit _qdfleet qd-archive)
+  set_tests_properties(python_example PROPERTIES LABELS "integration;python" TIMEOUT 120
                        ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 endif()
 qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
@@ -112,8 +158,8 @@ qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
 qdfleet_add_test(learning/state_archive_test.cc qdfleet_learning)
 qdfleet_add_test(learning/td3_test.cc qdfleet_learning)
 qdfleet_add_test(learning/sac_test.cc qdfleet_learning)
-qdfleet_add_test(worker/learner_replica_test.cc qdfleet_worker qdfleet_learning)
-qdfleet_add_test(worker/worker_test.cc qdfleet_worker qdfleet_archive)
+qdfleet_add_test(worker/learner_replica_test.cc THREADS qdfleet_worker qdfleet_learning)
+qdfleet_add_test(worker/worker_test.cc THREADS qdfleet_worker qdfleet_archive)
 qdfleet_add_test(worker/parent_cache_test.cc qdfleet_worker)
 qdfleet_add_test(worker/agent_host_test.cc qdfleet_worker qdfleet_learning)
 qdfleet_add_test(evaluators/arm_evaluator_test.cc qdfleet_evaluators)

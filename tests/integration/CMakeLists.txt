@@ -10,13 +10,44 @@ set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-wo
 list(APPEND QD_BIN_ENV "QD_EXAMPLE_PLUGIN=$<TARGET_FILE:example_rastrigin_task>"
      "QD_FAULTY_PLUGIN=$<TARGET_FILE:faulty_task>" "QD_FAULTY_PLUGIN_V2=$<TARGET_FILE:faulty_task_v2>"
      "QD_PLUGIN_DIR=${PROJECT_BINARY_DIR}/test_plugins")
-foreach(script cli_errors embedded_run udpm_fleet physics_fleet)
-  add_test(NAME ${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}.sh)
-  set_tests_properties(${script} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300 LABELS integration SKIP_RETURN_CODE 77)
-endforeach()
-# The ThreadSanitizer pass of deploy/test.sh runs the unit tests and this fleet (worker
-# processes with thread pools, the master's io thread).
-set_tests_properties(udpm_fleet PROPERTIES LABELS "integration;tsan")
+list(APPEND QD_BIN_ENV "QD_TIME_SCALE=${QDFLEET_TIME_SCALE}")
+
+# The integration tests the sanitizer passes run besides the unit tests (deploy/test.sh):
+# label asan for what exercises the wire, parsing, resume and the processes' threads, label
+# tsan for the fleets whose processes run thread pools. The Release pass runs them all.
+set(QDFLEET_ASAN_TESTS cli_errors embedded_run udpm_fleet reevaluate_udpm
+    faults_rogue faults_rogue_hmac faults_refs_rogue faults_refs_rogue_hmac faults_duplicate_reorder
+    faults_loss30 faults_refs_loss30 faults_kill_one_worker faults_kill_master faults_refs_kill_master
+    faults_cma_me_kill_master faults_pga_me_workers_loss10 faults_pbt_me_workers_loss10
+    faults_pbt_me_workers_interrupt_master
+    plugin_fleet_crash plugin_fleet_error
+    operator_checkpoints operator_stop_continue operator_interrupted_master operator_fleet_wrong_key
+    operator_fleet_two_masters disk_full_brief disk_full_sigterm)
+set(QDFLEET_TSAN_TESTS embedded_run udpm_fleet faults_kill_one_worker faults_pbt_me_workers_loss10)
+add_dependencies(test-pass-asan qd-inject faulty_task faulty_task_v2 example_rastrigin_task)
+add_dependencies(test-pass-tsan qd-inject)
+
+# qdfleet_script_test(NAME TIMEOUT LABELS COMMAND...): a script test with the programs'
+# environment; TIMEOUT is a Release build's safety net (scaled for sanitized builds), exit 77
+# is a skip, and the pass labels come from the lists above.
+function(qdfleet_script_test name timeout labels)
+  add_test(NAME ${name} COMMAND ${ARGN})
+  if(name IN_LIST QDFLEET_ASAN_TESTS)
+    list(APPEND labels asan)
+  endif()
+  if(name IN_LIST QDFLEET_TSAN_TESTS)
+    list(APPEND labels tsan)
+  endif()
+  qdfleet_timeout(scaled ${timeout})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT ${scaled}
+                       LABELS "${labels}" SKIP_RETURN_CODE 77)
+endfunction()
+
+set(script_dir ${CMAKE_CURRENT_SOURCE_DIR})
+qdfleet_script_test(cli_errors 60 integration bash ${script_dir}/cli_errors.sh)
+qdfleet_script_test(embedded_run 60 integration bash ${script_dir}/embedded_run.sh)
+qdfleet_script_test(udpm_fleet 150 integration bash ${script_dir}/udpm_fleet.sh)
+qdfleet_script_test(physics_fleet 120 integration bash ${script_dir}/physics_fleet.sh)
 
 foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicate_reorder
              kill_master rogue rogue_hmac join_midrun
@@ -29,52 +60,38 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
              pbt_me_workers_interrupt_master
              cma_me_kill_one_worker cma_me_kill_master
              refs_loss30 refs_kill_master refs_join_midrun refs_rogue refs_rogue_hmac)
-  add_test(NAME faults_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults.sh ${case})
-  set_tests_properties(faults_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                       LABELS "integration;faults" SKIP_RETURN_CODE 77)
+  qdfleet_script_test(faults_${case} 150 "integration;faults" bash ${script_dir}/faults.sh ${case})
 endforeach()
 
 # Task plugins loaded by the master and the workers (plugin_fleet.sh lists the cases).
 foreach(case fleet wrong_worker crash hang error stop_hung)
-  add_test(NAME plugin_fleet_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plugin_fleet.sh ${case})
-  set_tests_properties(plugin_fleet_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                       LABELS "integration;faults" SKIP_RETURN_CODE 77)
+  qdfleet_script_test(plugin_fleet_${case} 60 "integration;faults" bash ${script_dir}/plugin_fleet.sh ${case})
 endforeach()
 
 # Python tasks served by Python worker processes (python_fleet.sh lists the cases).
 if(QDFLEET_PYTHON)
+  list(APPEND QD_BIN_ENV "QD_PYTHON=${Python3_EXECUTABLE}" "QD_PYTHON_PATH=${PROJECT_BINARY_DIR}/python")
   foreach(case fleet raising errors)
-    add_test(NAME python_fleet_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/python_fleet.sh ${case})
-    set_tests_properties(python_fleet_${case} PROPERTIES ENVIRONMENT
-                         "${QD_BIN_ENV};QD_PYTHON=${Python3_EXECUTABLE};QD_PYTHON_PATH=${PROJECT_BINARY_DIR}/python"
-                         TIMEOUT 300 LABELS "integration;python" SKIP_RETURN_CODE 77)
+    qdfleet_script_test(python_fleet_${case} 60 "integration;python" bash ${script_dir}/python_fleet.sh ${case})
   endforeach()
 endif()
 
 # Corrected metrics (--reevaluate): qd-run, and qd-master with qd-worker processes over udpm.
 foreach(case embedded udpm)
-  add_test(NAME reevaluate_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reevaluate.sh ${case})
-  set_tests_properties(reevaluate_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                       LABELS integration SKIP_RETURN_CODE 77)
+  qdfleet_script_test(reevaluate_${case} 60 integration bash ${script_dir}/reevaluate.sh ${case})
 endforeach()
 
 # Operator mistakes: re-runs, stops, locks, damaged checkpoints, misconfigured fleets.
 foreach(case rerun stop_continue lock checkpoints interrupted_master fleet_wrong_key
              fleet_keyless_master fleet_other_prefix fleet_duplicate_id fleet_two_masters)
-  add_test(NAME operator_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/operator.sh ${case})
-  set_tests_properties(operator_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                       LABELS integration SKIP_RETURN_CODE 77)
+  qdfleet_script_test(operator_${case} 60 integration bash ${script_dir}/operator.sh ${case})
 endforeach()
 
 # A disk that fills up (briefly, for good, under SIGTERM) or is read-only, on a small tmpfs
 # in a private mount namespace.
 foreach(case brief persistent sigterm read_only)
-  add_test(NAME disk_full_${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/disk_full.sh ${case})
-  set_tests_properties(disk_full_${case} PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                       LABELS integration SKIP_RETURN_CODE 77)
+  qdfleet_script_test(disk_full_${case} 120 integration bash ${script_dir}/disk_full.sh ${case})
 endforeach()
 
 # qd-run against MAP-Elites written from its definitions (tests/golden/map_elites_arm.py).
-add_test(NAME golden_map_elites COMMAND bash ${PROJECT_SOURCE_DIR}/tests/golden/golden.sh)
-set_tests_properties(golden_map_elites PROPERTIES ENVIRONMENT "${QD_BIN_ENV}" TIMEOUT 300
-                     LABELS integration)
+qdfleet_script_test(golden_map_elites 60 integration bash ${PROJECT_SOURCE_DIR}/tests/golden/golden.sh)

@@ -60,10 +60,10 @@ done
   --set 'budget { max_evaluations: 100000000 }' >"$WORK/part.json" 2>"$WORK/part.err" &
 pid=$!
 PIDS+=("$pid")
-for _ in $(seq 1 100); do
-  [ -f "$WORK/part/checkpoint.pb" ] && break
-  sleep 0.05
-done
+deadline=$(deadline_after 10)
+phase "waiting for the first checkpoint of the run to interrupt"
+while before "$deadline" && [ ! -f "$WORK/part/checkpoint.pb" ]; do sleep 0.05; done
+[ -f "$WORK/part/checkpoint.pb" ] || fail "no checkpoint after $(scaled 10) s: $(cat "$WORK/part.err")"
 kill -INT "$pid"
 set +e
 wait "$pid"

@@ -125,23 +125,29 @@ start_master() {  # start_master [qd-master args...]
   PIDS+=("$master_pid")
 }
 
-wait_generation() {  # wait_generation N: until metrics.csv has N rows (bounded)
-  for _ in $(seq 1 600); do
-    local rows=0
+wait_generation() {  # wait_generation N: until metrics.csv has N rows (at most 60 s, scaled)
+  local deadline rows
+  deadline=$(deadline_after 60)
+  phase "waiting for generation $1"
+  while before "$deadline"; do
+    rows=0
     [ -f "$WORK/fleet/metrics.csv" ] && rows=$(($(wc -l <"$WORK/fleet/metrics.csv") - 1))
     [ "$rows" -ge "$1" ] && return 0
     kill -0 "$master_pid" 2>/dev/null || fail "master exited before generation $1: $(cat "$WORK/master.err")"
     sleep 0.05
   done
-  fail "generation $1 not reached in 30 s"
+  fail "generation $1 not reached in $(scaled 60) s (at generation $rows)"
 }
 
-wait_master() {  # wait_master: the master must finish within 120 s with exit 0
-  for _ in $(seq 1 1200); do
+wait_master() {  # wait_master: the master must finish (at most 120 s, scaled) with exit 0
+  local deadline
+  deadline=$(deadline_after 120)
+  phase "waiting for the master to finish"
+  while before "$deadline"; do
     kill -0 "$master_pid" 2>/dev/null || break
     sleep 0.1
   done
-  kill -0 "$master_pid" 2>/dev/null && fail "master did not finish in 120 s"
+  kill -0 "$master_pid" 2>/dev/null && fail "master did not finish in $(scaled 120) s: $(tail -c 1000 "$WORK/master.err")"
   set +e
   wait "$master_pid"
   local code=$?
@@ -153,6 +159,7 @@ check_result() {
   [ "$(json_field "$WORK/fleet.json" evaluations)" = "$budget" ] \
     || fail "evaluations: $(cat "$WORK/fleet.json")"
   [ "$(json_field "$WORK/fleet.json" quarantined)" = 0 ] || fail "quarantined candidates: $(cat "$WORK/fleet.json")"
+  phase "the fault-free reference run"
   "$QD_RUN" "$cfg" --workers 2 --out "$WORK/reference" --quiet --no-plot "${extra[@]}" >/dev/null
   local want got
   want=$(digest_of "$WORK/reference/checkpoint.pb")
@@ -291,7 +298,7 @@ case "$case_name" in
     # The workers survived the hostile work units, refused them, left on the master's end
     # and said so.
     for w in w1 w2; do
-      for _ in $(seq 1 50); do grep -q "evaluations" "$WORK/$w.err" && break; sleep 0.1; done
+      wait_pids 5 "$(eval echo "\$pid_$w")"
       grep -q "evaluations" "$WORK/$w.err" || fail "worker $w did not finish cleanly: $(cat "$WORK/$w.err")"
       grep -q " [1-9][0-9]* malformed units rejected" "$WORK/$w.err" || fail "worker $w refused no hostile unit: $(tail -3 "$WORK/$w.err")"
     done ;;
@@ -315,7 +322,7 @@ case "$case_name" in
     wait_generation 40
     start_worker w2
     wait_master
-    for _ in $(seq 1 50); do kill -0 "$pid_w2" 2>/dev/null || break; sleep 0.1; done
+    wait_pids 5 "$pid_w2"
     units=$(sed -n 's/.*: \([0-9]*\) units.*/\1/p' "$WORK/w2.err")
     [ "${units:-0}" -gt 0 ] || fail "the late worker took no work: $(cat "$WORK/w2.err")" ;;
   *) fail "unknown case $case_name" ;;

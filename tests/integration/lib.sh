@@ -6,13 +6,29 @@ set -euo pipefail
 
 WORK=$(mktemp -d /tmp/qdfleet-it-XXXXXX)
 PIDS=()
-# wait_pids SECONDS PID...: waits, at most SECONDS in all, for the processes to exit.
+
+# Every wait below is for an event (a process ending, a row written, a line printed); its
+# time limit is a safety net, never the verdict. QD_TIME_SCALE (set by CMake: 1 for Release,
+# more for the sanitized builds, which run several times slower) stretches every limit.
+: "${QD_TIME_SCALE:=1}"
+# scaled SECONDS: SECONDS (a Release build's limit) for this build.
+scaled() { echo $(($1 * QD_TIME_SCALE)); }
+# phase TEXT: what the test does now; the last one printed says where a test that ran out of
+# time (its ctest TIMEOUT) was.
+phase() { echo "phase: $*"; }
+# deadline_after SECONDS: the epoch second at which a wait of SECONDS (scaled) gives up.
+deadline_after() { echo $(($(date +%s) + $(scaled "$1"))); }
+# before DEADLINE: true while DEADLINE has not passed.
+before() { [ "$(date +%s)" -lt "$1" ]; }
+
+# wait_pids SECONDS PID...: waits, at most SECONDS (scaled) in all, for the processes to exit.
 wait_pids() {
-  local left=$(($1 * 10)) p
+  local deadline p
+  deadline=$(deadline_after "$1")
   shift
   for p in "$@"; do
     [ -n "$p" ] || continue
-    while [ "$left" -gt 0 ] && kill -0 "$p" 2>/dev/null; do sleep 0.1; left=$((left - 1)); done
+    while before "$deadline" && kill -0 "$p" 2>/dev/null; do sleep 0.1; done
   done
 }
 
@@ -106,28 +122,36 @@ digest_of() {
 # rows CSV: data rows of a CSV file with a header.
 rows() { echo $(($(wc -l <"$1") - 1)); }
 
-# wait_rows FILE N: until metrics.csv FILE has N rows (bounded).
+# wait_rows FILE N: until metrics.csv FILE has N rows (at most 30 s, scaled).
 wait_rows() {
-  for _ in $(seq 1 600); do
+  local deadline
+  deadline=$(deadline_after 30)
+  phase "waiting for $2 rows in $1"
+  while before "$deadline"; do
     [ -f "$1" ] && [ "$(rows "$1")" -ge "$2" ] && return 0
     sleep 0.05
   done
-  fail "$1 did not reach $2 rows in 30 s"
+  fail "$1 did not reach $2 rows in $(scaled 30) s"
 }
 
-# wait_text FILE TEXT SECONDS: until FILE contains TEXT (bounded).
+# wait_text FILE TEXT SECONDS: until FILE contains TEXT (at most SECONDS, scaled).
 wait_text() {
-  for _ in $(seq 1 $(($3 * 10))); do
+  local deadline
+  deadline=$(deadline_after "$3")
+  phase "waiting for '$2' in $1"
+  while before "$deadline"; do
     grep -qF -- "$2" "$1" 2>/dev/null && return 0
     sleep 0.1
   done
-  fail "$1 lacks '$2' after $3 s: $(cat "$1" 2>/dev/null)"
+  fail "$1 lacks '$2' after $(scaled "$3") s: $(cat "$1" 2>/dev/null)"
 }
 
-# wait_exit PID: waits (bounded) for a child of this shell to end; its exit code in $code.
+# wait_exit PID: waits (at most 120 s, scaled) for a child of this shell to end; its exit
+# code in $code.
 wait_exit() {
+  phase "waiting for process $1 to end"
   wait_pids 120 "$1"
-  kill -0 "$1" 2>/dev/null && fail "process $1 did not end"
+  kill -0 "$1" 2>/dev/null && fail "process $1 did not end in $(scaled 120) s"
   set +e
   wait "$1"
   code=$?

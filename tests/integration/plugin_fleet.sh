@@ -157,7 +157,9 @@ CFG
     "$QD_MASTER" "$cfg" --plugin "$QD_FAULTY_PLUGIN" --lcm-url "$url" --out "$WORK/fleet" --quiet \
       >"$WORK/fleet.json" 2>"$WORK/fleet.err" &
     PIDS+=("$!")
-    for _ in $(seq 1 300); do [ -e "$WORK/hung" ] && break; sleep 0.1; done
+    deadline=$(deadline_after 30)
+    phase "waiting for the worker's unit to reach the plugin"
+    while before "$deadline" && [ ! -e "$WORK/hung" ]; do sleep 0.1; done
     [ -e "$WORK/hung" ] || fail "the worker's unit never reached the plugin: $(cat "$WORK/w1.err")"
     start=$(date +%s%N)
     kill -TERM "$worker"

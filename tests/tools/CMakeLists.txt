@@ -41,8 +41,18 @@ set(QD_TOOLS_ENV
   "QD_JAVA=${_java}")
 
 # Scripts: exit 77 means skipped (no namespaces, no JDK, no lcm-logger).
+# The ASan pass runs the two that parse what the programs wrote (checkpoints, LCM logs).
+qdfleet_timeout(tools_timeout 60)
 foreach(script help archive lcm_log multihost java_wire)
+  set(labels integration tools)
+  if(script STREQUAL archive OR script STREQUAL lcm_log)
+    list(APPEND labels asan)
+  endif()
   add_test(NAME tools_${script} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script}.sh)
-  set_tests_properties(tools_${script} PROPERTIES ENVIRONMENT "${QD_TOOLS_ENV}" TIMEOUT 120
-                       LABELS "integration;tools" SKIP_RETURN_CODE 77)
+  set_tests_properties(tools_${script} PROPERTIES ENVIRONMENT "${QD_TOOLS_ENV};QD_TIME_SCALE=${QDFLEET_TIME_SCALE}"
+                       TIMEOUT ${tools_timeout} LABELS "${labels}" SKIP_RETURN_CODE 77)
 endforeach()
+add_dependencies(test-pass-asan qd-log qd-top qd-wire-sample qd-archive-check qd-png-probe)
+if(TARGET qdfleet_wire_jar)
+  add_dependencies(test-pass-asan qdfleet_wire_jar)
+endif()

@@ -39,8 +39,8 @@ done
 expect_exit 0 timeout 60 "$QD_MASTER" "$WORK/run.pbtxt" --lcm-url "$url" --out "$WORK/out" --quiet --no-plot \
   --shared-group-only
 [ "$(json_field "$WORK/stdout" evaluations)" = 6000 ] || fail "run: $(cat "$WORK/stdout")"
-wait_gone "$top" 50 || fail "qd-top --exit-on-done did not exit after the run"
-for p in "${PIDS[@]}"; do [ "$p" = "$logger" ] || wait_gone "$p" 50 || fail "a worker did not leave"; done
+wait_gone "$top" 5 || fail "qd-top --exit-on-done did not exit after the run"
+for p in "${PIDS[@]}"; do [ "$p" = "$logger" ] || wait_gone "$p" 5 || fail "a worker did not leave"; done
 wait_settled "$WORK/run.lcmlog"  # master and workers are gone: nothing more will come
 stop_pid "$logger"
 

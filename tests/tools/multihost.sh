@@ -63,7 +63,7 @@ cp "$WORK/stdout" "$WORK/lan.json"
 [ "$(json_field "$WORK/lan.json" evaluations)" = 12000 ] || fail "evaluations: $(cat "$WORK/lan.json")"
 grep -q '"rejected":{}' "$WORK/lan.json" || fail "the master rejected messages: $(cat "$WORK/lan.json")"
 grep -q "ttl=1" "$WORK/stderr" || fail "run-master.sh did not use ttl=1: $(cat "$WORK/stderr")"
-wait_gone "$top" 50 || fail "qd-top did not see the run end"
+wait_gone "$top" 5 || fail "qd-top did not see the run end"
 for h in 2 3; do
   # Each worker says how much it did when it leaves (on the master's final status).
   for _ in $(seq 1 50); do grep -q " units, " "$WORK/worker$h.err" && break; sleep 0.1; done

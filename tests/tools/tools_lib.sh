@@ -20,17 +20,17 @@ expect_png() {
   awk -v f="$nonwhite" -v m="${4:-20}" 'BEGIN { exit !(f >= m) }' || fail "$1 is nearly blank ($nonwhite % not white)"
 }
 
-# stop_pid PID: SIGINT, then wait up to 5 s, then SIGKILL (lcm-logger flushes on SIGINT).
+# stop_pid PID: SIGINT, then wait up to 5 s (scaled), then SIGKILL (lcm-logger flushes on SIGINT).
 stop_pid() {
   kill -INT "$1" 2>/dev/null || return 0
-  for _ in $(seq 1 50); do kill -0 "$1" 2>/dev/null || return 0; sleep 0.1; done
+  wait_pids 5 "$1"
   kill -9 "$1" 2>/dev/null || true
 }
 
-# wait_gone PID [TENTHS]: waits for a process to exit on its own (default 5 s).
+# wait_gone PID [SECONDS]: waits for a process to exit on its own (default 5 s, scaled).
 wait_gone() {
-  for _ in $(seq 1 "${2:-50}"); do kill -0 "$1" 2>/dev/null || return 0; sleep 0.1; done
-  return 1
+  wait_pids "${2:-5}" "$1"
+  ! kill -0 "$1" 2>/dev/null
 }
 
 # channel_count QDLOG_OUTPUT CHANNEL: the MESSAGES column of qd-log's row for CHANNEL.
@@ -50,11 +50,14 @@ group_members() {
 # wait_subscribed GROUP N: until N LCM processes listen on GROUP (bounded, 10 s), so no
 # message sent afterwards can be missed for want of a subscriber.
 wait_subscribed() {
-  for _ in $(seq 1 100); do
+  local deadline
+  deadline=$(deadline_after 10)
+  phase "waiting for $2 LCM process(es) to join $1"
+  while before "$deadline"; do
     [ "$(group_members "$1")" -ge $((2 * $2)) ] && return 0
     sleep 0.1
   done
-  fail "$2 LCM process(es) did not join $1 in 10 s (members: $(group_members "$1"))"
+  fail "$2 LCM process(es) did not join $1 in $(scaled 10) s (members: $(group_members "$1"))"
 }
 
 # log_events LOG: the number of events qd-log reads in an lcm-logger file.
@@ -65,8 +68,10 @@ log_events() {
 # wait_settled LOG: until LOG stops growing (the same event count over 0.3 s, bounded 10 s),
 # once everything that published to the logger has exited.
 wait_settled() {
-  local last=-1 same=0 n
-  for _ in $(seq 1 100); do
+  local last=-1 same=0 n deadline
+  deadline=$(deadline_after 10)
+  phase "waiting for $1 to stop growing"
+  while before "$deadline"; do
     n=$(log_events "$1")
     if [ -n "$n" ] && [ "$n" = "$last" ]; then
       same=$((same + 1))
@@ -77,5 +82,5 @@ wait_settled() {
     last=${n:--1}
     sleep 0.1
   done
-  fail "$1 kept growing for 10 s"
+  fail "$1 kept growing for $(scaled 10) s"
 }
