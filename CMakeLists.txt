@@ -64,7 +64,8 @@ if(QDFLEET_TSAN)
 endif()
 if(QDFLEET_SANITIZE OR QDFLEET_TSAN)
   # Line tables are all a sanitizer report needs (every frame's file:line); full debug info
-  # (-g) made these builds about a third slower to compile and link, and caught nothing more.
+  # (-g) made the ASan build a quarter slower (GCC: 25.0 CPU-minutes against 20.1) and
+  # caught nothing more.
   add_compile_options(-g1)
 endif()
 # LLVM's linker where it is installed (deploy/install-deps.sh installs it): the same program,

@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config ninja-build lld
+  build-essential cmake pkg-config ninja-build lld clang libclang-rt-dev
   libeigen3-dev libbullet-dev
   liblcm-dev liblcm-bin libglib2.0-dev
   libprotobuf-dev protobuf-compiler

@@ -4,7 +4,7 @@
 #   Release           every test (unit, integration, faults, tools, python)
 #   ASan + UBSan      label unit|asan: the unit tests, and the integration tests that exercise
 #                     the wire, parsing, resume and the processes' threads
-#   ThreadSanitizer   label threads|tsan: the unit tests that start threads (a race needs
+#   ThreadSanitizer   label unit_threads|tsan: the unit tests that start threads (a race needs
 #                     two; the others start none), and the fleets whose processes run thread
 #                     pools (the master's io thread, worker pools, agents trained on workers)
 # Each sanitizer build compiles only the targets its pass runs (the test-pass-<label> targets).
@@ -146,6 +146,11 @@ run_pass() {
   pass=$1
   shift 4
   [ -z "$targets" ] || target_args=(--target $targets)
+  # A build directory made with another compiler is made anew (CMake cannot switch).
+  if [ -f "$dir/CMakeCache.txt" ] && [[ $options == *CMAKE_CXX_COMPILER=* ]]; then
+    local want=${options#*CMAKE_CXX_COMPILER=}
+    grep -q "^CMAKE_CXX_COMPILER:[A-Z]*=.*${want%% *}\$" "$dir/CMakeCache.txt" || rm -rf "$dir"
+  fi
   # Ninja for a new build directory (an existing one keeps the generator it was made with).
   local generator=()
   [ -f "$dir/CMakeCache.txt" ] || ! command -v ninja >/dev/null || generator=(-G Ninja)
@@ -166,15 +171,22 @@ fi
 run_pass release build "-DCMAKE_BUILD_TYPE=Release" "" -LE gpu
 
 if [ "${QDFLEET_SANITIZE:-1}" != 0 ]; then
-  # Sanitized builds: -O2 with line tables (-g1), enough for every report's file:line stack.
-  sanitized="-DCMAKE_BUILD_TYPE=RelWithDebInfo -DQDFLEET_BUILD_BENCHMARKS=OFF"
+  # Sanitized builds: clang, -O2 with line tables (-g1, enough for every report's file:line
+  # stack). Clang compiles this code about twice as fast as GCC with its sanitizers (and its
+  # sanitizers are the reference ones); the Release pass is GCC's, so both compilers build
+  # and pass the suite.
+  sanitized="-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DQDFLEET_BUILD_BENCHMARKS=OFF"
+  # Two learning-quality tests (a learner trained for thousands of updates on a regulator)
+  # take minutes under ASan and add nothing to what it sees: the other Td3.* and Sac.* tests
+  # run the same learners' code. The Release pass runs them.
+  asan_skip='^(Td3\.SolvesADiscountedLinearQuadraticRegulator|Sac\.LearnsTheDiscountedLinearQuadraticRegulatorFromItsOwnExploration)$'
   logs=$PWD/build-asan/sanitizer-logs
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:log_path=$logs/asan \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:log_path=$logs/ubsan \
     LSAN_OPTIONS=suppressions=$PWD/tests/lsan.supp:print_suppressions=0 \
-    run_pass asan build-asan "$sanitized -DQDFLEET_SANITIZE=ON" "test-pass-asan" -L 'unit|asan'
+    run_pass asan build-asan "$sanitized -DQDFLEET_SANITIZE=ON" "test-pass-asan" -L 'unit|asan' -E "$asan_skip"
 
   logs=$PWD/build-tsan/sanitizer-logs
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/tsan.supp:log_path=$logs/tsan \
-    run_pass tsan build-tsan "$sanitized -DQDFLEET_TSAN=ON" "test-pass-tsan" -L 'threads|tsan'
+    run_pass tsan build-tsan "$sanitized -DQDFLEET_TSAN=ON" "test-pass-tsan" -L 'unit_threads|tsan'
 fi

@@ -23,8 +23,8 @@ qdfleet_timeout(QDFLEET_UNIT_TIMEOUT 60)
 
 # What each pass of deploy/test.sh builds: test-pass-unit every unit test; test-pass-asan
 # those and the programs its integration tests (label asan) start; test-pass-tsan the unit
-# tests whose code starts threads (label threads: a race needs two threads, and the other
-# unit tests start none) and the programs of its integration tests (label tsan).
+# tests whose code starts threads (label unit_threads: a race needs two threads, and the
+# other unit tests start none) and the programs of its integration tests (label tsan).
 add_custom_target(test-pass-unit)
 add_custom_target(test-pass-asan)
 add_custom_target(test-pass-tsan)
@@ -39,7 +39,7 @@ if(NOT QDFLEET_SANITIZE AND NOT QDFLEET_TSAN)
 endif()
 
 # qdfleet_add_test(SOURCE [THREADS] LIBS...): one GoogleTest binary named after SOURCE,
-# registered with ctest under the label "unit", and "threads" when its tests start threads.
+# registered with ctest under the label "unit", or "unit_threads" when its tests start threads.
 function(qdfleet_add_test source)
   cmake_parse_arguments(PARSE_ARGV 1 arg "THREADS" "" "")
   get_filename_component(name ${source} NAME_WE)
@@ -47,14 +47,16 @@ function(qdfleet_add_test source)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE QD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(${name} PRIVATE ${arg_UNPARSED_ARGUMENTS} GTest::gtest GTest::gtest_main)
-  set(labels unit)
+  # One label (gtest_discover_tests cannot pass a list): unit_threads, which ctest's -L unit
+  # (a regular expression) selects too.
+  set(label unit)
   if(arg_THREADS)
-    list(APPEND labels threads)
+    set(label unit_threads)
     add_dependencies(test-pass-tsan ${name})
   elseif(TARGET qdfleet_thread_probe)
     target_link_libraries(${name} PRIVATE qdfleet_thread_probe ${CMAKE_DL_LIBS})
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "${labels}" TIMEOUT ${QDFLEET_UNIT_TIMEOUT})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS ${label} TIMEOUT ${QDFLEET_UNIT_TIMEOUT})
   add_dependencies(test-pass-unit ${name})
 endfunction()
 
@@ -92,7 +94,7 @@ if(QDFLEET_SANITIZE)
 endif()
 add_test(NAME UdpmSender COMMAND bash ${PROJECT_SOURCE_DIR}/tests/integration/in_netns.sh
          $<TARGET_FILE:udpm_sender_test>)
-set_tests_properties(UdpmSender PROPERTIES LABELS "unit;threads" TIMEOUT ${QDFLEET_UNIT_TIMEOUT} SKIP_RETURN_CODE 77)
+set_tests_properties(UdpmSender PROPERTIES LABELS unit_threads TIMEOUT ${QDFLEET_UNIT_TIMEOUT} SKIP_RETURN_CODE 77)
 add_dependencies(test-pass-unit udpm_sender_test)
 add_dependencies(test-pass-tsan udpm_sender_test)
 qdfleet_add_test(archive/archive_test.cc qdfleet_archive)

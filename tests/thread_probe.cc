@@ -18,7 +18,7 @@ class NoThreadsStarted : public ::testing::Environment {
     if (threads_started.load() > 0) {
       ADD_FAILURE() << threads_started.load()
                     << " thread(s) started by a test binary not labelled THREADS in tests/CMakeLists.txt: "
-                       "label it, or the ThreadSanitizer pass (label threads) never runs it";
+                       "label it, or the ThreadSanitizer pass (label unit_threads) never runs it";
     }
   }
 };

@@ -216,9 +216,11 @@ std::string FleetView::render(int64_t now_us) const {
     const auto it = channel_counts_.find(k);
     if (it != channel_counts_.end()) per += std::string(per.empty() ? "" : "  ") + k + " " + std::to_string(it->second);
   }
-  for (const auto& [k, n] : channel_counts_)
-    if (std::find_if(std::begin(order), std::end(order), [&](const char* o) { return k == o; }) == std::end(order))
+  for (const auto& [k, n] : channel_counts_) {
+    const std::string& name = k;  // (a lambda may not capture a structured binding in C++17)
+    if (std::find_if(std::begin(order), std::end(order), [&](const char* o) { return name == o; }) == std::end(order))
       per += std::string(per.empty() ? "" : "  ") + k + " " + std::to_string(n);
+  }
   if (!per.empty()) os << "\n  " << per;
   os << "\n";
   return os.str();

@@ -19,7 +19,6 @@ set(QDFLEET_ASAN_TESTS cli_errors embedded_run udpm_fleet reevaluate_udpm
     faults_rogue faults_rogue_hmac faults_refs_rogue faults_refs_rogue_hmac faults_duplicate_reorder
     faults_loss30 faults_refs_loss30 faults_kill_one_worker faults_kill_master faults_refs_kill_master
     faults_cma_me_kill_master faults_pga_me_workers_loss10 faults_pbt_me_workers_loss10
-    faults_pbt_me_workers_interrupt_master
     plugin_fleet_crash plugin_fleet_error
     operator_checkpoints operator_stop_continue operator_interrupted_master operator_fleet_wrong_key
     operator_fleet_two_masters disk_full_brief disk_full_sigterm)

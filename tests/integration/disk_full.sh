@@ -12,13 +12,16 @@ mkdir -p "$disk"
 mount -t tmpfs -o size=4m tmpfs "$disk"
 
 cfg="$WORK/disk.pbtxt"
-cat >"$cfg" <<'CFG'
+# Enough evaluations for the run to outlast the fault at this build's speed (a sanitized
+# build evaluates several times slower: QD_TIME_SCALE).
+budget=$((1500000 / QD_TIME_SCALE))
+cat >"$cfg" <<CFG
 name: "disk"
 seed: 5
 task { name: "arm" arm { dof: 20 } }
 archive { grid { shape: [32, 32] } }
 emitter { map_elites { batch_size: 100 isoline { iso_sigma: 0.01 line_sigma: 0.1 } } }
-budget { max_evaluations: 1500000 }
+budget { max_evaluations: $budget }
 output { checkpoint_every: 50 progress_period_s: 0.2 }
 CFG
 run="$disk/run"

@@ -26,10 +26,14 @@ if [[ $case_name == pbt_me_* ]]; then
   # generations, and (kill_master) agents and their buffers through a checkpoint. The digest
   # holds every agent's networks, moments, hyperparameters and buffer, and the elites' genes.
   # With the agents trained on the workers, training takes most of each iteration (400 steps),
-  # so a worker killed at a random moment most likely dies holding agents.
+  # so a worker or master killed at a random moment most likely dies holding agents; the loss
+  # case needs only train units to lose, and trains 40 steps.
   case_name=${case_name#pbt_me_}
   steps=10
-  [ ${#fleet_set[@]} -gt 0 ] && steps=400
+  if [ ${#fleet_set[@]} -gt 0 ]; then
+    steps=400
+    [[ $case_name == loss* ]] && steps=40
+  fi
   cat >"$cfg" <<CFG
 name: "faults_pbt_me"
 seed: 21

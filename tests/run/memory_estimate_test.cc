@@ -38,7 +38,17 @@ std::string refusal(const config::ExperimentConfig& cfg, uint64_t limit) {
   return "";
 }
 
+// A sanitized build allocates with the sanitizer's own allocator (GCC says so with
+// __SANITIZE_*__, clang with __has_feature).
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define QD_SANITIZER_HEAP 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define QD_SANITIZER_HEAP 1
+#endif
+#endif
+
+#ifdef QD_SANITIZER_HEAP
 // The sanitizer runtimes' allocator statistics (sanitizer/allocator_interface.h, a header
 // GCC does not ship).
 extern "C" size_t __sanitizer_get_current_allocated_bytes();
@@ -47,7 +57,7 @@ extern "C" size_t __sanitizer_get_current_allocated_bytes();
 // Bytes allocated now: glibc's count, or the sanitizer's own allocator's, which glibc does
 // not see.
 uint64_t heap_bytes() {
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#ifdef QD_SANITIZER_HEAP
   return __sanitizer_get_current_allocated_bytes();
 #else
   const struct mallinfo2 m = mallinfo2();
