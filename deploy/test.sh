@@ -84,6 +84,8 @@ on_exit() {
   echo
   summary
   echo "== total $(since "$start_all") s; record in $times"
+  awk -F, 'NR > 1 && $2 == "test" { if ($5 == "passed") p++; else if ($5 != "notrun") f++ }
+           END { printf "tests: %d passed, %d failed\n", p, f }' "$times"
   [ ${#failed_passes[@]} = 0 ] || echo "== failed: ${failed_passes[*]}" >&2
   exit "$rc"
 }
@@ -109,6 +111,7 @@ record_tests() {
   [ -f "$1" ] || return 0
   awk -v p="$pass" '/<testcase / {
       name = $0; sub(/.*<testcase name="/, "", name); sub(/".*/, "", name)
+      sub(/ +# GetParam\(\).*/, "", name); gsub(/,/, ";", name)  # a parameter is not a name; no commas in a CSV field
       t = $0; sub(/.* time="/, "", t); sub(/".*/, "", t)
       s = $0; sub(/.* status="/, "", s); sub(/".*/, "", s)
       if (s == "run") s = "passed"

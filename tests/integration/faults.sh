@@ -302,7 +302,8 @@ case "$case_name" in
     # The workers survived the hostile work units, refused them, left on the master's end
     # and said so.
     for w in w1 w2; do
-      wait_pids 5 "$(eval echo "\$pid_$w")"
+      pid_var=pid_$w
+      wait_pids 5 "${!pid_var}"
       grep -q "evaluations" "$WORK/$w.err" || fail "worker $w did not finish cleanly: $(cat "$WORK/$w.err")"
       grep -q " [1-9][0-9]* malformed units rejected" "$WORK/$w.err" || fail "worker $w refused no hostile unit: $(tail -3 "$WORK/$w.err")"
     done ;;
