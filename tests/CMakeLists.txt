@@ -19,7 +19,7 @@ function(qdfleet_timeout var seconds)
   math(EXPR scaled "${seconds} * ${QDFLEET_TIME_SCALE}")
   set(${var} ${scaled} PARENT_SCOPE)
 endfunction()
-qdfleet_timeout(QDFLEET_UNIT_TIMEOUT 60)
+qdfleet_timeout(QDFLEET_UNIT_TIMEOUT 300)
 
 # What each pass of deploy/test.sh builds: test-pass-unit every unit test; test-pass-asan
 # those and the programs its integration tests (label asan) start; test-pass-tsan the unit

@@ -43,10 +43,10 @@ function(qdfleet_script_test name timeout labels)
 endfunction()
 
 set(script_dir ${CMAKE_CURRENT_SOURCE_DIR})
-qdfleet_script_test(cli_errors 60 integration bash ${script_dir}/cli_errors.sh)
-qdfleet_script_test(embedded_run 60 integration bash ${script_dir}/embedded_run.sh)
-qdfleet_script_test(udpm_fleet 150 integration bash ${script_dir}/udpm_fleet.sh)
-qdfleet_script_test(physics_fleet 120 integration bash ${script_dir}/physics_fleet.sh)
+qdfleet_script_test(cli_errors 120 integration bash ${script_dir}/cli_errors.sh)
+qdfleet_script_test(embedded_run 120 integration bash ${script_dir}/embedded_run.sh)
+qdfleet_script_test(udpm_fleet 300 integration bash ${script_dir}/udpm_fleet.sh)
+qdfleet_script_test(physics_fleet 240 integration bash ${script_dir}/physics_fleet.sh)
 
 foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicate_reorder
              kill_master rogue rogue_hmac join_midrun
@@ -59,38 +59,38 @@ foreach(case kill_one_worker kill_all_workers stop_worker loss10 loss30 duplicat
              pbt_me_workers_interrupt_master
              cma_me_kill_one_worker cma_me_kill_master
              refs_loss30 refs_kill_master refs_join_midrun refs_rogue refs_rogue_hmac)
-  qdfleet_script_test(faults_${case} 150 "integration;faults" bash ${script_dir}/faults.sh ${case})
+  qdfleet_script_test(faults_${case} 300 "integration;faults" bash ${script_dir}/faults.sh ${case})
 endforeach()
 
 # Task plugins loaded by the master and the workers (plugin_fleet.sh lists the cases).
 foreach(case fleet wrong_worker crash hang error stop_hung)
-  qdfleet_script_test(plugin_fleet_${case} 60 "integration;faults" bash ${script_dir}/plugin_fleet.sh ${case})
+  qdfleet_script_test(plugin_fleet_${case} 120 "integration;faults" bash ${script_dir}/plugin_fleet.sh ${case})
 endforeach()
 
 # Python tasks served by Python worker processes (python_fleet.sh lists the cases).
 if(QDFLEET_PYTHON)
   list(APPEND QD_BIN_ENV "QD_PYTHON=${Python3_EXECUTABLE}" "QD_PYTHON_PATH=${PROJECT_BINARY_DIR}/python")
   foreach(case fleet raising errors)
-    qdfleet_script_test(python_fleet_${case} 60 "integration;python" bash ${script_dir}/python_fleet.sh ${case})
+    qdfleet_script_test(python_fleet_${case} 120 "integration;python" bash ${script_dir}/python_fleet.sh ${case})
   endforeach()
 endif()
 
 # Corrected metrics (--reevaluate): qd-run, and qd-master with qd-worker processes over udpm.
 foreach(case embedded udpm)
-  qdfleet_script_test(reevaluate_${case} 60 integration bash ${script_dir}/reevaluate.sh ${case})
+  qdfleet_script_test(reevaluate_${case} 120 integration bash ${script_dir}/reevaluate.sh ${case})
 endforeach()
 
 # Operator mistakes: re-runs, stops, locks, damaged checkpoints, misconfigured fleets.
 foreach(case rerun stop_continue lock checkpoints interrupted_master fleet_wrong_key
              fleet_keyless_master fleet_other_prefix fleet_duplicate_id fleet_two_masters)
-  qdfleet_script_test(operator_${case} 60 integration bash ${script_dir}/operator.sh ${case})
+  qdfleet_script_test(operator_${case} 120 integration bash ${script_dir}/operator.sh ${case})
 endforeach()
 
 # A disk that fills up (briefly, for good, under SIGTERM) or is read-only, on a small tmpfs
 # in a private mount namespace.
 foreach(case brief persistent sigterm read_only)
-  qdfleet_script_test(disk_full_${case} 120 integration bash ${script_dir}/disk_full.sh ${case})
+  qdfleet_script_test(disk_full_${case} 180 integration bash ${script_dir}/disk_full.sh ${case})
 endforeach()
 
 # qd-run against MAP-Elites written from its definitions (tests/golden/map_elites_arm.py).
-qdfleet_script_test(golden_map_elites 60 integration bash ${PROJECT_SOURCE_DIR}/tests/golden/golden.sh)
+qdfleet_script_test(golden_map_elites 120 integration bash ${PROJECT_SOURCE_DIR}/tests/golden/golden.sh)

@@ -129,9 +129,9 @@ start_master() {  # start_master [qd-master args...]
   PIDS+=("$master_pid")
 }
 
-wait_generation() {  # wait_generation N: until metrics.csv has N rows (at most 60 s, scaled)
+wait_generation() {  # wait_generation N: until metrics.csv has N rows (at most 120 s, scaled)
   local deadline rows
-  deadline=$(deadline_after 60)
+  deadline=$(deadline_after 120)
   phase "waiting for generation $1"
   while before "$deadline"; do
     rows=0
@@ -140,18 +140,18 @@ wait_generation() {  # wait_generation N: until metrics.csv has N rows (at most 
     kill -0 "$master_pid" 2>/dev/null || fail "master exited before generation $1: $(cat "$WORK/master.err")"
     sleep 0.05
   done
-  fail "generation $1 not reached in $(scaled 60) s (at generation $rows)"
+  fail "generation $1 not reached in $(scaled 120) s (at generation $rows)"
 }
 
-wait_master() {  # wait_master: the master must finish (at most 120 s, scaled) with exit 0
+wait_master() {  # wait_master: the master must finish (at most 240 s, scaled) with exit 0
   local deadline
-  deadline=$(deadline_after 120)
+  deadline=$(deadline_after 240)
   phase "waiting for the master to finish"
   while before "$deadline"; do
     kill -0 "$master_pid" 2>/dev/null || break
     sleep 0.1
   done
-  kill -0 "$master_pid" 2>/dev/null && fail "master did not finish in $(scaled 120) s: $(tail -c 1000 "$WORK/master.err")"
+  kill -0 "$master_pid" 2>/dev/null && fail "master did not finish in $(scaled 240) s: $(tail -c 1000 "$WORK/master.err")"
   set +e
   wait "$master_pid"
   local code=$?

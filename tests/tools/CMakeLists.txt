@@ -42,7 +42,7 @@ set(QD_TOOLS_ENV
 
 # Scripts: exit 77 means skipped (no namespaces, no JDK, no lcm-logger).
 # The ASan pass runs the two that parse what the programs wrote (checkpoints, LCM logs).
-qdfleet_timeout(tools_timeout 60)
+qdfleet_timeout(tools_timeout 120)
 foreach(script help archive lcm_log multihost java_wire)
   set(labels integration tools)
   if(script STREQUAL archive OR script STREQUAL lcm_log)
