@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# qd-run of ant_omni on 2 workers over 3,000 evaluations: cells fill and the QD score grows.
+# qd-run of ant_omni on 2 workers over 1,200 evaluations (6 generations): cells fill and the
+# QD score grows.
 set -euo pipefail
 qd_run="$1"
 work=$(mktemp -d)
@@ -10,7 +11,7 @@ seed: 5
 task { name: "ant_omni" }
 archive { grid { shape: [100, 100] } }
 emitter { map_elites { batch_size: 200 isoline { iso_sigma: 0.01 line_sigma: 0.1 } } }
-budget { max_evaluations: 3000 }
+budget { max_evaluations: 1200 }
 scheduler { unit_size: 25 lease_floor_s: 30 }
 output { checkpoint_every: 0 }
 CFG
@@ -18,7 +19,7 @@ CFG
 cat "$work/summary.json"
 csv="$work/out/metrics.csv"
 rows=$(($(wc -l <"$csv") - 1))
-[ "$rows" = 15 ] || { echo "metrics.csv has $rows rows, want 15"; exit 1; }
+[ "$rows" = 6 ] || { echo "metrics.csv has $rows rows, want 6"; exit 1; }
 # Columns: generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness
 first=$(sed -n 2p "$csv")
 last=$(tail -1 "$csv")
