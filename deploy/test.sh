@@ -40,8 +40,8 @@ since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
 bash deploy/install-deps.sh
 cores=$(nproc)
 # Most integration tests wait on processes and timers rather than compute: ctest runs more
-# of them at once than there are cores; the CPU-bound tests declare PROCESSORS (they count
-# for as many slots), so the machine is not oversubscribed by them.
+# of them at once than there are cores; a test that computes on several threads declares
+# PROCESSORS (it takes as many slots).
 jobs=${QDFLEET_TEST_JOBS:-$((3 * cores))}
 build_jobs=$cores
 
