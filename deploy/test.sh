@@ -68,15 +68,16 @@ timed() {
 # summary [PASS]: each phase's wall time and the 15 slowest tests of PASS (every pass when
 # empty), and the tests that failed or timed out.
 summary() {
-  local p=${1:-}
+  local p=${1:-} rows tests
+  rows=$(awk -F, -v p="$p" 'NR > 1 && (p == "" || $1 == p)' "$times")
+  tests=$(awk -F, '$2 == "test"' <<<"$rows")
   echo "== time of ${p:-every pass} (from $times)"
-  awk -F, -v p="$p" 'NR > 1 && (p == "" || $1 == p) && $2 != "test" { printf "  %-8s %-6s %8.1f s  %s\n", $1, $2, $4, $5 }' "$times"
-  awk -F, -v p="$p" 'NR > 1 && (p == "" || $1 == p) && $2 == "test" { n++; if ($5 != "passed") bad++ }
-                     END { printf "  %d tests, %d not passed\n", n, bad }' "$times"
+  awk -F, '$2 != "test" { printf "  %-8s %-6s %8.1f s  %s\n", $1, $2, $4, $5 }' <<<"$rows"
+  awk -F, 'NF { n++; if ($5 != "passed") bad++ } END { printf "  %d tests, %d not passed\n", n, bad }' <<<"$tests"
   echo "  slowest tests:"
-  awk -F, -v p="$p" 'NR > 1 && (p == "" || $1 == p) && $2 == "test"' "$times" | sort -t, -k4 -rn | head -15 \
-    | awk -F, '{ printf "  %8.1f s  %-7s %s%s\n", $4, $1, $3, ($5 == "passed" ? "" : "  (" $5 ")") }'
-  awk -F, -v p="$p" 'NR > 1 && (p == "" || $1 == p) && $2 == "test" && $5 != "passed" && $5 != "notrun" { print "  NOT PASSED: " $1 " " $3 " (" $5 ")" }' "$times"
+  sort -t, -k4 -rn <<<"$tests" | head -15 \
+    | awk -F, 'NF { printf "  %8.1f s  %-7s %s%s\n", $4, $1, $3, ($5 == "passed" ? "" : "  (" $5 ")") }'
+  awk -F, 'NF && $5 != "passed" && $5 != "notrun" { print "  NOT PASSED: " $1 " " $3 " (" $5 ")" }' <<<"$tests"
 }
 
 on_exit() {
@@ -160,7 +161,7 @@ run_pass() {
   # shellcheck disable=SC2086
   timed configure cmake "${generator[@]}" -S . -B "$dir" $options >/dev/null &&
     timed build cmake --build "$dir" -j "$build_jobs" "${target_args[@]}" &&
-    { rm -rf "$dir/sanitizer-logs"; [[ $options != *SANITIZE=ON* && $options != *TSAN=ON* ]] || mkdir -p "$dir/sanitizer-logs"; } &&
+    rm -rf "$dir/sanitizer-logs" && mkdir -p "$dir/sanitizer-logs" &&
     timed tests run_ctest "$dir" "$@" || { failed_passes+=("$pass"); return 1; }
   summary "$pass"
 }
