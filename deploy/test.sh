@@ -75,8 +75,10 @@ summary() {
   awk -F, '$2 != "test" { printf "  %-8s %-6s %8.1f s  %s\n", $1, $2, $4, $5 }' <<<"$rows"
   awk -F, 'NF { n++; if ($5 != "passed") bad++ } END { printf "  %d tests, %d not passed\n", n, bad }' <<<"$tests"
   echo "  slowest tests:"
-  sort -t, -k4 -rn <<<"$tests" | head -15 \
-    | awk -F, 'NF { printf "  %8.1f s  %-7s %s%s\n", $4, $1, $3, ($5 == "passed" ? "" : "  (" $5 ")") }'
+  # (awk reads all of sort's output: a `head` closing the pipe early would kill sort with
+  # SIGPIPE, and pipefail the script.)
+  sort -t, -k4 -rn <<<"$tests" \
+    | awk -F, 'NF && ++n <= 15 { printf "  %8.1f s  %-7s %s%s\n", $4, $1, $3, ($5 == "passed" ? "" : "  (" $5 ")") }'
   awk -F, 'NF && $5 != "passed" && $5 != "notrun" { print "  NOT PASSED: " $1 " " $3 " (" $5 ")" }' <<<"$tests"
 }
 
