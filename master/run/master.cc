@@ -739,6 +739,7 @@ void Master::finish(int exit_code) {
   }
   finish_time_ = now();
   finished_ = true;
+  loop_times_at_finish_ = loop_times();
   exp_.emitter->set_keepalive(nullptr);
   if (variation_) variation_->stop();
   tick_timer_.cancel();
@@ -798,6 +799,14 @@ void Master::interrupt(int signal_number) {
   finish(128 + signal_number);
 }
 
+LoopTimes Master::loop_times() const {
+  LoopTimes t;
+  t.master_busy_s = busy_.seconds;
+  t.master_dispatch_s = dispatching_.seconds;
+  t.master_outputs_s = writing_outputs_.seconds;
+  return t;
+}
+
 RunSummary Master::summary() {
   report_transport_rejects();
   RunSummary s = reporter_.summary(loop_seconds() - loop_base_,
@@ -805,9 +814,7 @@ RunSummary Master::summary() {
   if (variation_) s.variation = variation_->counts();
   if (training_) s.training = training_->counts();
   if (parents_) s.parents = parents_->counts();
-  s.loop_times.master_busy_s = busy_.seconds;
-  s.loop_times.master_dispatch_s = dispatching_.seconds;
-  s.loop_times.master_outputs_s = writing_outputs_.seconds;
+  s.loop_times = finished_ ? loop_times_at_finish_ : loop_times();
   if (options_.local_worker_times) options_.local_worker_times(s.loop_times);
   return s;
 }

@@ -132,6 +132,7 @@ class Master {
   int unit_count_limit(int candidates) const;
   double now() const;
   double loop_seconds() const;
+  LoopTimes loop_times() const;  // the tallies so far
   // While one lives the master runs an emitter call and hears nothing: the scheduler is
   // excused that time (Scheduler::excuse).
   class Unheard {
@@ -179,6 +180,8 @@ class Master {
   double loop_base_ = 0;   // loop seconds of earlier epochs
   // This epoch's time in the handlers of requests and results, in dispatch() and in outputs.
   TimeTally busy_, dispatching_, writing_outputs_;
+  // Their values when the loop ended: the last writes come after it, outside its time.
+  LoopTimes loop_times_at_finish_;
 
   // Batches in flight: one generation when synchronous, several in asynchronous mode.
   struct Batch {
