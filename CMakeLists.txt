@@ -124,6 +124,9 @@ add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(master)
 add_subdirectory(worker)
+# The programs that are both sides at once: qd-run (master and worker threads in one
+# process) and the Python module over it.
+add_subdirectory(deploy/embedded)
 add_subdirectory(deploy/examples/task_plugin)
 if(QDFLEET_PYTHON)
   add_subdirectory(deploy/python)

@@ -1,7 +1,7 @@
 # What every program shares: the counter-based RNG and ES noise, the command line, progress
-# output, allocator tuning, the error types, durable files, SHA-256 and the networks
-# (nn/: MLPs, Adam, TD3's losses and the policy-gradient variation workers compute too). Includes name the
-# path from the repository root ("common/rng.h"), for every target below it.
+# output, allocator tuning, the error types, durable files and SHA-256. Includes name the
+# path from the repository root ("common/rng.h"), for every target below it. Nothing under
+# common/ includes master/ or worker/: it is the code both sides reach.
 add_library(qdfleet_common STATIC
   rng.cc
   es_noise.cc
@@ -10,13 +10,13 @@ add_library(qdfleet_common STATIC
   memory_tuning.cc
   durable_file.cc
   sha256.cc
-  nn/policy_improvement.cc
 )
 target_include_directories(qdfleet_common PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)
 target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen PRIVATE OpenSSL::Crypto)
 
 add_subdirectory(wire)
+add_subdirectory(learning)
 add_subdirectory(tasks)
 
 # The C API of task plugins (include/qdfleet/task.h): all a plugin needs from qdfleet.

@@ -4,7 +4,8 @@ add_subdirectory(physics)
 add_subdirectory(evaluators)
 
 add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc agent_host.cc worker_program.cc)
-# The agents it trains for PBT runs are the master's (master/learning/agent.h).
+# Nothing here includes master/: what both sides run is under common/ (PBT's agents,
+# common/learning/agent.h, among it).
 target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks qdfleet_learning)
 
 add_executable(qd-worker qd_worker_main.cc)

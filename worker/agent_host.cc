@@ -3,7 +3,7 @@
 #include <stdexcept>
 
 #include "common/wire/agent_training.h"
-#include "master/learning/agent_unit.h"
+#include "common/learning/agent_unit.h"
 
 namespace qdfleet {
 

@@ -14,7 +14,7 @@
 
 #include "common/config_error.h"
 #include "common/spin_wait.h"
-#include "common/nn/policy_improvement.h"
+#include "common/learning/policy_improvement.h"
 #include "common/tasks/task_spec.h"
 #include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"

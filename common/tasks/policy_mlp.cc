@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "common/nn/sac_losses.h"
+#include "common/learning/sac_losses.h"
 
 namespace qdfleet {
 

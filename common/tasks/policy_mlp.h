@@ -11,7 +11,7 @@
 //
 // With the tanh-Gaussian head (SAC's policy) the last layer has 2 * action_dim outputs and
 // no tanh: loc (the first action_dim) and a raw scale; the action is tanh(loc), and an
-// exploring action tanh(loc + sigma * (softplus(raw) + 0.001) * eps) (common/nn/sac_losses.h).
+// exploring action tanh(loc + sigma * (softplus(raw) + 0.001) * eps) (common/learning/sac_losses.h).
 // With the deterministic head an exploring action is clip(tanh(z) + sigma * eps, -1, 1), TD3's
 // exploration noise.
 #pragma once

@@ -23,7 +23,7 @@
 #include "common/tasks/task_plugin.h"
 #include "common/tasks/task_table.h"
 #include "master/archive/metrics.h"
-#include "master/embedded/qd_run.h"
+#include "deploy/embedded/qd_run.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment.h"
 #include "master/run/experiment_config.h"

@@ -1,6 +1,7 @@
 add_library(qdfleet_archive STATIC
   archive.cc
   cell_locator.cc
+  cvt_construction.cc
   cvt_cache.cc
   plane_index.cc
   metrics.cc

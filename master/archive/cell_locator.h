@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "master/archive/cvt_construction.h"
+
 namespace qdfleet {
 
 class CellLocator {
@@ -44,8 +46,8 @@ class GridLocator final : public CellLocator {
   Eigen::VectorXd lower_, width_;
 };
 
-// Centroidal Voronoi tessellation: `cells` centroids from Lloyd's k-means (k-means++
-// seeding) over `samples` points uniform in [lower, upper], all draws from `key`, stopping
+// Centroidal Voronoi tessellation: `cells` centroids from Lloyd's k-means
+// (cvt_construction.h: k-means++ seeding) over `samples` points uniform in [lower, upper], all draws from `key`, stopping
 // when no assignment changes or after max_iterations. Same key -> same centroids, bit for
 // bit. Throws ConfigError when cells < 1, samples < cells, or lower >= upper.
 // `progress`, if set, hears how far the seeding and the iterations are ("k-means++ seeding
@@ -54,7 +56,7 @@ class GridLocator final : public CellLocator {
 // the same for any count.
 class CvtLocator final : public CellLocator {
  public:
-  using Progress = std::function<void(const std::string& phase)>;
+  using Progress = CvtProgress;
   CvtLocator(int cells, int samples, int max_iterations, const Eigen::VectorXd& lower,
              const Eigen::VectorXd& upper, uint64_t key, const Progress& progress = {}, int threads = 0);
   // From stored centroids (checkpoint resume). Throws ConfigError when empty.

@@ -14,6 +14,7 @@ add_library(qdfleet_emitters STATIC
   memes.cc
   pga_me.cc
   policy_gradient.cc
+  state_archive.cc
   qd_pg.cc
   pbt_selection.cc
   pbt_me.cc

@@ -13,12 +13,12 @@
 
 #include "master/archive/archive.h"
 #include "master/archive/candidate_batch.h"
-#include "master/learning/trajectory.h"
+#include "common/learning/trajectory.h"
 
 namespace qdfleet {
 
 class PolicyGradientWork;  // master/emitters/policy_gradient.h
-class TrainingWork;        // master/learning/training_work.h
+class TrainingWork;        // common/learning/training_work.h
 
 // The evaluations of a CandidateBatch, column i = candidate i.
 struct Evaluations {

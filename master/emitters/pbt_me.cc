@@ -9,7 +9,7 @@
 #include "common/rng.h"
 #include "common/exploration.h"
 #include "master/emitters/policy_gradient.h"
-#include "master/learning/training_work.h"
+#include "common/learning/training_work.h"
 
 namespace qdfleet {
 

@@ -1,6 +1,6 @@
 // PBT-MAP-Elites and PBT (Pierrot & Flajolet, Alg. 1, Sec. 3, Tables 1, 2, 7, 8; QDax's
 // PBT-ME emitter), on the master's threads. A population of SAC or TD3 agents
-// (master/learning/agent.h) and, for PBT-ME, a MAP-Elites archive whose elites are agents.
+// (common/learning/agent.h) and, for PBT-ME, a MAP-Elites archive whose elites are agents.
 //
 // Generations come in phases; one iteration of Alg. 1 is an explore and an evaluate
 // generation:
@@ -36,7 +36,7 @@
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
 #include "master/emitters/pbt_selection.h"
-#include "master/learning/agent.h"
+#include "common/learning/agent.h"
 #include "proto/emitters/pbt.pb.h"
 
 namespace qdfleet {

@@ -23,8 +23,8 @@
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
-#include "master/learning/replay_buffer.h"
-#include "master/learning/td3.h"
+#include "common/learning/replay_buffer.h"
+#include "common/learning/td3.h"
 #include "proto/emitters/pga_me.pb.h"
 #include "proto/emitters/td3_learner.pb.h"
 

@@ -15,8 +15,8 @@
 #include "common/tasks/task_spec.h"
 #include "master/archive/archive.h"
 #include "master/archive/candidate_batch.h"
-#include "master/learning/replay_buffer.h"
-#include "master/learning/td3.h"
+#include "common/learning/replay_buffer.h"
+#include "common/learning/td3.h"
 #include "proto/emitters/td3_learner.pb.h"
 
 namespace qdfleet {

@@ -2,7 +2,7 @@
 // isoline emitter, and PBT-ME compares with it (PBT-ME Alg. 5, Table 6). Two TD3 learners
 // share one replay buffer: the quality learner learns from the task's rewards, the
 // diversity learner from novelty rewards, the novelty of each transition's state descriptor
-// against a state archive (master/learning/state_archive.h). Generation 0 (or one that
+// against a state archive (master/emitters/state_archive.h). Generation 0 (or one that
 // finds the archive empty) draws random policies. Afterwards a generation is
 //   * quality_pg_batch_size - 1 uniformly drawn elites, each after pg_training_steps Adam
 //     steps on -Q1(s, pi(s)) of the quality critic, then the quality greedy actor;
@@ -24,9 +24,9 @@
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
-#include "master/learning/replay_buffer.h"
-#include "master/learning/state_archive.h"
-#include "master/learning/td3.h"
+#include "common/learning/replay_buffer.h"
+#include "master/emitters/state_archive.h"
+#include "common/learning/td3.h"
 #include "proto/emitters/qd_pg.pb.h"
 
 namespace qdfleet {

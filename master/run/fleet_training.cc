@@ -4,7 +4,7 @@
 #include <boost/asio/post.hpp>
 
 #include "common/wire/agent_training.h"
-#include "master/learning/agent_unit.h"
+#include "common/learning/agent_unit.h"
 #include "qdwire/agent_blob_t.hpp"
 #include "qdwire/train_unit_t.hpp"
 

@@ -30,7 +30,7 @@
 #include <vector>
 
 #include "common/wire/transport.h"
-#include "master/learning/training_work.h"
+#include "common/learning/training_work.h"
 #include "master/run/fleet_routes.h"
 #include "master/run/run_reporter.h"
 #include "qdwire/train_result_t.hpp"

@@ -5,7 +5,7 @@
 // meanwhile computes its own share on its own threads. The workers' children it computes
 // too once their lease has run out (3 x the time they should take at the master's own pace,
 // at least min(1 s, scheduler.lease_floor_s)), or at once when a worker gives up on a unit. The first copy of
-// a child to arrive is taken: every copy is the same (common/nn/policy_improvement.h), so
+// a child to arrive is taken: every copy is the same (common/learning/policy_improvement.h), so
 // the archive does not depend on who computed what, on lost messages or on dead workers. A
 // stale answer (the worker lacks chunks) makes the master publish those again and resend
 // the unit once.

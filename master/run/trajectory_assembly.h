@@ -11,7 +11,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "master/learning/trajectory.h"
+#include "common/learning/trajectory.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
 

@@ -12,9 +12,9 @@
 
 #include "common/memory_tuning.h"
 #include "common/rng.h"
-#include "master/learning/sac.h"
-#include "master/learning/state_archive.h"
-#include "master/learning/td3.h"
+#include "common/learning/sac.h"
+#include "master/emitters/state_archive.h"
+#include "common/learning/td3.h"
 
 namespace qdfleet {
 namespace {

@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "master/learning/training_work.h"
+#include "common/learning/training_work.h"
 #include "master/run/checkpoint.h"
 #include "tests/emitters/emitter_fixture.h"
 #include "tests/run/in_process_fleet.h"

@@ -1,13 +1,13 @@
 // The networks' backward passes against central finite differences (double), Adam against
 // hand-computed steps, and the parameter layout against the policy genotype's.
-#include "common/nn/mlp.h"
+#include "common/learning/mlp.h"
 
 #include <gtest/gtest.h>
 
-#include "common/nn/adam.h"
+#include "common/learning/adam.h"
 #include "common/rng.h"
 #include "common/tasks/policy_mlp.h"
-#include "common/nn/td3_losses.h"
+#include "common/learning/td3_losses.h"
 
 namespace qdfleet {
 namespace {

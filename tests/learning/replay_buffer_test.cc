@@ -1,4 +1,4 @@
-#include "master/learning/replay_buffer.h"
+#include "common/learning/replay_buffer.h"
 
 #include <gtest/gtest.h>
 

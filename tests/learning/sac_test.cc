@@ -1,7 +1,7 @@
 // SAC's tanh-Gaussian policy and losses against hand-computed values and finite differences,
 // the temperature's update direction, determinism and the saved state, and SAC learning the
 // discounted linear-quadratic regulator of td3_test.cc from its own exploratory episodes.
-#include "master/learning/sac.h"
+#include "common/learning/sac.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <functional>
 
 #include "common/memory_tuning.h"
-#include "common/nn/sac_losses.h"
+#include "common/learning/sac_losses.h"
 #include "common/rng.h"
 
 namespace qdfleet {

@@ -3,7 +3,7 @@
 // whose optimal policy is a = -k s with k from the discounted Riccati equation. TD3 learns
 // from exploratory episodes and, within 1,500 updates, must reach >= 95 % of the optimal
 // policy's improvement over doing nothing (six seeds gave 97.9-99.3 %).
-#include "master/learning/td3.h"
+#include "common/learning/td3.h"
 
 #include <gtest/gtest.h>
 

@@ -12,7 +12,7 @@
 
 #include "common/rng.h"
 #include "common/wire/agent_training.h"
-#include "master/learning/agent_unit.h"
+#include "common/learning/agent_unit.h"
 
 namespace qdfleet {
 namespace {

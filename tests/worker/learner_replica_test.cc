@@ -10,13 +10,13 @@
 #include <algorithm>
 #include <boost/asio/steady_timer.hpp>
 
-#include "common/nn/policy_improvement.h"
+#include "common/learning/policy_improvement.h"
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
 #include "common/wire/transport.h"
 #include "common/wire/variation_unit.h"
-#include "master/learning/replay_buffer.h"
-#include "master/learning/td3.h"
+#include "common/learning/replay_buffer.h"
+#include "common/learning/td3.h"
 #include "proto/config.pb.h"
 #include "worker/worker.h"
 

@@ -2,7 +2,7 @@
 // in-process LCM bus (memq://): the same code paths as qd-master + qd-worker, no network.
 #include "common/cli.h"
 #include "common/memory_tuning.h"
-#include "master/embedded/qd_run.h"
+#include "deploy/embedded/qd_run.h"
 
 int main(int argc, char** argv) {
   qdfleet::keep_large_buffers_in_the_heap();

@@ -1,11 +1,11 @@
-#include "common/nn/policy_improvement.h"
+#include "common/learning/policy_improvement.h"
 
 #include <cstring>
 #include <stdexcept>
 #include <string>
 
-#include "common/nn/adam.h"
-#include "common/nn/td3_losses.h"
+#include "common/learning/adam.h"
+#include "common/learning/td3_losses.h"
 #include "common/rng.h"
 
 namespace qdfleet {

@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "master/learning/trajectory.h"
+#include "common/learning/trajectory.h"
 
 namespace qdfleet {
 

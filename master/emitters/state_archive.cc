@@ -1,4 +1,4 @@
-#include "master/learning/state_archive.h"
+#include "master/emitters/state_archive.h"
 
 #include <algorithm>
 #include <cstring>

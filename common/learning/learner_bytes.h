@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "common/nn/adam.h"
+#include "common/learning/adam.h"
 
 namespace qdfleet {
 namespace learner_bytes {

@@ -3,7 +3,7 @@
 // trains it.
 #pragma once
 
-#include "master/learning/agent.h"
+#include "common/learning/agent.h"
 #include "qdwire/train_unit_t.hpp"
 
 namespace qdfleet {

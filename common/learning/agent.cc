@@ -1,10 +1,10 @@
-#include "master/learning/agent.h"
+#include "common/learning/agent.h"
 
 #include <stdexcept>
 
 #include "common/rng.h"
 #include "common/sha256.h"
-#include "common/nn/policy_improvement.h"
+#include "common/learning/policy_improvement.h"
 
 namespace qdfleet {
 

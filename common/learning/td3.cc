@@ -1,11 +1,11 @@
-#include "master/learning/td3.h"
+#include "common/learning/td3.h"
 
 #include <stdexcept>
 
 #include "common/rng.h"
 #include "common/sha256.h"
-#include "common/nn/td3_losses.h"
-#include "master/learning/learner_bytes.h"
+#include "common/learning/td3_losses.h"
+#include "common/learning/learner_bytes.h"
 
 namespace qdfleet {
 

@@ -5,7 +5,7 @@
 
 #include <Eigen/Core>
 
-#include "common/nn/mlp.h"
+#include "common/learning/mlp.h"
 
 namespace qdfleet {
 

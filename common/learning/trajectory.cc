@@ -1,4 +1,4 @@
-#include "master/learning/trajectory.h"
+#include "common/learning/trajectory.h"
 
 namespace qdfleet {
 

@@ -1,14 +1,14 @@
-#include "master/learning/sac.h"
+#include "common/learning/sac.h"
 
 #include <cmath>
 #include <stdexcept>
 
-#include "common/nn/sac_losses.h"
-#include "common/nn/td3_losses.h"
+#include "common/learning/sac_losses.h"
+#include "common/learning/td3_losses.h"
 #include "common/rng.h"
 #include "common/sha256.h"
-#include "master/learning/learner_bytes.h"
-#include "master/learning/td3.h"
+#include "common/learning/learner_bytes.h"
+#include "common/learning/td3.h"
 
 namespace qdfleet {
 

@@ -1,9 +1,9 @@
-#include "master/learning/replay_buffer.h"
+#include "common/learning/replay_buffer.h"
 
 #include <cstring>
 #include <stdexcept>
 
-#include "common/nn/policy_improvement.h"
+#include "common/learning/policy_improvement.h"
 
 namespace qdfleet {
 

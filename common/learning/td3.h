@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "common/nn/adam.h"
-#include "common/nn/mlp.h"
-#include "common/nn/policy_improvement.h"
-#include "master/learning/replay_buffer.h"
+#include "common/learning/adam.h"
+#include "common/learning/mlp.h"
+#include "common/learning/policy_improvement.h"
+#include "common/learning/replay_buffer.h"
 
 namespace qdfleet {
 
@@ -65,7 +65,7 @@ class Td3 {
   // `steps` Adam steps (learning rate `learning_rate`, fresh moments) of the policy with
   // parameters `policy` on -mean Q1(s, pi(s)), step i on a batch drawn by derive_key(key, i).
   // Reads the critic only: safe to call from several threads at once.
-  // The same as a PolicyImprovement (common/nn/policy_improvement.h), which a worker runs on
+  // The same as a PolicyImprovement (common/learning/policy_improvement.h), which a worker runs on
   // its replica of the buffer's observations.
   Vector improve_policy(const Vector& policy, int steps, double learning_rate,
                         const ReplayBuffer& buffer, uint64_t key) const;

@@ -11,7 +11,7 @@
 #include <functional>
 #include <vector>
 
-#include "common/nn/mlp.h"
+#include "common/learning/mlp.h"
 
 namespace qdfleet {
 

@@ -13,7 +13,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
-#include "common/nn/mlp.h"
+#include "common/learning/mlp.h"
 
 namespace qdfleet {
 

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "master/learning/agent.h"
+#include "common/learning/agent.h"
 
 namespace qdfleet {
 

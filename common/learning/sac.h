@@ -1,5 +1,5 @@
 // SAC (Haarnoja et al. 2018) with the automatic temperature, as PBT-ME's SAC agents use it
-// (PBT-ME Table 7; QDax's SAC): a tanh-Gaussian policy (common/nn/sac_losses.h), twin critics
+// (PBT-ME Table 7; QDax's SAC): a tanh-Gaussian policy (common/learning/sac_losses.h), twin critics
 // with target networks, and the temperature alpha = exp(log_alpha) learnt towards a target
 // entropy (-0.5 * action_dim unless set).
 //
@@ -23,9 +23,9 @@
 #include <string>
 #include <vector>
 
-#include "common/nn/adam.h"
-#include "common/nn/mlp.h"
-#include "master/learning/replay_buffer.h"
+#include "common/learning/adam.h"
+#include "common/learning/mlp.h"
+#include "common/learning/replay_buffer.h"
 
 namespace qdfleet {
 

@@ -1,4 +1,4 @@
-#include "master/learning/training_work.h"
+#include "common/learning/training_work.h"
 
 #include <algorithm>
 #include <stdexcept>

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "master/learning/replay_buffer.h"
-#include "master/learning/sac.h"
-#include "master/learning/td3.h"
+#include "common/learning/replay_buffer.h"
+#include "common/learning/sac.h"
+#include "common/learning/td3.h"
 
 namespace qdfleet {
 

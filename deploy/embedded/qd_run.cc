@@ -1,4 +1,4 @@
-#include "master/embedded/qd_run.h"
+#include "deploy/embedded/qd_run.h"
 
 #include <cstdlib>
 #include <iostream>

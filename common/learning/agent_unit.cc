@@ -1,4 +1,4 @@
-#include "master/learning/agent_unit.h"
+#include "common/learning/agent_unit.h"
 
 namespace qdfleet {
 
