@@ -3,7 +3,20 @@
 add_subdirectory(physics)
 add_subdirectory(evaluators)
 
-add_library(qdfleet_worker STATIC worker.cc learner_replica.cc parent_cache.cc agent_host.cc worker_program.cc)
+add_library(qdfleet_worker STATIC
+  worker.cc
+  evaluation_handler.cc
+  variation_handler.cc
+  training_handler.cc
+  parent_handler.cc
+  master_watch.cc
+  reply_buses.cc
+  unit_watchdog.cc
+  learner_replica.cc
+  parent_cache.cc
+  agent_host.cc
+  worker_program.cc
+)
 # Nothing here includes master/: what both sides run is under common/ (PBT's agents,
 # common/learning/agent.h, among it).
 target_link_libraries(qdfleet_worker PUBLIC qdfleet_evaluators qdfleet_wire qdfleet_tasks qdfleet_learning)

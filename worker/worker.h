@@ -30,9 +30,13 @@
 #include "qdwire/agent_blob_t.hpp"
 #include "qdwire/train_unit_t.hpp"
 #include "qdwire/variation_unit_t.hpp"
-#include "worker/agent_host.h"
-#include "worker/learner_replica.h"
-#include "worker/parent_cache.h"
+#include "worker/evaluation_handler.h"
+#include "worker/master_watch.h"
+#include "worker/parent_handler.h"
+#include "worker/reply_buses.h"
+#include "worker/training_handler.h"
+#include "worker/unit_watchdog.h"
+#include "worker/variation_handler.h"
 
 namespace qdfleet {
 
@@ -104,37 +108,37 @@ class Worker {
   // Where it also hears its units ("" when only on the shared bus).
   const std::string& own_address() const { return own_address_; }
   uint64_t units_done() const { return units_done_; }
-  uint64_t evaluations_done() const { return evaluations_done_; }
+  uint64_t evaluations_done() const { return evaluation_.evaluations_done(); }
   // Thread-seconds spent rebuilding genotypes (bases, noise, parents) and in the task's
   // evaluator, over all units so far.
-  double variation_seconds() const { return static_cast<double>(variation_us_) * 1e-6; }
-  double evaluation_seconds() const { return static_cast<double>(evaluation_us_) * 1e-6; }
+  double variation_seconds() const { return evaluation_.variation_seconds(); }
+  double evaluation_seconds() const { return evaluation_.evaluation_seconds(); }
   // Of those, the io thread's (io_thread_evaluates), with its hand-offs; read on the io thread.
   double io_thread_seconds() const { return static_cast<double>(io_thread_us_) * 1e-6; }
   // Work units refused as malformed (never evaluated).
   int64_t units_rejected() const { return units_rejected_; }
   // Policy-gradient children computed, and variation units answered as stale (the replica
   // lacked what they needed).
-  int64_t children_computed() const { return children_computed_; }
-  int64_t variation_stale() const { return variation_stale_; }
+  int64_t children_computed() const { return variation_.children_computed(); }
+  int64_t variation_stale() const { return variation_.stale(); }
   // PBT agents trained for train units, and train units answered as stale.
-  int64_t agents_trained() const { return agents_trained_; }
-  int64_t train_stale() const { return train_stale_; }
+  int64_t agents_trained() const { return training_.agents_trained(); }
+  int64_t train_stale() const { return training_.stale(); }
   // Parent announcements refused as malformed, and units given up on for want of parents.
-  int64_t parents_rejected() const { return parents_rejected_; }
-  int64_t parents_missing_units() const { return parents_missing_units_; }
+  int64_t parents_rejected() const { return parents_.rejected(); }
+  int64_t parents_missing_units() const { return parents_.missing_units(); }
   // Units dropped unanswered because their generation was complete (the master said it no
   // longer has their parents).
-  int64_t late_units() const { return late_units_; }
+  int64_t late_units() const { return evaluation_.late_units(); }
   // Requests for missing parents sent, and the elites they asked for.
-  int64_t parent_requests() const { return parent_requests_; }
-  int64_t parents_asked() const { return parents_asked_; }
-  const ParentCache& parent_cache() const { return parents_; }
+  int64_t parent_requests() const { return parents_.requests(); }
+  int64_t parents_asked() const { return parents_.asked(); }
+  const ParentCache& parent_cache() const { return parents_.cache(); }
   // Bytes of the work units addressed to this worker (its own share of the work traffic;
   // the network's receive counters say what else reached it).
   int64_t work_bytes_received() const { return work_bytes_received_; }
   // Bytes of the parent announcements it heard (every worker needs each parent once).
-  int64_t parent_bytes_received() const { return parent_bytes_received_; }
+  int64_t parent_bytes_received() const { return parents_.bytes_received(); }
 
  private:
   // Units, variation units and parent announcements on `bus` (the shared one, or the
@@ -155,28 +159,15 @@ class Worker {
   // A malformed or refused message: counted as a unit rejected, warned of under `key` as
   // "rejected <what>".
   void refuse(const std::string& key, const std::string& what);
-  void reject_parents();
-  // The genotypes of the parents a unit names (rebuilding those held as recipes within the
-  // task's bounds), asking the master for those it lacks and waiting for them (pool thread).
-  // Throws std::runtime_error when they do not come.
-  std::vector<ParentCache::Genotype> unit_parents(const qdwire::eval_batch_t& unit, const float* lower,
-                                                  const float* upper);
   void thread_main();
   void vary_unit(const qdwire::variation_unit_t& unit);
   void train_unit(const qdwire::train_unit_t& unit);
   // A rate-limited warning on stderr (unless quiet), "worker ID: text"; any thread.
   void log_warning(const std::string& key, const std::string& text);
-  void evaluate_unit(const qdwire::eval_batch_t& unit, std::string& last_task,
-                     std::unique_ptr<class Evaluator>& evaluator);
-  // Opens the send-only bus for a unit's reply address, if it has none yet (io thread).
-  void open_reply_bus(const std::string& address);
-  // The bus to answer a unit with this reply address on: its reply bus, else the shared one.
-  LcmBus& answer_bus(const std::string& address);
+  void evaluate_unit(const qdwire::eval_batch_t& unit, EvaluatorSlot& slot);
   // missing: parents to ask the master for (work_request_t.missing_parents).
   void send_request(const std::vector<int64_t>& missing = {});
   void send_heartbeat();
-  // The conditions of the heartbeat's warnings (io thread).
-  void update_warnings();
   void schedule_heartbeat();
   // While the worker is idle after a unit, repeats its request at 10 ms, 20 ms, ... up to
   // the heartbeat period (io thread): a lost request then costs milliseconds, not a
@@ -196,12 +187,7 @@ class Worker {
   LcmBus& bus_;
   std::string own_address_;
   std::unique_ptr<LcmBus> own_bus_;
-  // Send-only buses to reply addresses (null: that one could not be opened), at most
-  // kMaxReplyBuses; opened on the io thread, used by the pool's threads.
-  static constexpr size_t kMaxReplyBuses = 4;
-  std::mutex reply_mutex_;
-  std::map<std::string, std::unique_ptr<LcmBus>> reply_buses_;
-  std::atomic<int64_t> replies_sent_{0};
+  ReplyBuses replies_;  // where its answers go
   WorkerOptions options_;
   Channels channels_;
   std::string host_;
@@ -219,21 +205,10 @@ class Worker {
   std::deque<qdwire::variation_unit_t> variation_queue_;  // served first
   std::deque<qdwire::train_unit_t> train_queue_;          // then these
   int running_units_ = 0;
-  // The unit each pool thread is evaluating and since when (the hung-task watchdog).
-  struct Running {
-    std::chrono::steady_clock::time_point since;
-    qdwire::eval_batch_t unit;  // its header only: what a failure report needs
-  };
-  std::map<std::thread::id, Running> running_;
   // On a heartbeat: calls on_hung when a unit has run longer than unit_timeout_s.
   void check_hung_units();
   bool stopping_ = false;
   std::vector<std::thread> pool_;
-  // A thread's evaluator, kept from unit to unit while the task stays the same.
-  struct EvaluatorSlot {
-    std::string task;
-    std::unique_ptr<class Evaluator> evaluator;
-  };
   EvaluatorSlot io_slot_;  // the io thread's, with io_thread_evaluates
   int64_t io_thread_us_ = 0;
   int evaluating_threads() const { return options_.threads + (options_.io_thread_evaluates ? 1 : 0); }
@@ -244,39 +219,21 @@ class Worker {
 
   std::atomic<int64_t> units_received_{0};
   int64_t work_bytes_received_ = 0;  // io thread
-  int64_t parent_bytes_received_ = 0;  // io thread
   std::atomic<int64_t> units_done_{0};
-  std::atomic<int64_t> evaluations_done_{0};
   std::atomic<int64_t> units_rejected_{0};
-  std::atomic<int64_t> busy_us_{0};
-  std::atomic<int64_t> variation_us_{0}, evaluation_us_{0};  // of it, on all threads
-  std::atomic<int64_t> children_computed_{0};
-  std::atomic<int64_t> variation_stale_{0};
-  std::atomic<int64_t> agents_trained_{0}, train_stale_{0};
-  AgentHost agents_;
-  // Written by the io thread (chunks), read by the pool (variation units).
-  std::shared_mutex replica_mutex_;
-  LearnerReplica replica_;
-  ParentCache parents_;
-  std::atomic<int64_t> parents_rejected_{0};
-  uint64_t parents_evicted_ = 0;  // io thread: evictions warned of
-  std::atomic<int64_t> parents_missing_units_{0};
-  std::atomic<int64_t> late_units_{0};
-  std::atomic<int64_t> parent_requests_{0}, parents_asked_{0};
+  std::atomic<int64_t> busy_us_{0};  // all kinds of unit, on all threads
+  // One handler per protocol; the Worker queues their units and publishes their answers.
+  TrainingHandler training_;
+  ParentHandler parents_;
+  EvaluationHandler evaluation_;  // the parents of its units from parents_
+  VariationHandler variation_;
   std::mutex log_mutex_;  // log_ is shared by the io thread and the pool
   RateLimitedLog log_;
-  int64_t done_run_id_ = 0;
-  // What the io thread knows of the masters, for the warnings.
-  ActiveWarnings warnings_;
-  std::chrono::steady_clock::time_point last_status_, last_run_seen_;
-  int64_t last_run_id_ = 0;
-  std::map<std::string, std::chrono::steady_clock::time_point> other_prefixes_;
-  uint64_t auth_rejected_ = 0;
-  int64_t announced_run_id_ = 0;
-  // io thread: the run and epoch the master's last STATUS (not done) named, whose parent
-  // announcements a worker keeps before its first unit of them arrives.
-  int64_t status_run_id_ = 0;
-  int32_t status_epoch_ = 0;
+  // What the io thread knows of the masters: the warnings, and the run the master's last
+  // STATUS (not done) named, whose parent announcements a worker keeps before its first
+  // unit of them arrives.
+  MasterWatch masters_;
+  UnitWatchdog watchdog_;  // its units started and finished under mutex_, with the queues
   int64_t seq_run_id_ = 0;  // guarded by mutex_, with seq_epoch_ and last_seq_
   int32_t seq_epoch_ = 0;
   std::string request_address_;  // guarded by mutex_: the newest unit's reply address
