@@ -8,6 +8,9 @@ add_library(qdfleet_run STATIC
   fleet_training.cc
   fleet_routes.cc
   parent_announcer.cc
+  batches_in_flight.cc
+  worker_roster.cc
+  run_outputs.cc
   master.cc
   run_reporter.cc
   json.cc

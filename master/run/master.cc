@@ -63,11 +63,6 @@ int agent_training_threads(const config::EmitterConfig& e) {
 
 }  // namespace
 
-int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
-  const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
-  return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
-}
-
 Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
                MasterOptions options)
     : io_(io),
@@ -79,6 +74,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       scheduler_(scheduler_options(experiment.config.scheduler()), run_id_),
       routes_(bus, run_id_, options.own_addresses),
       reporter_(experiment, scheduler_, std::move(options)),
+      roster_(experiment.config, reporter_.warnings(), options_.no_worker_warning_s),
+      outputs_(reporter_, options_.out_dir, options_.output_retry_s),
       writer_(run_id_, static_cast<int32_t>(experiment.epoch), task_bytes(experiment),
               experiment.spec.genotype_dim),
       parent_refs_(parent_references_on(experiment.config.scheduler(), experiment.spec.genotype_dim,
@@ -92,7 +89,6 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       clock_zero_(std::chrono::steady_clock::now()) {
   exp_.run_id = run_id_;
   async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
-  task_key_ = task_key(exp_.config.task());
   if (exp_.emitter->wants_trajectories()) {
     const TaskSpec::Mdp& mdp = exp_.spec.mdp;
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
@@ -124,7 +120,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
 Master::Unheard::~Unheard() {
   const double unheard = master_.now() - start_;
   master_.scheduler_.excuse(unheard);
-  master_.last_worker_seen_ += unheard;
+  master_.roster_.excuse(unheard);
 }
 
 double Master::now() const {
@@ -150,9 +146,9 @@ void Master::start() {
   loop_base_ = exp_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
-  if (exp_.epoch > 0) checkpoint_generation_ = exp_.generation;
+  if (exp_.epoch > 0) outputs_.resumed_at(exp_.generation);
   next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
-  last_worker_seen_ = loop_start_;
+  roster_.start(loop_start_);
   publish_status();  // lets idle workers know at once that a run has started
   next_status_ = loop_start_ + exp_.config.output().status_period_s();
   tick();
@@ -227,7 +223,7 @@ void Master::on_request(const qdwire::work_request_t& req, bool via_reply) {
   const int64_t seq_run = sequence_run(req.run_id, req.epoch);
   heard_route(req.worker_id, req.own_address, seq_run, req.last_seq_received);
   // Units go to a worker once a heartbeat has said it serves the run's task.
-  if (identities_.count(req.worker_id) == 0) scheduler_.set_serves_task(req.worker_id, false);
+  if (!roster_.known(req.worker_id)) scheduler_.set_serves_task(req.worker_id, false);
   scheduler_.on_credit(req.worker_id, seq_run, req.free_slots, req.last_seq_received, -1, now());
   if (req.n_missing > 0 && parents_) {
     // To the asking worker's own address: the others have these.
@@ -257,58 +253,20 @@ void Master::on_heartbeat(const qdwire::worker_heartbeat_t& hb) {
                                                 " to the master's own address do not arrive: it answers on the "
                                                 "shared group from now on (a firewall that admits only the shared "
                                                 "group? see deploy/multihost/README.md)");
-  last_worker_seen_ = t;
-  // One id, two processes: each would get the other's units and evaluate them twice.
-  const std::string identity = hb.host + " pid " + std::to_string(hb.pid);
-  WorkerIdentity& known = identities_[hb.worker_id];
-  if (!known.identity.empty() && known.identity != identity &&
-      t - known.seen < exp_.config.scheduler().worker_timeout_s()) {
-    if (identity == known.previous_identity || t < known.conflict_until) {
-      reporter_.warnings().set("id:" + hb.worker_id,
-                               "worker id '" + hb.worker_id + "' is used by two processes (" +
-                                   known.identity + ", " + identity +
-                                   "): give each worker its own --id");
-      known.conflict_until = t + 2 * exp_.config.scheduler().worker_timeout_s();
-    } else {
-      // A new process under the id of one heard a moment ago: a restart (a crash, a task
-      // that hung). The old one's units are lost now, not after worker_timeout_s, and those
-      // it had received spend an attempt, so that a unit that kills its workers ends in
-      // quarantine.
-      const int requeued = scheduler_.on_restart(hb.worker_id);
-      drop_quarantined();
-      reporter_.warn("restart:" + hb.worker_id, "worker " + hb.worker_id + " restarted (" + known.identity + " -> " +
-                                                   identity + "): " + std::to_string(requeued) +
-                                                   " of its units sent again");
-    }
-    known.previous_identity = known.identity;
+  const WorkerRoster::Restart restart = roster_.heard(hb, t);
+  if (restart.restarted) {
+    // The old process's units are lost now, not after worker_timeout_s, and those it had
+    // received spend an attempt, so that a unit that kills its workers ends in quarantine.
+    const int requeued = scheduler_.on_restart(hb.worker_id);
+    drop_quarantined();
+    reporter_.warn("restart:" + hb.worker_id, "worker " + hb.worker_id + " restarted (" + restart.previous +
+                                                 " -> " + restart.current + "): " + std::to_string(requeued) +
+                                                 " of its units sent again");
   }
-  known.identity = identity;
-  known.seen = t;
-  check_served_task(hb.worker_id, hb.tasks, known);
+  scheduler_.set_serves_task(hb.worker_id, roster_.serves_task(hb.worker_id, hb.tasks));
   for (const std::string& w : hb.warnings) reporter_.warn("worker:" + hb.worker_id + w, "worker " + hb.worker_id + ": " + w);
   scheduler_.on_credit(hb.worker_id, seq_run, hb.free_slots, hb.last_seq_received, hb.threads, t);
   dispatch();
-}
-
-void Master::check_served_task(const std::string& worker_id, const std::vector<std::string>& tasks,
-                               WorkerIdentity& known) {
-  const bool serves = std::find(tasks.begin(), tasks.end(), task_key_) != tasks.end();
-  scheduler_.set_serves_task(worker_id, serves);
-  known.lacks_task = !serves;
-  if (serves) return reporter_.warnings().clear("task:" + worker_id);
-  // Another build of the same plugin, or no such task at all.
-  const std::string name = exp_.config.task().name();
-  std::string other;
-  for (const std::string& k : tasks)
-    if (k.compare(0, name.size() + 1, name + "@") == 0) other = k;
-  const bool external = exp_.config.task().has_external();
-  std::string hint;
-  if (!other.empty())
-    hint = "it has '" + other + "': give it the same build of the " + (external ? "function" : "plugin");
-  else
-    hint = external ? "an external task: serve it with qdfleet.serve" : "start it with the --plugin that provides it";
-  reporter_.warnings().set("task:" + worker_id, "worker " + worker_id + " cannot evaluate this run's task '" +
-                                                    task_key_ + "' (" + hint + "): it gets no units");
 }
 
 int64_t Master::sequence_run(int64_t run_id, int32_t epoch) const {
@@ -325,12 +283,7 @@ void Master::heard_route(const std::string& worker, const std::string& address, 
 
 void Master::on_status(const qdwire::master_status_t& s) {
   if (s.run_id == run_id_ || s.done) return;
-  // Two runs on one prefix take each other's workers and results.
-  other_master_until_ = now() + 3 * exp_.config.output().status_period_s() + 1;
-  reporter_.warnings().set("other-master", "another master (run " + std::to_string(s.run_id) +
-                                               ", experiment '" + s.experiment +
-                                               "') publishes on prefix " + channels_.prefix +
-                                               ": give one of the runs its own channel_prefix");
+  roster_.heard_other_master(s, now());
 }
 
 void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_reply) {
@@ -341,8 +294,8 @@ void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_rep
   if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(exp_.epoch))
     return reporter_.reject("result from another run or epoch");
   const double t = now();
-  const auto unit = units_.find(r.unit_id);
-  if (unit == units_.end()) {
+  const BatchesInFlight::UnitRef* unit = batches_.unit(r.unit_id);
+  if (unit == nullptr) {
     // Not of a batch in flight: a late duplicate of an earlier one, or never issued.
     if (scheduler_.on_result(r.unit_id, r.worker_id, -1, t) == Scheduler::Outcome::kUnknown)
       reporter_.reject("result for an unknown unit");
@@ -357,8 +310,8 @@ void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_rep
     return;
   }
   const int d = exp_.spec.descriptor_dim;
-  const bool recorded = records_trajectories(unit->second.batch);
-  if (!result_fits(r, unit->second.span.count, d) || (!recorded && r.trajectory_chunks != 0))
+  const bool recorded = records_trajectories(unit->batch);
+  if (!result_fits(r, unit->span.count, d) || (!recorded && r.trajectory_chunks != 0))
     return reporter_.reject("result with wrong sizes");
   // A task with episodes: every result says how many steps each ran (the budget counts them).
   const int episode_length = exp_.spec.episode_length;
@@ -381,9 +334,9 @@ void Master::on_trajectory(const qdwire::trajectory_chunk_t& c, size_t size, boo
   if (via_reply) routes_.heard_reply(c.worker_id);
   if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(exp_.epoch))
     return reporter_.reject("trajectory from another run or epoch");
-  if (units_.count(c.unit_id) == 0 || !scheduler_.is_open(c.unit_id)) {
+  if (batches_.unit(c.unit_id) == nullptr || !scheduler_.is_open(c.unit_id)) {
     // Of a unit answered already (a late copy) or never issued.
-    if (c.unit_id < 1 || c.unit_id >= next_unit_id_) reporter_.reject("trajectory for an unknown unit");
+    if (!batches_.issued(c.unit_id)) reporter_.reject("trajectory for an unknown unit");
     return;
   }
   const std::string refused = trajectories_->add_chunk(c, size);
@@ -403,23 +356,15 @@ bool Master::records_trajectories(uint64_t index) const {
 
 void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
                            std::vector<Trajectory> trajectories) {
-  const auto unit = units_.find(r.unit_id);
-  const UnitSpan span = unit->second.span;
-  const uint64_t index = unit->second.batch;
-  const int d = exp_.spec.descriptor_dim;
+  const BatchesInFlight::UnitRef unit = *batches_.unit(r.unit_id);
+  const UnitSpan span = unit.span;
+  const uint64_t index = unit.batch;
   if (scheduler_.on_result(r.unit_id, r.worker_id, r.eval_seconds, now()) !=
       Scheduler::Outcome::kAccepted)
     return;  // a duplicate of a unit already answered (counted by the scheduler)
   reporter_.accepted_result(bytes);
-  Batch& batch = batches_.at(index);
-  for (int i = 0; i < r.count; ++i) {
-    const int j = span.first + i;
-    batch.results.fitness[j] = r.fitness[i];
-    for (int k = 0; k < d; ++k) batch.results.descriptors(k, j) = r.descriptors[i * d + k];
-    batch.results.valid[j] = r.valid[i] ? 1 : 0;
-    if (!trajectories.empty()) batch.results.trajectories[j] = std::move(trajectories[i]);
-    if (!batch.results.steps.empty()) batch.results.steps[j] = r.steps[i];
-  }
+  batches_.store(r, std::move(trajectories));
+  const BatchesInFlight::Batch& batch = batches_.at(index);
   if (async_) {
     // Steady state: this unit's candidates go into the archive now.
     const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
@@ -434,11 +379,9 @@ void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
 }
 
 void Master::account(uint64_t index, int count) {
-  Batch& batch = batches_.at(index);
-  batch.remaining -= count;
-  outstanding_ -= static_cast<uint64_t>(count);
+  const bool complete = batches_.account(index, count);
   if (async_) exp_.evaluations += static_cast<uint64_t>(count);
-  if (batch.remaining == 0) complete_batch(index);
+  if (complete) complete_batch(index);
 }
 
 int Master::unit_count_limit(int candidates) const {
@@ -455,10 +398,10 @@ void Master::refill() {
   const uint64_t max_generations = exp_.config.budget().max_generations();
   while (!finished_ && batches_.size() < in_flight) {
     const uint64_t remaining = exp_.remaining_evaluations();
-    if (remaining <= outstanding_) break;
+    if (remaining <= batches_.outstanding()) break;
     // Every batch asked for becomes a generation: none past the limit.
     if (max_generations > 0 && next_batch_ >= max_generations) break;
-    new_batch(remaining - outstanding_);
+    new_batch(remaining - batches_.outstanding());
   }
   dispatch();
 }
@@ -466,7 +409,7 @@ void Master::refill() {
 void Master::new_batch(uint64_t budget) {
   // In synchronous mode the batch index is the generation number.
   const uint64_t index = next_batch_++;
-  Batch& batch = batches_[index];
+  BatchesInFlight::Batch& batch = batches_.add(index);
   {
     const Unheard unheard(*this);
     batch.candidates = exp_.emitter->ask(index, *exp_.archive);
@@ -484,30 +427,17 @@ void Master::new_batch(uint64_t budget) {
 }
 
 void Master::issue_batch(uint64_t index, uint64_t budget) {
-  Batch& batch = batches_.at(index);
+  BatchesInFlight::Batch& batch = batches_.at(index);
   if (static_cast<uint64_t>(batch.candidates.size()) > budget)
     batch.candidates.truncate(static_cast<int>(budget));
   const int n = batch.candidates.size();
-  batch.seeds.resize(n);
-  for (int i = 0; i < n; ++i) batch.seeds[i] = episode_seed(exp_.config.seed(), index, i);
-  batch.results.fitness.setConstant(n, -std::numeric_limits<double>::infinity());
-  batch.results.descriptors.setZero(exp_.spec.descriptor_dim, n);
-  batch.results.valid.assign(n, 0);
-  if (records_trajectories(index)) batch.results.trajectories.assign(n, Trajectory());
-  if (exp_.spec.episode_length > 0) batch.results.steps.assign(n, 0);
-  batch.remaining = n;
-  outstanding_ += static_cast<uint64_t>(n);
+  const std::vector<UnitSpan> spans =
+      batches_.issue(index, exp_.config.seed(), exp_.spec.descriptor_dim, records_trajectories(index),
+                     exp_.spec.episode_length > 0, unit_count_limit(n),
+                     static_cast<int>(exp_.config.scheduler().max_unit_bytes()), unit_cost_);
   if (parents_) {
     parents_->add_batch(index, batch.candidates, *exp_.archive, now());
     reporter_.sent_work(parents_->take_new_bytes());
-  }
-  std::vector<UnitSpan> spans;
-  for (const CandidateSpan& c :
-       split_into_units(batch.candidates, unit_count_limit(n),
-                        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), unit_cost_)) {
-    UnitSpan u{next_unit_id_++, c.first, c.count};
-    units_[u.unit_id] = UnitRef{index, u};
-    spans.push_back(u);
   }
   scheduler_.enqueue(spans);
   if (n == 0) complete_batch(index);
@@ -545,8 +475,8 @@ void Master::dispatch() {
     reporter_.loop_started(t);
   }
   for (const Assignment& a : assignments) {
-    const UnitRef& ref = units_.at(a.unit.unit_id);
-    const Batch& batch = batches_.at(ref.batch);
+    const BatchesInFlight::UnitRef& ref = *batches_.unit(a.unit.unit_id);
+    const BatchesInFlight::Batch& batch = batches_.at(ref.batch);
     const CandidateBatch& c = batch.candidates;
     writer_.set_trajectory_chunk_rows(records_trajectories(ref.batch) ? trajectories_->rows_per_chunk() : 0);
     writer_.set_reply_address(routes_.reply_address_for(a.worker_id));
@@ -582,24 +512,16 @@ bool Master::drop_quarantined() {
                                      std::to_string(exp_.config.scheduler().max_attempts()) +
                                      " times and is quarantined");
     exp_.quarantined += static_cast<uint64_t>(u.count);
-    const auto ref = units_.find(u.unit_id);
-    if (ref != units_.end()) account(ref->second.batch, u.count);
+    if (const BatchesInFlight::UnitRef* ref = batches_.unit(u.unit_id)) account(ref->batch, u.count);
   }
   return !quarantined.empty();
 }
 
 void Master::complete_batch(uint64_t index) {
   if (parents_) parents_->forget(index);
-  auto node = batches_.extract(index);
-  Batch& batch = node.mapped();
-  for (auto it = units_.begin(); it != units_.end();) {
-    if (it->second.batch == index) {
-      if (trajectories_) trajectories_->forget(it->first);
-      it = units_.erase(it);
-    } else {
-      ++it;
-    }
-  }
+  const BatchesInFlight::Batch batch = batches_.take(index, [this](int64_t unit_id) {
+    if (trajectories_) trajectories_->forget(unit_id);
+  });
   if (!async_) {
     exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(batch.candidates));
     exp_.environment_steps += exp_.emitter->counted_environment_steps(batch.candidates, batch.results);
@@ -620,16 +542,16 @@ void Master::end_generation() {
   exp_.generation += 1;
   reporter_.generation_done(loop_seconds());
   if (ending_mid_training_) return;  // finish() writes the outputs
-  if (exp_.finished() && outstanding_ == 0) {
+  if (exp_.finished() && batches_.outstanding() == 0) {
     finish(0);
     return;
   }
   const uint32_t every = exp_.config.output().checkpoint_every();
-  checkpoint_due_ = checkpoint_due_ || (every > 0 && exp_.generation % every == 0);
+  if (every > 0 && exp_.generation % every == 0) outputs_.set_checkpoint_due();
   // The next batch goes out before this generation's outputs are written, which the workers'
   // evaluations then hide; the checkpoint is the state of now, between generations.
   std::optional<checkpoint::Checkpoint> snapshot;
-  if (checkpoint_due_ && !options_.out_dir.empty()) snapshot = checkpoint_now();
+  if (outputs_.checkpoint_wanted()) snapshot = checkpoint_now();
   const uint64_t generation = exp_.generation;
   refill();
   if (finished_) return;
@@ -640,7 +562,7 @@ void Master::end_generation() {
   boost::asio::post(io_, [this, snapshot = std::move(snapshot)]() mutable {
     if (finished_) return;
     write_outputs(std::move(snapshot));
-    if (!output_error_.empty() && now() - output_failing_since_ >= options_.output_retry_s) finish(kExitOutputFailed);
+    if (outputs_.failed_too_long(now())) finish(kExitOutputFailed);
   });
 }
 
@@ -657,30 +579,12 @@ void Master::tick() {
       next_progress_ = t + exp_.config.output().progress_period_s();
     }
     if (t >= next_status_) {
-      update_warnings(t);
+      roster_.update_warnings(t, scheduler_.workers_alive());
       publish_status();
       next_status_ = t + exp_.config.output().status_period_s();
     }
     tick();
   });
-}
-
-void Master::update_warnings(double t) {
-  ActiveWarnings& w = reporter_.warnings();
-  if (scheduler_.workers_alive() == 0 && t - last_worker_seen_ > options_.no_worker_warning_s)
-    w.set("no-worker", "no worker heard on prefix " + channels_.prefix + " for " +
-                           std::to_string(static_cast<int>(t - last_worker_seen_)) +
-                           " s: are they started with this --lcm-url, --prefix and --key-file?");
-  else
-    w.clear("no-worker");
-  if (t > other_master_until_) w.clear("other-master");
-  for (auto& [id, known] : identities_) {
-    if (t > known.conflict_until) w.clear("id:" + id);
-    if (known.lacks_task && t - known.seen > exp_.config.scheduler().worker_timeout_s()) {
-      known.lacks_task = false;  // gone
-      w.clear("task:" + id);
-    }
-  }
 }
 
 void Master::report_transport_rejects() {
@@ -701,32 +605,7 @@ checkpoint::Checkpoint Master::checkpoint_now() {
 
 bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
   TallyScope busy(busy_), writing(writing_outputs_);
-  std::string error;
-  if (!reporter_.write_metrics()) {
-    error = reporter_.metrics_error();
-  } else if (checkpoint_due_ && !options_.out_dir.empty()) {
-    // Only after metrics.csv holds every row up to this generation: a resumed run keeps the
-    // rows up to its checkpoint and must find them all.
-    if (!snapshot) snapshot = checkpoint_now();
-    try {
-      write_checkpoint(std::move(*snapshot), options_.out_dir + "/checkpoint.pb");
-      checkpoint_due_ = false;
-      checkpoint_generation_ = exp_.generation;
-    } catch (const OutputError& e) {
-      error = e.what();
-    }
-  }
-  ActiveWarnings& w = reporter_.warnings();
-  if (error.empty()) {
-    output_error_.clear();
-    w.clear("output");
-    return true;
-  }
-  if (output_error_.empty()) output_failing_since_ = now();
-  output_error_ = error;
-  w.set("output", error + " (retrying; the run stops if this lasts " +
-                      std::to_string(static_cast<int>(options_.output_retry_s)) + " s)");
-  return false;
+  return outputs_.write(std::move(snapshot), [this] { return checkpoint_now(); }, exp_.generation, now());
 }
 
 void Master::finish(int exit_code) {
@@ -746,7 +625,7 @@ void Master::finish(int exit_code) {
   backup_timer_.cancel();
   reporter_.progress(finish_time_);
   reporter_.finish();
-  checkpoint_due_ = true;
+  outputs_.set_checkpoint_due();
   close_outputs(exit_code);
 }
 
@@ -754,18 +633,14 @@ void Master::close_outputs(int exit_code) {
   const bool written = write_outputs();
   // A completed run retries its last writes for as long as a running one would; a stopped
   // one has one try (its operator, or the failure itself, asked it to stop now).
-  if (!written && exit_code == 0 && !give_up_ &&
-      now() - output_failing_since_ < options_.output_retry_s) {
+  if (!written && exit_code == 0 && !give_up_ && !outputs_.failed_too_long(now())) {
     tick_timer_.expires_after(std::chrono::milliseconds(500));
     tick_timer_.async_wait([this, exit_code](const boost::system::error_code&) { close_outputs(exit_code); });
     return;
   }
   if (!written) {
     exit_code = kExitOutputFailed;
-    failure_ = output_error_ + "; the run stopped at generation " + std::to_string(exp_.generation) +
-               (checkpoint_generation_ > 0
-                    ? " and its checkpoint holds generation " + std::to_string(checkpoint_generation_)
-                    : " before its first checkpoint");
+    failure_ = outputs_.failure(exp_.generation);
   }
   state_ = exit_code == 0 ? qdwire::master_status_t::STATE_COMPLETED
                          : qdwire::master_status_t::STATE_INTERRUPTED;

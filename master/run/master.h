@@ -24,14 +24,17 @@
 #include "common/clock.h"
 #include "common/wire/transport.h"
 #include "common/wire/work_unit.h"
+#include "master/run/batches_in_flight.h"
 #include "master/run/experiment.h"
 #include "master/run/fleet_routes.h"
 #include "master/run/fleet_training.h"
 #include "master/run/fleet_variation.h"
 #include "master/run/parent_announcer.h"
+#include "master/run/run_outputs.h"
 #include "master/run/run_reporter.h"
 #include "master/run/scheduler.h"
 #include "master/run/trajectory_assembly.h"
+#include "master/run/worker_roster.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"
@@ -39,9 +42,6 @@
 #include "qdwire/worker_heartbeat_t.hpp"
 
 namespace qdfleet {
-
-// The episode seed of candidate `index` of batch `batch` (the generation, when synchronous).
-int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
 
 // The exit code of a run stopped because metrics.csv or checkpoint.pb could not be written.
 constexpr int kExitOutputFailed = 1;
@@ -120,8 +120,6 @@ class Master {
   // Publishes the final STATUS `repeats` more times, then calls on_finished.
   void announce_end(int repeats, int exit_code);
   void publish_status();
-  // The conditions of the STATUS warnings (no worker, worker ids, another master).
-  void update_warnings(double now);
   // Writes the queued metrics.csv rows, then the checkpoint if one is due (`snapshot`, or
   // the state now); false (and a warning while it lasts) when the disk refused either, which
   // stays due.
@@ -157,6 +155,8 @@ class Master {
   FleetRoutes routes_;
   std::unique_ptr<LcmBus> reply_bus_;  // the master's own address, when the workers answer there
   RunReporter reporter_;
+  WorkerRoster roster_;  // the workers' processes and tasks, other masters
+  RunOutputs outputs_;   // metrics.csv and checkpoint.pb, retried while refused
   WorkUnitWriter writer_;
   // Whether units name their parents (parent_references_on).
   bool parent_refs_;
@@ -183,46 +183,12 @@ class Master {
   // Their values when the loop ended: the last writes come after it, outside its time.
   LoopTimes loop_times_at_finish_;
 
-  // Batches in flight: one generation when synchronous, several in asynchronous mode.
-  struct Batch {
-    CandidateBatch candidates;
-    std::vector<int64_t> seeds;
-    Evaluations results;
-    int remaining = 0;  // candidates not yet back
-  };
-  struct UnitRef {
-    uint64_t batch;
-    UnitSpan span;
-  };
   bool async_ = false;
-  std::map<uint64_t, Batch> batches_;
-  std::unordered_map<int64_t, UnitRef> units_;  // units of the batches in flight
+  BatchesInFlight batches_;
   uint64_t next_batch_ = 0;
-  uint64_t outstanding_ = 0;  // candidates asked for and not yet back
-  int64_t next_unit_id_ = 1;
 
   double next_progress_ = 0, next_status_ = 0;
   int8_t state_ = qdwire::master_status_t::STATE_RUNNING;
-  double last_worker_seen_ = 0;
-  double other_master_until_ = 0;
-  struct WorkerIdentity {
-    std::string identity;      // "host pid N" of its last heartbeat
-    std::string previous_identity;  // of the process before, when the id changed hands
-    double seen = 0;
-    double conflict_until = 0;  // the duplicate-id warning holds until then
-    bool lacks_task = false;    // its last heartbeat did not list the run's task
-  };
-  // The run's task as workers announce the tasks they serve (task_key; set at construction).
-  std::string task_key_;
-  // Records whether a worker whose heartbeat lists `tasks` serves the run's task; warns
-  // while it does not.
-  void check_served_task(const std::string& worker_id, const std::vector<std::string>& tasks,
-                         WorkerIdentity& known);
-  std::map<std::string, WorkerIdentity> identities_;
-  bool checkpoint_due_ = false;
-  uint64_t checkpoint_generation_ = 0;  // of the last checkpoint written by this process
-  std::string output_error_;            // the last refused write, while writes fail
-  double output_failing_since_ = 0;
   bool give_up_ = false;  // a signal during the last writes: no more retries
   std::string failure_;   // why the run failed, for the summary
   bool loop_started_ = false;
