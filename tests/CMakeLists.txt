@@ -60,6 +60,10 @@ function(qdfleet_add_test source)
   add_dependencies(test-pass-unit ${name})
 endfunction()
 
+# The tree's rules (includes across master/ and worker/, file length): a script over the sources.
+add_test(NAME source_rules COMMAND bash ${PROJECT_SOURCE_DIR}/tests/layout/source_rules_test.sh)
+set_tests_properties(source_rules PROPERTIES LABELS unit TIMEOUT ${QDFLEET_UNIT_TIMEOUT})
+
 # Protobuf messages of the tests (the toy emitter's config), generated as proto/ is.
 set(TEST_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 set(TEST_PROTO tests/emitters/toy_emitter)

@@ -38,7 +38,7 @@ class MasterWatch {
   void heard_other_prefix(const std::string& prefix) { other_prefixes_[prefix] = Clock::now(); }
   // The io thread was busy for `late` (a late timer): messages waited unread, so that time
   // is not the master's silence.
-  void excuse(Clock::duration late) { last_status_ += late; }
+  void not_listening_for(Clock::duration late) { last_status_ += late; }
   // Updates the conditions before a heartbeat: `auth_rejected` messages dropped so far for
   // want of a valid tag, the last on `last_rejected_channel`.
   void update(uint64_t auth_rejected, const std::string& last_rejected_channel);

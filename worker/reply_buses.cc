@@ -14,7 +14,7 @@ void ReplyBuses::open(const std::string& address) {
   const std::string url = url_at(shared_.url(), address);  // "" on memq: one process, no addresses
   if (url.empty()) return;
   try {
-    bus = shared_.companion(url, LcmBus::Mode::kSendOnly);
+    bus = shared_.open_like(url, LcmBus::Mode::kSendOnly);
   } catch (const std::runtime_error& e) {
     warn_("reply-address", "cannot send to the reply address " + address + " (" + e.what() +
                                "): answering on the shared group");

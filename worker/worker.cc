@@ -72,7 +72,7 @@ void Worker::start() {
   if (options_.own_address) own_address_ = qdfleet::own_address(bus_.url(), channels_.prefix + "/worker/" + options_.id);
   if (!own_address_.empty()) {
     try {
-      own_bus_ = bus_.companion(url_at(bus_.url(), own_address_), LcmBus::Mode::kReceive);
+      own_bus_ = bus_.open_like(url_at(bus_.url(), own_address_), LcmBus::Mode::kReceive);
     } catch (const std::runtime_error& e) {
       // LCM's self test (it must hear its own message) fails where a firewall drops the
       // address: the shared group still works.
@@ -485,7 +485,7 @@ void Worker::schedule_heartbeat() {
     // A late timer means the io thread was busy (qd-run's master in a long emitter call on
     // it): what arrived meanwhile waits unread, so that time is not the master's silence.
     const auto late = std::chrono::steady_clock::now() - due;
-    if (late > std::chrono::milliseconds(500)) masters_.excuse(late);
+    if (late > std::chrono::milliseconds(500)) masters_.not_listening_for(late);
     send_heartbeat();
     schedule_heartbeat();
   });

@@ -99,7 +99,7 @@ LcmBus::LcmBus(boost::asio::io_context& io, const std::string& url, int queue_ca
   warn_if_receive_buffer_capped(url_);
 }
 
-std::unique_ptr<LcmBus> LcmBus::companion(const std::string& url, Mode mode) const {
+std::unique_ptr<LcmBus> LcmBus::open_like(const std::string& url, Mode mode) const {
   auto bus = std::make_unique<LcmBus>(io_, url, queue_capacity_, mode);
   bus->set_auth(auth_);
   if (faults_) bus->set_faults(FaultInjector::from_environment());
@@ -201,7 +201,7 @@ bool LcmBus::send(const std::string& channel, const uint8_t* data, size_t size) 
 void LcmBus::start() {
   if (running_) return;
   running_ = true;
-  if (mode_ == Mode::kReceive) arm();
+  if (mode_ == Mode::kReceive) wait_for_messages();
   tick();  // also flushes the fault injector's held messages
 }
 
@@ -224,12 +224,12 @@ void LcmBus::stop() {
   safety_timer_.cancel();
 }
 
-void LcmBus::arm() {
+void LcmBus::wait_for_messages() {
   fd_.async_wait(boost::asio::posix::stream_descriptor::wait_read,
                  [this](const boost::system::error_code& ec) {
                    if (ec || !running_) return;
                    drain();
-                   arm();
+                   wait_for_messages();
                  });
 }
 

@@ -91,7 +91,7 @@ class LcmBus {
 
   // A bus on `url` with this one's key and, when this one injects faults, the environment's
   // faults (QDFLEET_FAULTS), started when this one is.
-  std::unique_ptr<LcmBus> companion(const std::string& url, Mode mode) const;
+  std::unique_ptr<LcmBus> open_like(const std::string& url, Mode mode) const;
 
   // Thread-safe (LCM serialises transmission). Returns false when LCM reports a failure.
   // Goes through the fault injector, if one was set.
@@ -136,7 +136,7 @@ class LcmBus {
   // Runs `deliver` on the io thread unless the bus is stopped or gone by then.
   template <class F>
   void post_local(F deliver);
-  void arm();
+  void wait_for_messages();  // drains the socket whenever it is readable
   void tick();
   void drain();
   bool send(const std::string& channel, const uint8_t* data, size_t size);

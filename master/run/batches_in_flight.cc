@@ -54,7 +54,7 @@ void BatchesInFlight::store(const qdwire::eval_result_t& r, std::vector<Trajecto
   }
 }
 
-bool BatchesInFlight::account(uint64_t index, int count) {
+bool BatchesInFlight::candidates_back(uint64_t index, int count) {
   Batch& batch = batches_.at(index);
   batch.remaining -= count;
   outstanding_ -= static_cast<uint64_t>(count);

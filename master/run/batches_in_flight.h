@@ -47,7 +47,7 @@ class BatchesInFlight {
   // Writes an OK result of a unit in flight into its batch's results.
   void store(const qdwire::eval_result_t& r, std::vector<Trajectory> trajectories);
   // `count` candidates of batch `index` are back (or given up on): true when none is left.
-  bool account(uint64_t index, int count);
+  bool candidates_back(uint64_t index, int count);
   // Removes batch `index` and its units, handing each unit id to `forget`.
   template <typename Forget>
   Batch take(uint64_t index, Forget forget) {

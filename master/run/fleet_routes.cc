@@ -93,7 +93,7 @@ bool FleetRoutes::heard(const std::string& worker, const std::string& address, i
     table_.use_shared(worker);
     return moved;
   }
-  buses_.emplace(to, shared_.companion(url_at(shared_.url(), to), LcmBus::Mode::kSendOnly));
+  buses_.emplace(to, shared_.open_like(url_at(shared_.url(), to), LcmBus::Mode::kSendOnly));
   return moved;
 }
 

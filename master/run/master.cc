@@ -1,3 +1,8 @@
+// Longer than 500 lines: the run's event loop. Its handlers (requests, heartbeats, results,
+// timers) and a generation's steps (ask, issue, dispatch, tell, end) change one state
+// together, the batches in flight, the scheduler and the timers, and are checked most
+// easily side by side; what each protocol keeps of its own lives beside it (fleet_variation.h,
+// fleet_training.h, parent_announcer.h, worker_roster.h, run_outputs.h, batches_in_flight.h).
 #include "master/run/master.h"
 
 #include <boost/asio/post.hpp>
@@ -67,7 +72,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
                MasterOptions options)
     : io_(io),
       bus_(bus),
-      exp_(experiment),
+      experiment_(experiment),
       options_(options),
       channels_(experiment.config.channel_prefix()),
       run_id_(experiment.run_id != 0 ? experiment.run_id : new_run_id()),
@@ -87,40 +92,40 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       tick_timer_(io),
       backup_timer_(io),
       clock_zero_(std::chrono::steady_clock::now()) {
-  exp_.run_id = run_id_;
-  async_ = exp_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
-  if (exp_.emitter->wants_trajectories()) {
-    const TaskSpec::Mdp& mdp = exp_.spec.mdp;
-    const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
+  experiment_.run_id = run_id_;
+  async_ = experiment_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
+  if (experiment_.emitter->wants_trajectories()) {
+    const TaskSpec::Mdp& mdp = experiment_.spec.mdp;
+    const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(experiment_.config.scheduler().max_unit_bytes()));
     trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
   }
   writer_.set_parent_refs(parent_refs_);
   if (parent_refs_)
-    parents_ = std::make_unique<ParentAnnouncer>(bus, channels_, run_id_, static_cast<int32_t>(exp_.epoch),
-                                                 exp_.spec.genotype_dim,
-                                                 static_cast<int>(exp_.config.scheduler().max_unit_bytes()));
-  if (exp_.config.scheduler().policy_gradients_on_workers()) {
-    exp_.emitter->defer_policy_gradients(true);
+    parents_ = std::make_unique<ParentAnnouncer>(bus, channels_, run_id_, static_cast<int32_t>(experiment_.epoch),
+                                                 experiment_.spec.genotype_dim,
+                                                 static_cast<int>(experiment_.config.scheduler().max_unit_bytes()));
+  if (experiment_.config.scheduler().policy_gradients_on_workers()) {
+    experiment_.emitter->defer_policy_gradients(true);
     variation_ = std::make_unique<FleetVariation>(
         io, bus, routes_, channels_, run_id_,
-        static_cast<int32_t>(exp_.epoch), task_bytes(exp_),
-        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), policy_gradient_threads(exp_.config.emitter()),
-        exp_.config.scheduler().lease_floor_s(), reporter_);
+        static_cast<int32_t>(experiment_.epoch), task_bytes(experiment_),
+        static_cast<int>(experiment_.config.scheduler().max_unit_bytes()), policy_gradient_threads(experiment_.config.emitter()),
+        experiment_.config.scheduler().lease_floor_s(), reporter_);
   }
-  if (exp_.config.scheduler().agents_on_workers()) {
-    if (!exp_.emitter->defer_training(true))
+  if (experiment_.config.scheduler().agents_on_workers()) {
+    if (!experiment_.emitter->defer_training(true))
       throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
     training_ = std::make_unique<FleetTraining>(
-        io, routes_, channels_, run_id_, static_cast<int32_t>(exp_.epoch),
-        static_cast<int>(exp_.config.scheduler().max_unit_bytes()), agent_training_threads(exp_.config.emitter()),
+        io, routes_, channels_, run_id_, static_cast<int32_t>(experiment_.epoch),
+        static_cast<int>(experiment_.config.scheduler().max_unit_bytes()), agent_training_threads(experiment_.config.emitter()),
         reporter_);
   }
 }
 
-Master::Unheard::~Unheard() {
-  const double unheard = master_.now() - start_;
-  master_.scheduler_.excuse(unheard);
-  master_.roster_.excuse(unheard);
+Master::NotListening::~NotListening() {
+  const double seconds = master_.now() - start_;
+  master_.scheduler_.not_listening_for(seconds);
+  master_.roster_.not_listening_for(seconds);
 }
 
 double Master::now() const {
@@ -133,7 +138,7 @@ double Master::loop_seconds() const {
 }
 
 void Master::start() {
-  exp_.emitter->set_keepalive([this] { publish_status(); });
+  experiment_.emitter->set_keepalive([this] { publish_status(); });
   subscribe_requests(bus_, false);
   bus_.subscribe_message<qdwire::worker_heartbeat_t>(
       channels_.heartbeat(), [this](qdwire::worker_heartbeat_t& hb, size_t) { on_heartbeat(hb); },
@@ -143,20 +148,20 @@ void Master::start() {
                                                   [this](qdwire::master_status_t& s, size_t) { on_status(s); });
   subscribe_answers(bus_, false);
   open_reply_bus();
-  loop_base_ = exp_.loop_seconds;
+  loop_base_ = experiment_.loop_seconds;
   loop_start_ = now();
   reporter_.start(loop_start_);
-  if (exp_.epoch > 0) outputs_.resumed_at(exp_.generation);
-  next_progress_ = loop_start_ + exp_.config.output().progress_period_s();
+  if (experiment_.epoch > 0) outputs_.resumed_at(experiment_.generation);
+  next_progress_ = loop_start_ + experiment_.config.output().progress_period_s();
   roster_.start(loop_start_);
   publish_status();  // lets idle workers know at once that a run has started
-  next_status_ = loop_start_ + exp_.config.output().status_period_s();
+  next_status_ = loop_start_ + experiment_.config.output().status_period_s();
   tick();
-  if (exp_.finished()) {
+  if (experiment_.finished()) {
     finish(0);
     return;
   }
-  next_batch_ = exp_.generation;
+  next_batch_ = experiment_.generation;
   refill();
 }
 
@@ -203,7 +208,7 @@ void Master::open_reply_bus() {
   const std::string address = own_address(bus_.url(), channels_.prefix + "/master");
   if (address.empty()) return;  // not udpm
   try {
-    reply_bus_ = bus_.companion(url_at(bus_.url(), address), LcmBus::Mode::kReceive);
+    reply_bus_ = bus_.open_like(url_at(bus_.url(), address), LcmBus::Mode::kReceive);
   } catch (const std::runtime_error& e) {
     // LCM's self test fails where a firewall drops the address: the shared group still works.
     reporter_.warn("reply-address", "cannot hear answers on the master's own address " + address + " (" +
@@ -270,7 +275,7 @@ void Master::on_heartbeat(const qdwire::worker_heartbeat_t& hb) {
 }
 
 int64_t Master::sequence_run(int64_t run_id, int32_t epoch) const {
-  return epoch == static_cast<int32_t>(exp_.epoch) ? run_id : 0;
+  return epoch == static_cast<int32_t>(experiment_.epoch) ? run_id : 0;
 }
 
 void Master::heard_route(const std::string& worker, const std::string& address, int64_t run_id, int64_t last_seq) {
@@ -291,7 +296,7 @@ void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_rep
     routes_.heard_reply(r.worker_id);
     reporter_.heard_on_reply_address();
   }
-  if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(exp_.epoch))
+  if (r.run_id != run_id_ || r.epoch != static_cast<int32_t>(experiment_.epoch))
     return reporter_.reject("result from another run or epoch");
   const double t = now();
   const BatchesInFlight::UnitRef* unit = batches_.unit(r.unit_id);
@@ -309,12 +314,12 @@ void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_rep
     dispatch();
     return;
   }
-  const int d = exp_.spec.descriptor_dim;
+  const int d = experiment_.spec.descriptor_dim;
   const bool recorded = records_trajectories(unit->batch);
   if (!result_fits(r, unit->span.count, d) || (!recorded && r.trajectory_chunks != 0))
     return reporter_.reject("result with wrong sizes");
   // A task with episodes: every result says how many steps each ran (the budget counts them).
-  const int episode_length = exp_.spec.episode_length;
+  const int episode_length = experiment_.spec.episode_length;
   if (episode_length > 0 ? !steps_fit(r, episode_length) : r.n_steps != 0)
     return reporter_.reject("result with wrong step counts");
   // Workers send invalid candidates as invalid: a valid NaN or infinity is not theirs, and
@@ -332,7 +337,7 @@ void Master::on_result(const qdwire::eval_result_t& r, size_t size, bool via_rep
 
 void Master::on_trajectory(const qdwire::trajectory_chunk_t& c, size_t size, bool via_reply) {
   if (via_reply) routes_.heard_reply(c.worker_id);
-  if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(exp_.epoch))
+  if (c.run_id != run_id_ || c.epoch != static_cast<int32_t>(experiment_.epoch))
     return reporter_.reject("trajectory from another run or epoch");
   if (batches_.unit(c.unit_id) == nullptr || !scheduler_.is_open(c.unit_id)) {
     // Of a unit answered already (a late copy) or never issued.
@@ -369,23 +374,23 @@ void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
     // Steady state: this unit's candidates go into the archive now.
     const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
     const Evaluations unit_results = batch.results.slice(span.first, span.count);
-    exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(unit_candidates));
-    exp_.environment_steps += exp_.emitter->counted_environment_steps(unit_candidates, unit_results);
-    const Unheard unheard(*this);
-    exp_.emitter->tell(index, unit_candidates, unit_results, *exp_.archive);
+    experiment_.paper_evaluations += static_cast<uint64_t>(experiment_.emitter->counted_evaluations(unit_candidates));
+    experiment_.environment_steps += experiment_.emitter->counted_environment_steps(unit_candidates, unit_results);
+    const NotListening not_listening(*this);
+    experiment_.emitter->tell(index, unit_candidates, unit_results, *experiment_.archive);
   }
-  account(index, span.count);
+  candidates_back(index, span.count);
   dispatch();
 }
 
-void Master::account(uint64_t index, int count) {
-  const bool complete = batches_.account(index, count);
-  if (async_) exp_.evaluations += static_cast<uint64_t>(count);
+void Master::candidates_back(uint64_t index, int count) {
+  const bool complete = batches_.candidates_back(index, count);
+  if (async_) experiment_.evaluations += static_cast<uint64_t>(count);
   if (complete) complete_batch(index);
 }
 
 int Master::unit_count_limit(int candidates) const {
-  const int size = static_cast<int>(exp_.config.scheduler().unit_size());
+  const int size = static_cast<int>(experiment_.config.scheduler().unit_size());
   if (size > 0) return size;
   // One unit per worker thread: the fewest messages that still keep every thread busy.
   const int threads = std::max(1, scheduler_.total_threads());
@@ -394,10 +399,10 @@ int Master::unit_count_limit(int candidates) const {
 
 void Master::refill() {
   const size_t in_flight =
-      async_ ? std::max<uint32_t>(1, exp_.config.scheduler().async_batches_in_flight()) : 1;
-  const uint64_t max_generations = exp_.config.budget().max_generations();
+      async_ ? std::max<uint32_t>(1, experiment_.config.scheduler().async_batches_in_flight()) : 1;
+  const uint64_t max_generations = experiment_.config.budget().max_generations();
   while (!finished_ && batches_.size() < in_flight) {
-    const uint64_t remaining = exp_.remaining_evaluations();
+    const uint64_t remaining = experiment_.remaining_evaluations();
     if (remaining <= batches_.outstanding()) break;
     // Every batch asked for becomes a generation: none past the limit.
     if (max_generations > 0 && next_batch_ >= max_generations) break;
@@ -411,10 +416,10 @@ void Master::new_batch(uint64_t budget) {
   const uint64_t index = next_batch_++;
   BatchesInFlight::Batch& batch = batches_.add(index);
   {
-    const Unheard unheard(*this);
-    batch.candidates = exp_.emitter->ask(index, *exp_.archive);
+    const NotListening not_listening(*this);
+    batch.candidates = experiment_.emitter->ask(index, *experiment_.archive);
   }
-  if (std::shared_ptr<PolicyGradientWork> work = exp_.emitter->take_policy_gradient_work()) {
+  if (std::shared_ptr<PolicyGradientWork> work = experiment_.emitter->take_policy_gradient_work()) {
     // The io thread goes on serving the fleet meanwhile: nothing to excuse.
     variation_->start(work, index, scheduler_.live_workers(), [this, index, budget, work] {
       work->write_children(batches_.at(index).candidates);
@@ -432,11 +437,11 @@ void Master::issue_batch(uint64_t index, uint64_t budget) {
     batch.candidates.truncate(static_cast<int>(budget));
   const int n = batch.candidates.size();
   const std::vector<UnitSpan> spans =
-      batches_.issue(index, exp_.config.seed(), exp_.spec.descriptor_dim, records_trajectories(index),
-                     exp_.spec.episode_length > 0, unit_count_limit(n),
-                     static_cast<int>(exp_.config.scheduler().max_unit_bytes()), unit_cost_);
+      batches_.issue(index, experiment_.config.seed(), experiment_.spec.descriptor_dim, records_trajectories(index),
+                     experiment_.spec.episode_length > 0, unit_count_limit(n),
+                     static_cast<int>(experiment_.config.scheduler().max_unit_bytes()), unit_cost_);
   if (parents_) {
-    parents_->add_batch(index, batch.candidates, *exp_.archive, now());
+    parents_->add_batch(index, batch.candidates, *experiment_.archive, now());
     reporter_.sent_work(parents_->take_new_bytes());
   }
   scheduler_.enqueue(spans);
@@ -470,7 +475,7 @@ void Master::dispatch() {
     // Waiting for the first worker is start-up, not optimisation time.
     loop_started_ = true;
     const double t = now();
-    exp_.setup_seconds += t - loop_start_;
+    experiment_.setup_seconds += t - loop_start_;
     loop_start_ = t;
     reporter_.loop_started(t);
   }
@@ -509,10 +514,10 @@ bool Master::drop_quarantined() {
     // Its candidates stay invalid (never inserted) and are counted, never silently lost.
     reporter_.warn("quarantine", "unit " + std::to_string(u.unit_id) + " (" +
                                      std::to_string(u.count) + " candidates) failed " +
-                                     std::to_string(exp_.config.scheduler().max_attempts()) +
+                                     std::to_string(experiment_.config.scheduler().max_attempts()) +
                                      " times and is quarantined");
-    exp_.quarantined += static_cast<uint64_t>(u.count);
-    if (const BatchesInFlight::UnitRef* ref = batches_.unit(u.unit_id)) account(ref->batch, u.count);
+    experiment_.quarantined += static_cast<uint64_t>(u.count);
+    if (const BatchesInFlight::UnitRef* ref = batches_.unit(u.unit_id)) candidates_back(ref->batch, u.count);
   }
   return !quarantined.empty();
 }
@@ -523,13 +528,13 @@ void Master::complete_batch(uint64_t index) {
     if (trajectories_) trajectories_->forget(unit_id);
   });
   if (!async_) {
-    exp_.paper_evaluations += static_cast<uint64_t>(exp_.emitter->counted_evaluations(batch.candidates));
-    exp_.environment_steps += exp_.emitter->counted_environment_steps(batch.candidates, batch.results);
-    const Unheard unheard(*this);
-    exp_.emitter->tell(index, batch.candidates, batch.results, *exp_.archive);
-    exp_.evaluations += static_cast<uint64_t>(batch.results.size());
+    experiment_.paper_evaluations += static_cast<uint64_t>(experiment_.emitter->counted_evaluations(batch.candidates));
+    experiment_.environment_steps += experiment_.emitter->counted_environment_steps(batch.candidates, batch.results);
+    const NotListening not_listening(*this);
+    experiment_.emitter->tell(index, batch.candidates, batch.results, *experiment_.archive);
+    experiment_.evaluations += static_cast<uint64_t>(batch.results.size());
     if (training_)
-      if (std::shared_ptr<TrainingWork> work = exp_.emitter->take_training_work()) {
+      if (std::shared_ptr<TrainingWork> work = experiment_.emitter->take_training_work()) {
         // The io thread goes on serving the fleet meanwhile: nothing to excuse.
         training_->start(std::move(work), index, scheduler_.live_workers(), [this] { end_generation(); });
         return;
@@ -539,24 +544,24 @@ void Master::complete_batch(uint64_t index) {
 }
 
 void Master::end_generation() {
-  exp_.generation += 1;
+  experiment_.generation += 1;
   reporter_.generation_done(loop_seconds());
   if (ending_mid_training_) return;  // finish() writes the outputs
-  if (exp_.finished() && batches_.outstanding() == 0) {
+  if (experiment_.finished() && batches_.outstanding() == 0) {
     finish(0);
     return;
   }
-  const uint32_t every = exp_.config.output().checkpoint_every();
-  if (every > 0 && exp_.generation % every == 0) outputs_.set_checkpoint_due();
+  const uint32_t every = experiment_.config.output().checkpoint_every();
+  if (every > 0 && experiment_.generation % every == 0) outputs_.set_checkpoint_due();
   // The next batch goes out before this generation's outputs are written, which the workers'
   // evaluations then hide; the checkpoint is the state of now, between generations.
   std::optional<checkpoint::Checkpoint> snapshot;
   if (outputs_.checkpoint_wanted()) snapshot = checkpoint_now();
-  const uint64_t generation = exp_.generation;
+  const uint64_t generation = experiment_.generation;
   refill();
   if (finished_) return;
   // A batch that completed within refill() (an empty one) has written newer outputs.
-  if (exp_.generation != generation) snapshot.reset();
+  if (experiment_.generation != generation) snapshot.reset();
   // Posted: the units just published reach in-process workers first (their deliveries are
   // handlers queued before this one), so the outputs are written while they evaluate.
   boost::asio::post(io_, [this, snapshot = std::move(snapshot)]() mutable {
@@ -576,12 +581,12 @@ void Master::tick() {
     if (drop_quarantined() || requeued > 0) dispatch();
     if (t >= next_progress_) {
       reporter_.progress(t);
-      next_progress_ = t + exp_.config.output().progress_period_s();
+      next_progress_ = t + experiment_.config.output().progress_period_s();
     }
     if (t >= next_status_) {
       roster_.update_warnings(t, scheduler_.workers_alive());
       publish_status();
-      next_status_ = t + exp_.config.output().status_period_s();
+      next_status_ = t + experiment_.config.output().status_period_s();
     }
     tick();
   });
@@ -599,13 +604,13 @@ void Master::publish_status() {
 }
 
 checkpoint::Checkpoint Master::checkpoint_now() {
-  exp_.loop_seconds = loop_seconds();
-  return exp_.to_checkpoint();
+  experiment_.loop_seconds = loop_seconds();
+  return experiment_.to_checkpoint();
 }
 
 bool Master::write_outputs(std::optional<checkpoint::Checkpoint> snapshot) {
   TallyScope busy(busy_), writing(writing_outputs_);
-  return outputs_.write(std::move(snapshot), [this] { return checkpoint_now(); }, exp_.generation, now());
+  return outputs_.write(std::move(snapshot), [this] { return checkpoint_now(); }, experiment_.generation, now());
 }
 
 void Master::finish(int exit_code) {
@@ -619,7 +624,7 @@ void Master::finish(int exit_code) {
   finish_time_ = now();
   finished_ = true;
   loop_times_at_finish_ = loop_times();
-  exp_.emitter->set_keepalive(nullptr);
+  experiment_.emitter->set_keepalive(nullptr);
   if (variation_) variation_->stop();
   tick_timer_.cancel();
   backup_timer_.cancel();
@@ -640,7 +645,7 @@ void Master::close_outputs(int exit_code) {
   }
   if (!written) {
     exit_code = kExitOutputFailed;
-    failure_ = outputs_.failure(exp_.generation);
+    failure_ = outputs_.failure(experiment_.generation);
   }
   state_ = exit_code == 0 ? qdwire::master_status_t::STATE_COMPLETED
                          : qdwire::master_status_t::STATE_INTERRUPTED;
@@ -670,7 +675,7 @@ void Master::interrupt(int signal_number) {
     std::cerr << "\n" << (signal_number == SIGINT ? "SIGINT" : "SIGTERM")
               << (options_.out_dir.empty() ? ": stopping at generation "
                                            : ": checkpointing generation ")
-              << exp_.generation << (options_.out_dir.empty() ? "\n" : " and stopping\n");
+              << experiment_.generation << (options_.out_dir.empty() ? "\n" : " and stopping\n");
   finish(128 + signal_number);
 }
 

@@ -103,7 +103,7 @@ class Master {
   // children computed over the fleet, when they are).
   void issue_batch(uint64_t index, uint64_t budget);
   // `count` candidates of batch `index` are back (or given up on).
-  void account(uint64_t index, int count);
+  void candidates_back(uint64_t index, int count);
   void complete_batch(uint64_t index);
   // The rest of a generation, once the emitter was told (and its agents trained).
   void end_generation();
@@ -131,14 +131,14 @@ class Master {
   double now() const;
   double loop_seconds() const;
   LoopTimes loop_times() const;  // the tallies so far
-  // While one lives the master runs an emitter call and hears nothing: the scheduler is
-  // excused that time (Scheduler::excuse).
-  class Unheard {
+  // While one lives the master runs an emitter call and hears nothing: that time is not
+  // counted against the workers (Scheduler::not_listening_for).
+  class NotListening {
    public:
-    explicit Unheard(Master& master) : master_(master), start_(master.now()) {}
-    ~Unheard();
-    Unheard(const Unheard&) = delete;
-    Unheard& operator=(const Unheard&) = delete;
+    explicit NotListening(Master& master) : master_(master), start_(master.now()) {}
+    ~NotListening();
+    NotListening(const NotListening&) = delete;
+    NotListening& operator=(const NotListening&) = delete;
 
    private:
     Master& master_;
@@ -147,7 +147,7 @@ class Master {
 
   boost::asio::io_context& io_;
   LcmBus& bus_;
-  Experiment& exp_;
+  Experiment& experiment_;
   MasterOptions options_;
   Channels channels_;
   int64_t run_id_;

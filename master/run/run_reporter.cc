@@ -66,7 +66,7 @@ std::string summary_json(const RunSummary& s) {
 
 RunReporter::RunReporter(const Experiment& experiment, const Scheduler& scheduler,
                          MasterOptions options)
-    : exp_(experiment),
+    : experiment_(experiment),
       scheduler_(scheduler),
       options_(std::move(options)),
       metrics_(compute_metrics(*experiment.archive, experiment.spec.qd_offset)) {
@@ -74,17 +74,17 @@ RunReporter::RunReporter(const Experiment& experiment, const Scheduler& schedule
 }
 
 void RunReporter::start(double now) {
-  evaluations_at_start_ = exp_.evaluations;
+  evaluations_at_start_ = experiment_.evaluations;
   last_progress_time_ = now;
-  last_progress_evals_ = exp_.evaluations;
-  last_progress_steps_ = exp_.environment_steps;
+  last_progress_evals_ = experiment_.evaluations;
+  last_progress_steps_ = experiment_.environment_steps;
   if (options_.out_dir.empty()) return;
   const std::string path = options_.out_dir + "/metrics.csv";
   const std::string header =
       "generation,evaluations,wall_s,loop_s,eval_per_s,coverage,qd_score,max_fitness,"
       "work_bytes_per_eval,result_bytes_per_eval,paper_evaluations,environment_steps\n";
   std::string content = header;
-  if (exp_.epoch > 0) {
+  if (experiment_.epoch > 0) {
     // Whole rows up to the checkpoint (a row cut by a crash has fewer fields).
     const auto fields = [](const std::string& row) { return std::count(row.begin(), row.end(), ',') + 1; };
     const auto wanted = fields(header.substr(0, header.size() - 1));
@@ -93,7 +93,7 @@ void RunReporter::start(double now) {
     std::getline(in, row);  // header
     while (std::getline(in, row)) {
       const unsigned long long gen = std::strtoull(row.c_str(), nullptr, 10);
-      if (gen <= exp_.generation && fields(row) == wanted) content += row + "\n";
+      if (gen <= experiment_.generation && fields(row) == wanted) content += row + "\n";
     }
   }
   write_file_atomically(path, content);
@@ -121,24 +121,24 @@ void RunReporter::transport_rejects(uint64_t auth_rejected, const std::string& l
 }
 
 double RunReporter::per_evaluation(uint64_t bytes) const {
-  const uint64_t evals = exp_.evaluations - evaluations_at_start_;
+  const uint64_t evals = experiment_.evaluations - evaluations_at_start_;
   return evals > 0 ? static_cast<double>(bytes) / static_cast<double>(evals) : 0.0;
 }
 
 double RunReporter::wall_seconds() const { return seconds_since(options_.process_start); }
 
 void RunReporter::generation_done(double loop_s) {
-  metrics_ = compute_metrics(*exp_.archive, exp_.spec.qd_offset);
+  metrics_ = compute_metrics(*experiment_.archive, experiment_.spec.qd_offset);
   if (!metrics_csv_.is_open()) return;
   char buf[320];
   std::snprintf(buf, sizeof buf, "%llu,%llu,%.6f,%.6f,%.3f,%.6f,%.10g,%.10g,%.1f,%.1f,%llu,%llu\n",
-                static_cast<unsigned long long>(exp_.generation),
-                static_cast<unsigned long long>(exp_.evaluations), wall_seconds(), loop_s,
-                loop_s > 0 ? static_cast<double>(exp_.evaluations) / loop_s : 0.0, metrics_.coverage,
+                static_cast<unsigned long long>(experiment_.generation),
+                static_cast<unsigned long long>(experiment_.evaluations), wall_seconds(), loop_s,
+                loop_s > 0 ? static_cast<double>(experiment_.evaluations) / loop_s : 0.0, metrics_.coverage,
                 metrics_.qd_score, metrics_.max_fitness, per_evaluation(work_bytes_),
                 per_evaluation(result_bytes_),
-                static_cast<unsigned long long>(exp_.paper_evaluations),
-                static_cast<unsigned long long>(exp_.environment_steps));
+                static_cast<unsigned long long>(experiment_.paper_evaluations),
+                static_cast<unsigned long long>(experiment_.environment_steps));
   metrics_csv_.append(buf);
 }
 
@@ -147,33 +147,33 @@ bool RunReporter::write_metrics() { return !metrics_csv_.is_open() || metrics_cs
 void RunReporter::progress(double now) {
   const double dt = now - last_progress_time_;
   if (dt > 0) {
-    recent_rate_ = static_cast<double>(exp_.evaluations - last_progress_evals_) / dt;
-    recent_step_rate_ = static_cast<double>(exp_.environment_steps - last_progress_steps_) / dt;
+    recent_rate_ = static_cast<double>(experiment_.evaluations - last_progress_evals_) / dt;
+    recent_step_rate_ = static_cast<double>(experiment_.environment_steps - last_progress_steps_) / dt;
   }
   last_progress_time_ = now;
-  last_progress_evals_ = exp_.evaluations;
-  last_progress_steps_ = exp_.environment_steps;
+  last_progress_evals_ = experiment_.evaluations;
+  last_progress_steps_ = experiment_.environment_steps;
   if (options_.quiet) return;
-  const uint64_t max_e = exp_.config.budget().max_evaluations();
-  const uint64_t max_s = exp_.config.budget().max_environment_steps();
+  const uint64_t max_e = experiment_.config.budget().max_evaluations();
+  const uint64_t max_s = experiment_.config.budget().max_environment_steps();
   char buf[320];
-  std::string evals = format_count(static_cast<double>(exp_.evaluations));
+  std::string evals = format_count(static_cast<double>(experiment_.evaluations));
   if (max_e > 0) evals += "/" + format_count(static_cast<double>(max_e));
   if (max_s > 0)
-    evals += " | steps " + format_count(static_cast<double>(exp_.environment_steps)) + "/" +
+    evals += " | steps " + format_count(static_cast<double>(experiment_.environment_steps)) + "/" +
              format_count(static_cast<double>(max_s));
   // The sooner of the two bounds.
   double left_s = HUGE_VAL;
   if (max_e > 0 && recent_rate_ > 0)
-    left_s = static_cast<double>(max_e - std::min(max_e, exp_.evaluations)) / recent_rate_;
+    left_s = static_cast<double>(max_e - std::min(max_e, experiment_.evaluations)) / recent_rate_;
   if (max_s > 0 && recent_step_rate_ > 0)
-    left_s = std::min(left_s, static_cast<double>(max_s - std::min(max_s, exp_.environment_steps)) /
+    left_s = std::min(left_s, static_cast<double>(max_s - std::min(max_s, experiment_.environment_steps)) /
                                   recent_step_rate_);
   const std::string eta = std::isfinite(left_s) ? format_duration(left_s) : "?";
   std::snprintf(buf, sizeof buf,
                 "gen %llu | evals %s | %s eval/s | coverage %.2f%% | qd %.4g | max %.4g | "
                 "workers %d (%d threads) | ETA %s",
-                static_cast<unsigned long long>(exp_.generation), evals.c_str(),
+                static_cast<unsigned long long>(experiment_.generation), evals.c_str(),
                 format_count(recent_rate_).c_str(), metrics_.coverage, metrics_.qd_score,
                 metrics_.max_fitness, scheduler_.workers_alive(), scheduler_.total_threads(),
                 eta.c_str());
@@ -188,11 +188,11 @@ qdwire::master_status_t RunReporter::status(int64_t run_id, int8_t state) const 
   qdwire::master_status_t s;
   s.utime = utime_now();
   s.run_id = run_id;
-  s.epoch = static_cast<int32_t>(exp_.epoch);
-  s.experiment = exp_.config.name();
-  s.generation = static_cast<int64_t>(exp_.generation);
-  s.evaluations = static_cast<int64_t>(exp_.evaluations);
-  s.max_evaluations = static_cast<int64_t>(exp_.config.budget().max_evaluations());
+  s.epoch = static_cast<int32_t>(experiment_.epoch);
+  s.experiment = experiment_.config.name();
+  s.generation = static_cast<int64_t>(experiment_.generation);
+  s.evaluations = static_cast<int64_t>(experiment_.evaluations);
+  s.max_evaluations = static_cast<int64_t>(experiment_.config.budget().max_evaluations());
   s.eval_per_s = recent_rate_;
   s.work_bytes_per_eval = per_evaluation(work_bytes_);
   s.result_bytes_per_eval = per_evaluation(result_bytes_);
@@ -224,14 +224,14 @@ void RunReporter::finish() { progress_.finish(); }
 RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
                                 const std::string& error) const {
   RunSummary s;
-  s.evaluations = exp_.evaluations;
-  s.paper_evaluations = exp_.paper_evaluations;
-  s.environment_steps = exp_.environment_steps;
-  s.generations = exp_.generation;
+  s.evaluations = experiment_.evaluations;
+  s.paper_evaluations = experiment_.paper_evaluations;
+  s.environment_steps = experiment_.environment_steps;
+  s.generations = experiment_.generation;
   s.wall_s = wall_seconds();
-  s.setup_s = exp_.setup_seconds;
+  s.setup_s = experiment_.setup_seconds;
   s.eval_per_s = loop_s_this_epoch > 0
-                     ? static_cast<double>(exp_.evaluations - evaluations_at_start_) / loop_s_this_epoch
+                     ? static_cast<double>(experiment_.evaluations - evaluations_at_start_) / loop_s_this_epoch
                      : 0;
   s.metrics = metrics_;
   s.completed = completed;
@@ -242,11 +242,11 @@ RunSummary RunReporter::summary(double loop_s_this_epoch, bool completed,
   s.units_backed_up = scheduler_.backups();
   s.workers_lost = scheduler_.workers_lost();
   s.results_duplicate = scheduler_.duplicates();
-  s.quarantined = exp_.quarantined;
+  s.quarantined = experiment_.quarantined;
   s.work_bytes_per_eval = per_evaluation(work_bytes_);
   s.result_bytes_per_eval = per_evaluation(result_bytes_);
   s.results_via_reply_address = results_via_reply_address_;
-  s.emitter_times = exp_.emitter->times();
+  s.emitter_times = experiment_.emitter->times();
   s.rejected = rejected_;
   return s;
 }

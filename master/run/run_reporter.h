@@ -161,7 +161,7 @@ class RunReporter {
   double per_evaluation(uint64_t bytes) const;
   double wall_seconds() const;
 
-  const Experiment& exp_;
+  const Experiment& experiment_;
   const Scheduler& scheduler_;
   MasterOptions options_;
   Metrics metrics_;

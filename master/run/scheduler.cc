@@ -412,7 +412,7 @@ double Scheduler::next_backup_due() const {
   return due;
 }
 
-void Scheduler::excuse(double seconds) {
+void Scheduler::not_listening_for(double seconds) {
   if (!(seconds > 0)) return;
   for (auto& [id, w] : workers_) w.last_seen += seconds;
   for (auto& [id, copies] : leases_)

@@ -98,7 +98,7 @@ class Scheduler {
   // The master could not listen for `seconds` (a long emitter call on its thread): what the
   // workers sent meanwhile waits unread, so their silence and the leases' clocks are moved
   // on by that much rather than counted against them.
-  void excuse(double seconds);
+  void not_listening_for(double seconds);
 
   // Units that ran out of attempts since the last call; they are no longer open, and the
   // caller decides what their candidates become.

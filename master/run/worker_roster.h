@@ -35,7 +35,7 @@ class WorkerRoster {
   void heard_other_master(const qdwire::master_status_t& s, double t);
   // The master heard nothing for `seconds` (an emitter call on its thread): not the workers'
   // silence.
-  void excuse(double seconds) { last_worker_seen_ += seconds; }
+  void not_listening_for(double seconds) { last_worker_seen_ += seconds; }
   // The loop starts at t: the workers' silence counts from then.
   void start(double t) { last_worker_seen_ = t; }
   // Updates the conditions at time t, with `workers_alive` workers in the scheduler.

@@ -75,7 +75,7 @@ int qd_inject(int argc, char** argv) {
   // The master's own address (common/wire/own_address.h), when the fleet is on udpm.
   const std::string master_address = own_address(bus.url(), ch.prefix + "/master");
   std::unique_ptr<LcmBus> to_master;
-  if (!master_address.empty()) to_master = bus.companion(url_at(bus.url(), master_address), LcmBus::Mode::kSendOnly);
+  if (!master_address.empty()) to_master = bus.open_like(url_at(bus.url(), master_address), LcmBus::Mode::kSendOnly);
   if (only_to_master && !to_master) {
     std::cerr << "qd-inject: --to-master needs a udpm URL\n";
     return 2;

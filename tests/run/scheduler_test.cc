@@ -89,7 +89,7 @@ TEST(Scheduler, TimeTheMasterCouldNotListenIsExcused) {
   s.enqueue(units(1, 1));
   s.on_credit("a", 0, 1, 0, 1, 0.0);
   ASSERT_EQ(s.assign(0.0).size(), 1u);
-  s.excuse(10.0);
+  s.not_listening_for(10.0);
   EXPECT_EQ(s.expire(10.5), 0);
   EXPECT_EQ(s.workers_alive(), 1);
   // Past the excused time the usual rules hold: the lease (1 s) runs out first.

@@ -10,6 +10,7 @@ add_library(qdfleet_physics STATIC
   halfcheetah_model.cc
   hexapod_model.cc
   humanoid_model.cc
+  joint_limit.cc
   world.cc
   episode.cc
 )

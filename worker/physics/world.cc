@@ -14,6 +14,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "worker/physics/joint_limit.h"
+
 namespace qdfleet {
 
 namespace {
@@ -123,70 +125,6 @@ btCollisionShape* compound_shape(const Body& body, const LinkFrame& f,
   owned.push_back(std::move(compound));
   return owned.back().get();
 }
-
-// A hinge's range as a one-sided joint-space constraint on one multibody. Bullet's
-// btMultiBodyJointLimitConstraint makes the same rows (a row only for a side at or past its
-// bound, velocity error plus erp times the penetration), but names the robot as both of its
-// bodies with the upper row's jacobian on the second one, so every row pays two
-// unit-impulse responses in the setup and two delta-velocity updates per solver iteration,
-// one of them on an all-zero jacobian. Here the second body is the fixed solver body.
-class JointLimit : public btMultiBodyConstraint {
- public:
-  JointLimit(btMultiBody* body, int link, double lower, double upper)
-      : btMultiBodyConstraint(body, nullptr, link, -1, 2, true, MULTIBODY_CONSTRAINT_LIMIT),
-        lower_(lower),
-        upper_(upper) {}
-
-  void finalizeMultiDof() override {
-    allocateJacobiansMultiDof();
-    const int dof = 6 + m_bodyA->getLink(m_linkA).m_dofOffset;
-    jacobianA(0)[dof] = 1;   // q - lower >= 0
-    jacobianA(1)[dof] = -1;  // upper - q >= 0
-    m_numDofsFinalized = m_jacSizeBoth;
-  }
-
-  int getIslandIdA() const override {
-    if (const btMultiBodyLinkCollider* col = m_bodyA->getBaseCollider()) return col->getIslandTag();
-    for (int i = 0; i < m_bodyA->getNumLinks(); ++i)
-      if (m_bodyA->getLink(i).m_collider) return m_bodyA->getLink(i).m_collider->getIslandTag();
-    return -1;
-  }
-  int getIslandIdB() const override { return getIslandIdA(); }
-
-  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
-                            const btContactSolverInfo& info) override {
-    if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
-    const double q = m_bodyA->getJointPos(m_linkA);
-    setPosition(0, q - lower_);
-    setPosition(1, upper_ - q);
-    const btVector3 zero(0, 0, 0);
-    for (int r = 0; r < 2; ++r) {
-      const double penetration = getPosition(r);
-      if (penetration > 0) continue;  // inside the range on this side
-      btMultiBodySolverConstraint& row = rows.expandNonInitializing();
-      row.m_orgConstraint = this;
-      row.m_orgDofIndex = r;
-      row.m_multiBodyA = m_bodyA;
-      row.m_multiBodyB = nullptr;
-      row.m_solverBodyIdA = data.m_fixedBodyId;
-      row.m_solverBodyIdB = data.m_fixedBodyId;
-      row.m_relpos1CrossNormal = row.m_contactNormal1 = zero;
-      row.m_relpos2CrossNormal = row.m_contactNormal2 = zero;
-      row.m_angularComponentA = row.m_angularComponentB = zero;
-      const double rel_vel = fillMultiBodyConstraint(row, data, jacobianA(r), nullptr, zero, zero,
-                                                     zero, zero, 0, info, 0, m_maxAppliedImpulse);
-      // Split impulse is off in these worlds: position and velocity errors share the rhs.
-      const double positional = -penetration * info.m_erp / info.m_timeStep;
-      row.m_rhs = (positional - rel_vel) * row.m_jacDiagABInv;
-      row.m_rhsPenetration = 0;
-    }
-  }
-
-  void debugDraw(btIDebugDraw*) override {}
-
- private:
-  double lower_, upper_;
-};
 
 }  // namespace
 
