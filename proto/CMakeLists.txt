@@ -44,7 +44,16 @@ foreach(t ${LCM_TYPES})
     COMMENT "lcm-gen ${stem}")
   list(APPEND LCM_HEADERS ${h})
 endforeach()
-add_custom_target(qdfleet_lcm_gen DEPENDS ${LCM_HEADERS})
+# Each type's field layout, for the bounds check before decoding (common/wire/wire_guard.h).
+set(LCM_LAYOUTS ${LCM_OUT}/qdwire/wire_layouts.inc)
+string(JOIN "|" LCM_TYPES_ARGUMENT ${LCM_TYPES})  # one shell argument
+add_custom_command(
+  OUTPUT ${LCM_LAYOUTS}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${LCM_LAYOUTS} -DTYPES=${LCM_TYPES_ARGUMENT} -P ${CMAKE_CURRENT_SOURCE_DIR}/lcm_layouts.cmake
+  DEPENDS ${LCM_TYPES} ${CMAKE_CURRENT_SOURCE_DIR}/lcm_layouts.cmake
+  COMMENT "LCM field layouts"
+  VERBATIM)
+add_custom_target(qdfleet_lcm_gen DEPENDS ${LCM_HEADERS} ${LCM_LAYOUTS})
 add_library(qdfleet_lcm_types INTERFACE)
 add_dependencies(qdfleet_lcm_types qdfleet_lcm_gen)
 target_include_directories(qdfleet_lcm_types INTERFACE ${LCM_OUT})

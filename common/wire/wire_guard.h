@@ -11,8 +11,8 @@
 
 namespace qdfleet {
 
-// The field declarations of each wire type, in order, as written in proto/lcm/*.lcm
-// (tests/wire/wire_guard_test.cc checks them against those files).
+// The field declarations of each wire type, in order, read from proto/lcm/*.lcm at build
+// time (proto/lcm_layouts.cmake; tests/wire/wire_guard_test.cc reads the files its own way).
 const char* wire_layout(const std::string& type_name);
 
 // True when `data` (fingerprint included) is a complete encoding of a message with the

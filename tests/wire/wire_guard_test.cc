@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -28,14 +29,18 @@ std::string layout_from_lcm_file(const std::string& name) {
   return out;
 }
 
+// Every type of proto/lcm/ has its layout, as this reading of the file finds it (the build
+// reads them with proto/lcm_layouts.cmake).
 TEST(WireGuard, LayoutsMatchTheLcmFiles) {
-  for (const char* name : {"eval_batch_t", "eval_result_t", "master_status_t", "work_request_t",
-                           "worker_heartbeat_t", "trajectory_chunk_t", "learner_chunk_t",
-                           "variation_unit_t", "variation_result_t", "parent_genotypes_t",
-                           "agent_blob_t", "train_unit_t", "train_result_t"}) {
+  int types = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(QD_SOURCE_DIR) + "/proto/lcm")) {
+    if (entry.path().extension() != ".lcm") continue;
+    const std::string name = entry.path().stem().string();
     ASSERT_NE(wire_layout(name), nullptr) << name;
     EXPECT_EQ(wire_layout(name), layout_from_lcm_file(name)) << name;
+    ++types;
   }
+  EXPECT_GE(types, 13);
   EXPECT_EQ(wire_layout("no_such_t"), nullptr);
 }
 

@@ -1,0 +1,32 @@
+# cmake -DOUT=FILE -DTYPES="a.lcm|b.lcm" -P lcm_layouts.cmake: writes the field layout of each
+# LCM type, in order, as wire_guard.cc's table rows: {"name_t", "int64_t utime; string id; float v[n];"},
+# so that the bounds check before decoding reads the .lcm files themselves.
+set(rows "")
+string(REPLACE "|" ";" TYPES "${TYPES}")
+foreach(lcm ${TYPES})
+  get_filename_component(stem ${lcm} NAME_WE)
+  file(READ ${lcm} text)
+  # One CMake list element a line: semicolons and brackets would split or join elements.
+  string(REPLACE ";" "@" text "${text}")
+  string(REPLACE "[" "<" text "${text}")
+  string(REPLACE "]" ">" text "${text}")
+  string(REPLACE "\n" ";" lines "${text}")
+  set(layout "")
+  foreach(line IN LISTS lines)
+    if(line MATCHES "^[ \t]*(int8_t|int16_t|int32_t|int64_t|float|double|byte|boolean|string)[ \t]+([A-Za-z_0-9]+(<[A-Za-z_0-9]+>)?)[ \t]*@")
+      if(layout)
+        string(APPEND layout " ")
+      endif()
+      string(APPEND layout "${CMAKE_MATCH_1} ${CMAKE_MATCH_2}@")
+    endif()
+  endforeach()
+  if(NOT layout)
+    message(FATAL_ERROR "${lcm}: no fields found")
+  endif()
+  string(REPLACE "@" ";" layout "${layout}")
+  string(REPLACE "<" "[" layout "${layout}")
+  string(REPLACE ">" "]" layout "${layout}")
+  string(APPEND rows "{\"${stem}\", \"${layout}\"},\n")
+endforeach()
+file(WRITE ${OUT}.tmp "// Generated from proto/lcm/*.lcm by proto/lcm_layouts.cmake: do not edit.\n${rows}")
+configure_file(${OUT}.tmp ${OUT} COPYONLY)  # rewritten only when it changes
