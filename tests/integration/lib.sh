@@ -127,8 +127,10 @@ wait_rows() {
   local deadline
   deadline=$(deadline_after 30)
   phase "waiting for $2 rows in $1"
-  while before "$deadline"; do
+  # Checked once more at the deadline: a loaded machine may reach it before a first look.
+  while :; do
     [ -f "$1" ] && [ "$(rows "$1")" -ge "$2" ] && return 0
+    before "$deadline" || break
     sleep 0.05
   done
   fail "$1 did not reach $2 rows in $(scaled 30) s"
@@ -139,8 +141,10 @@ wait_text() {
   local deadline
   deadline=$(deadline_after "$3")
   phase "waiting for '$2' in $1"
-  while before "$deadline"; do
+  # Checked once more at the deadline: a loaded machine may reach it before a first look.
+  while :; do
     grep -qF -- "$2" "$1" 2>/dev/null && return 0
+    before "$deadline" || break
     sleep 0.1
   done
   fail "$1 lacks '$2' after $(scaled "$3") s: $(cat "$1" 2>/dev/null)"

@@ -181,7 +181,7 @@ case "$case_name" in
     start_master fleet
     start_worker w1 --prefix elsewhere
     wait_text "$WORK/w1.err" "no master heard on prefix elsewhere" 20
-    wait_text "$WORK/w1.err" "masters heard on prefix QD" 1
+    wait_text "$WORK/w1.err" "masters heard on prefix QD" 20
     wait_text "$WORK/fleet.err" "no worker heard on prefix QD" 20 ;;
 
   fleet_duplicate_id)  # two workers with one --id
