@@ -28,7 +28,6 @@ class UnitWatchdog {
   };
   // The unit evaluating longest, when longer than the timeout (never with a timeout of 0).
   std::optional<Hung> hung() const;
-  double timeout_s() const { return timeout_s_; }
 
  private:
   struct Running {

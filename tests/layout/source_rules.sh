@@ -12,7 +12,7 @@ cd "$root"
 bad=0
 sources() { find "$@" -type f \( -name '*.h' -o -name '*.cc' -o -name '*.cu' -o -name '*.cuh' \) | sort; }
 
-# includes_of DIR FORBIDDEN_PREFIX...: every #include in DIR naming one of the prefixes.
+# crossing DIR FORBIDDEN_PREFIX...: every #include in DIR naming one of the prefixes.
 crossing() {
   local dir=$1
   shift
