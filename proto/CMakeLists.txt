@@ -6,21 +6,44 @@
 set(PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(GLOB_RECURSE PROTO_FILES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
      ${CMAKE_CURRENT_SOURCE_DIR}/*.proto)
+file(GLOB EMITTER_PROTOS CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/emitters/*.proto)
 # Every generated file depends on all of them: imports are few and the set is small.
 set(PROTO_PATHS)
 foreach(p ${PROTO_FILES})
   list(APPEND PROTO_PATHS ${PROJECT_SOURCE_DIR}/${p})
 endforeach()
+# config.proto as protoc reads it: with the algorithms' members of EmitterConfig filled in
+# from the files of emitters/ (emitter_kinds.cmake). Its root comes first on the import path,
+# so that every import of "proto/config.proto" finds this one.
+set(PROTO_SOURCE_ROOT ${PROTO_OUT}/source)
+set(CONFIG_PROTO ${PROTO_SOURCE_ROOT}/proto/config.proto)
+set(PROTO_SOURCE_ROOT ${PROTO_SOURCE_ROOT} PARENT_SCOPE)  # for the tests' own messages
+set(CONFIG_PROTO ${CONFIG_PROTO} PARENT_SCOPE)
+string(JOIN "|" EMITTER_PROTOS_ARGUMENT ${EMITTER_PROTOS})  # one shell argument
+add_custom_command(
+  OUTPUT ${CONFIG_PROTO}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${PROTO_SOURCE_ROOT}/proto
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/config.proto -DOUT=${CONFIG_PROTO}
+          -DROOT=${PROJECT_SOURCE_DIR} -DEMITTERS=${EMITTER_PROTOS_ARGUMENT}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/emitter_kinds.cmake
+  DEPENDS ${PROTO_PATHS} ${CMAKE_CURRENT_SOURCE_DIR}/emitter_kinds.cmake
+  COMMENT "EmitterConfig's algorithms"
+  VERBATIM)
 set(PROTO_SRCS)
 foreach(p ${PROTO_FILES})
   string(REGEX REPLACE "\\.proto$" "" stem ${p})
   set(cc ${PROTO_OUT}/${stem}.pb.cc)
   set(h ${PROTO_OUT}/${stem}.pb.h)
+  set(input ${PROJECT_SOURCE_DIR}/${p})
+  if(p STREQUAL "proto/config.proto")
+    set(input ${CONFIG_PROTO})
+  endif()
   add_custom_command(
     OUTPUT ${cc} ${h}
     COMMAND ${CMAKE_COMMAND} -E make_directory ${PROTO_OUT}
-    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT} -I ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/${p}
-    DEPENDS ${PROTO_PATHS}
+    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT} -I ${PROTO_SOURCE_ROOT} -I ${PROJECT_SOURCE_DIR} ${input}
+    DEPENDS ${PROTO_PATHS} ${CONFIG_PROTO}
     COMMENT "protoc ${p}")
   list(APPEND PROTO_SRCS ${cc})
 endforeach()

@@ -70,9 +70,9 @@ set(TEST_PROTO tests/emitters/toy_emitter)
 add_custom_command(
   OUTPUT ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.cc ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.h
   COMMAND ${CMAKE_COMMAND} -E make_directory ${TEST_PROTO_OUT}
-  COMMAND protobuf::protoc --cpp_out=${TEST_PROTO_OUT} -I ${PROJECT_SOURCE_DIR}
+  COMMAND protobuf::protoc --cpp_out=${TEST_PROTO_OUT} -I ${PROTO_SOURCE_ROOT} -I ${PROJECT_SOURCE_DIR}
           ${PROJECT_SOURCE_DIR}/${TEST_PROTO}.proto
-  DEPENDS ${PROJECT_SOURCE_DIR}/${TEST_PROTO}.proto ${PROJECT_SOURCE_DIR}/proto/config.proto
+  DEPENDS ${PROJECT_SOURCE_DIR}/${TEST_PROTO}.proto ${CONFIG_PROTO}
   COMMENT "protoc ${TEST_PROTO}.proto")
 add_library(qdfleet_test_proto STATIC ${TEST_PROTO_OUT}/${TEST_PROTO}.pb.cc)
 target_include_directories(qdfleet_test_proto PUBLIC ${TEST_PROTO_OUT})
@@ -108,24 +108,21 @@ qdfleet_add_test(archive/plane_index_test.cc qdfleet_archive)
 qdfleet_add_test(archive/metrics_test.cc qdfleet_archive)
 qdfleet_add_test(archive/candidate_batch_test.cc qdfleet_archive)
 qdfleet_add_test(archive/parent_references_test.cc qdfleet_emitters qdfleet_wire)
-qdfleet_add_test(emitters/emitter_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/isoline_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/cma_es_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/cma_me_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/mutation_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/es_optimizer_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/novelty_archive_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/es_member_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/map_elites_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/me_sampling_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/es_family_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/me_es_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/memes_test.cc qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/pga_me_test.cc THREADS qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/pbt_me_test.cc THREADS qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/pbt_selection_test.cc qdfleet_emitters)
-qdfleet_add_test(emitters/qd_pg_test.cc THREADS qdfleet_run qdfleet_worker)
-qdfleet_add_test(emitters/registry_test.cc THREADS qdfleet_run qdfleet_worker qdfleet_test_proto)
+# tests/emitters/: every *_test.cc, registered by name. One links the libraries of its
+# fixture (emitter_fixture.h); a file that needs other arguments of qdfleet_add_test says so
+# in a line of its own, e.g. "// ctest: THREADS qdfleet_run qdfleet_worker" when its tests
+# start threads (the thread probe fails it otherwise).
+file(GLOB EMITTER_TESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} emitters/*_test.cc)
+foreach(test ${EMITTER_TESTS})
+  file(STRINGS ${test} ctest_line REGEX "^// ctest: " LIMIT_COUNT 1)
+  if(ctest_line)
+    string(REGEX REPLACE "^// ctest: " "" test_args "${ctest_line}")
+    separate_arguments(test_args)
+  else()
+    set(test_args qdfleet_run qdfleet_worker)
+  endif()
+  qdfleet_add_test(${test} ${test_args})
+endforeach()
 qdfleet_add_test(run/experiment_config_test.cc qdfleet_run)
 qdfleet_add_test(run/scheduler_test.cc qdfleet_run)
 qdfleet_add_test(run/fleet_routes_test.cc qdfleet_run)
@@ -161,7 +158,6 @@ if(QDFLEET_PYTHON)
 endif()
 qdfleet_add_test(learning/mlp_test.cc qdfleet_learning qdfleet_tasks)
 qdfleet_add_test(learning/replay_buffer_test.cc qdfleet_learning)
-qdfleet_add_test(emitters/state_archive_test.cc qdfleet_emitters)
 qdfleet_add_test(learning/td3_test.cc qdfleet_learning)
 qdfleet_add_test(learning/sac_test.cc qdfleet_learning)
 qdfleet_add_test(worker/learner_replica_test.cc THREADS qdfleet_worker qdfleet_learning)

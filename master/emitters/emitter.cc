@@ -1,7 +1,6 @@
 #include "master/emitters/emitter.h"
 
 #include "common/clock.h"
-#include "common/config_error.h"
 
 namespace qdfleet {
 
@@ -51,12 +50,6 @@ uint64_t Emitter::counted_environment_steps(const CandidateBatch& /*candidates*/
   uint64_t total = 0;
   for (int32_t s : evaluations.steps) total += static_cast<uint64_t>(s);
   return total;
-}
-
-void Emitter::load_attachments(const std::vector<std::string_view>& attachments) {
-  if (!attachments.empty())
-    throw ConfigError("checkpoint: " + std::to_string(attachments.size()) +
-                      " attachments to the emitter's state, which has none (another config?)");
 }
 
 EvaluatedBatch offers(const CandidateBatch& candidates, const Evaluations& evaluations,

@@ -255,7 +255,7 @@ InsertStats PopulationEmitter::do_tell(uint64_t generation, const CandidateBatch
       for (int i = 0; i < n; ++i) {
         if (recorded(i)) agents_[static_cast<size_t>(i / episodes)].buffer().add(evaluations.trajectories[i]);
       }
-      if (defer_training_) {
+      if (training_deferred()) {
         std::vector<TrainingWork::Job> jobs;
         for (int i = 0; i < population(); ++i)
           jobs.push_back({i, static_cast<int>(settings_.agents.training_steps()),

@@ -35,6 +35,7 @@
 
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/pbt_selection.h"
 #include "common/learning/agent.h"
 #include "proto/emitters/pbt.pb.h"
@@ -51,16 +52,14 @@ struct PopulationSettings {
   bool passive_archive = false;  // PBT: the evaluations do not count
 };
 
-class PopulationEmitter : public Emitter {
+class PopulationEmitter : public Emitter,
+                          public LearnsFromTrajectories,
+                          public DefersTraining,
+                          public HasAttachments {
  public:
   // Throws ConfigError when the task is not an MDP or its policy head is not the agents'.
   PopulationEmitter(PopulationSettings settings, const TaskSpec& spec, uint64_t seed, const std::string& where);
 
-  bool wants_trajectories() const override { return true; }
-  bool defer_training(bool defer) override {
-    defer_training_ = defer;
-    return true;
-  }
   int counted_evaluations(const CandidateBatch& candidates) const override;
   uint64_t counted_environment_steps(const CandidateBatch& candidates, const Evaluations& evaluations) const override;
   std::string save_state() const override;
@@ -108,7 +107,6 @@ class PopulationEmitter : public Emitter {
   uint64_t seed_;
   int threads_;
   bool buffers_pending_ = false;  // load_state left the buffers to load_attachments
-  bool defer_training_ = false;
   // For deferred training (TrainingWork): the agent whose buffer each agent's was at the
   // last training (its own unless it became a copy since).
   std::vector<int> buffer_origins_;

@@ -23,6 +23,7 @@
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "common/learning/replay_buffer.h"
 #include "common/learning/td3.h"
 #include "proto/emitters/pga_me.pb.h"
@@ -30,7 +31,7 @@
 
 namespace qdfleet {
 
-class PgaMeEmitter final : public Emitter {
+class PgaMeEmitter final : public Emitter, public LearnsFromTrajectories, public DefersPolicyGradients {
  public:
   using Config = config::PgaMe;
   static constexpr bool kAsynchronous = false;  // the critic trains between generations
@@ -42,7 +43,6 @@ class PgaMeEmitter final : public Emitter {
   // Throws ConfigError when the task is not a Markov decision process (spec.mdp).
   PgaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
 
-  bool wants_trajectories() const override { return true; }
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 

@@ -24,6 +24,7 @@
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
 #include "master/emitters/emitter.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "common/learning/replay_buffer.h"
 #include "master/emitters/state_archive.h"
 #include "common/learning/td3.h"
@@ -31,7 +32,7 @@
 
 namespace qdfleet {
 
-class QdPgEmitter final : public Emitter {
+class QdPgEmitter final : public Emitter, public LearnsFromTrajectories, public DefersPolicyGradients {
  public:
   using Config = config::QdPg;
   static constexpr bool kAsynchronous = false;  // the critics train between generations
@@ -42,7 +43,6 @@ class QdPgEmitter final : public Emitter {
   // Throws ConfigError when the task is not a Markov decision process (spec.mdp).
   QdPgEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);
 
-  bool wants_trajectories() const override { return true; }
   std::string save_state() const override;
   void load_state(const std::string& state) override;
 

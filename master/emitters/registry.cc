@@ -12,6 +12,7 @@
 #include "master/emitters/pbt_me.h"
 #include "master/emitters/pga_me.h"
 #include "master/emitters/qd_pg.h"
+#include "master/emitters/random_search.h"
 
 namespace qdfleet {
 
@@ -28,6 +29,7 @@ EmitterRegistry::EmitterRegistry() {
   add(emitter_row<PbtMeEmitter>("pbt_me"));
   add(emitter_row<PbtEmitter>("pbt"));
   add(emitter_row<CmaMeEmitter>("cma_me"));
+  add(emitter_row<RandomSearchEmitter>("random_search"));
 }
 
 EmitterRegistry& EmitterRegistry::instance() {

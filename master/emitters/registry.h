@@ -5,18 +5,19 @@
 // names an algorithm: the config check, the factory and the asynchronous-mode rule all
 // read this table.
 //
-// Adding an algorithm `foo`:
+// Adding an algorithm `foo` (README "Adding an algorithm" shows one):
 //   1. proto/emitters/foo.proto: `message Foo { ... }` (package qdfleet.config, defaults in
-//      the fields), and one line `Foo foo = N;` in EmitterConfig's oneof (proto/config.proto);
+//      the fields) with the line `// EmitterConfig.kind: Foo foo = N;` before it;
 //   2. master/emitters/foo.{h,cc}: `class FooEmitter final : public Emitter` with
 //        using Config = config::Foo;
 //        static constexpr bool kAsynchronous = ...;  // may take a generation in parts
 //        static void validate(const Config&, const std::string& where);  // ConfigError
 //        static EmitterFootprint footprint(const Config&, const TaskSpec&);  // memory check
 //        FooEmitter(const Config&, const TaskSpec&, uint64_t seed);
-//      and do_ask / do_tell (emitter.h), save_state / load_state if it has state;
-//   3. one row in registry.cc: emitter_row<FooEmitter>("foo");
-//   4. tests/emitters/foo_test.cc.
+//      and do_ask / do_tell (emitter.h), save_state / load_state if it has state, and the
+//      interfaces of emitter_capabilities.h it needs;
+//   3. one row in registry.cc: add(emitter_row<FooEmitter>("foo"));
+//   4. tests/emitters/foo_test.cc, with its resume check (expect_resumes_exactly).
 #pragma once
 
 #include <google/protobuf/descriptor.h>

@@ -1,6 +1,7 @@
 add_library(qdfleet_run STATIC
   experiment_config.cc
   experiment.cc
+  generation.cc
   checkpoint.cc
   scheduler.cc
   trajectory_assembly.cc

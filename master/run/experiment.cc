@@ -9,6 +9,7 @@
 #include "common/rng.h"
 #include "common/tasks/task_table.h"
 #include "master/archive/cvt_cache.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/registry.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
@@ -122,7 +123,11 @@ Experiment Experiment::resume(const checkpoint::Checkpoint& cp,
   }
   e.emitter = make_emitter(merged.emitter(), e.spec, merged.seed());
   e.emitter->load_state(cp.emitter_state());
-  e.emitter->load_attachments({cp.attachments().begin(), cp.attachments().end()});
+  if (HasAttachments* holder = capability<HasAttachments>(*e.emitter))
+    holder->load_attachments({cp.attachments().begin(), cp.attachments().end()});
+  else if (cp.attachments_size() > 0)
+    throw ConfigError("checkpoint: " + std::to_string(cp.attachments_size()) +
+                      " attachments to the emitter's state, which has none (another config?)");
   e.run_id = cp.run_id();
   e.quarantined = cp.quarantined();
   e.epoch = cp.epoch() + 1;
@@ -161,7 +166,8 @@ checkpoint::Checkpoint Experiment::to_checkpoint() const {
   if (const std::string key = task_key(config.task()); key != config.task().name()) cp.set_task_key(key);
   cp.set_loop_seconds(loop_seconds);
   cp.set_emitter_state(emitter->save_state());
-  for (std::string& attachment : emitter->save_attachments()) cp.add_attachments(std::move(attachment));
+  if (const HasAttachments* holder = capability<HasAttachments>(*emitter))
+    for (std::string& attachment : holder->save_attachments()) cp.add_attachments(std::move(attachment));
   checkpoint::Archive* a = cp.mutable_archive();
   const int d = archive->descriptor_dim(), g = archive->genotype_dim();
   a->set_cells(static_cast<uint32_t>(archive->cells()));

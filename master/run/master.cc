@@ -19,9 +19,11 @@
 #include "common/rng.h"
 #include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
+#include "master/run/generation.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/master_status_t.hpp"
@@ -94,7 +96,7 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
       clock_zero_(std::chrono::steady_clock::now()) {
   experiment_.run_id = run_id_;
   async_ = experiment_.config.scheduler().mode() == config::SchedulerConfig::ASYNCHRONOUS;
-  if (experiment_.emitter->wants_trajectories()) {
+  if (capability<LearnsFromTrajectories>(*experiment_.emitter)) {
     const TaskSpec::Mdp& mdp = experiment_.spec.mdp;
     const int rows = trajectory_chunk_rows(mdp.shape(), static_cast<int>(experiment_.config.scheduler().max_unit_bytes()));
     trajectories_ = std::make_unique<TrajectoryAssembly>(mdp.shape(), mdp.episode_length, rows);
@@ -105,7 +107,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
                                                  experiment_.spec.genotype_dim,
                                                  static_cast<int>(experiment_.config.scheduler().max_unit_bytes()));
   if (experiment_.config.scheduler().policy_gradients_on_workers()) {
-    experiment_.emitter->defer_policy_gradients(true);
+    if (DefersPolicyGradients* deferring = capability<DefersPolicyGradients>(*experiment_.emitter))
+      deferring->defer_policy_gradients(true);
     variation_ = std::make_unique<FleetVariation>(
         io, bus, routes_, channels_, run_id_,
         static_cast<int32_t>(experiment_.epoch), task_bytes(experiment_),
@@ -113,8 +116,9 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
         experiment_.config.scheduler().lease_floor_s(), reporter_);
   }
   if (experiment_.config.scheduler().agents_on_workers()) {
-    if (!experiment_.emitter->defer_training(true))
-      throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
+    DefersTraining* deferring = capability<DefersTraining>(*experiment_.emitter);
+    if (deferring == nullptr) throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
+    deferring->defer_training(true);
     training_ = std::make_unique<FleetTraining>(
         io, routes_, channels_, run_id_, static_cast<int32_t>(experiment_.epoch),
         static_cast<int>(experiment_.config.scheduler().max_unit_bytes()), agent_training_threads(experiment_.config.emitter()),
@@ -374,10 +378,8 @@ void Master::accept_result(const qdwire::eval_result_t& r, size_t bytes,
     // Steady state: this unit's candidates go into the archive now.
     const CandidateBatch unit_candidates = batch.candidates.slice(span.first, span.count);
     const Evaluations unit_results = batch.results.slice(span.first, span.count);
-    experiment_.paper_evaluations += static_cast<uint64_t>(experiment_.emitter->counted_evaluations(unit_candidates));
-    experiment_.environment_steps += experiment_.emitter->counted_environment_steps(unit_candidates, unit_results);
     const NotListening not_listening(*this);
-    experiment_.emitter->tell(index, unit_candidates, unit_results, *experiment_.archive);
+    tell_and_count(experiment_, index, unit_candidates, unit_results);
   }
   candidates_back(index, span.count);
   dispatch();
@@ -419,7 +421,8 @@ void Master::new_batch(uint64_t budget) {
     const NotListening not_listening(*this);
     batch.candidates = experiment_.emitter->ask(index, *experiment_.archive);
   }
-  if (std::shared_ptr<PolicyGradientWork> work = experiment_.emitter->take_policy_gradient_work()) {
+  DefersPolicyGradients* deferring = capability<DefersPolicyGradients>(*experiment_.emitter);
+  if (std::shared_ptr<PolicyGradientWork> work = deferring ? deferring->take_policy_gradient_work() : nullptr) {
     // The io thread goes on serving the fleet meanwhile: nothing to excuse.
     variation_->start(work, index, scheduler_.live_workers(), [this, index, budget, work] {
       work->write_children(batches_.at(index).candidates);
@@ -433,8 +436,7 @@ void Master::new_batch(uint64_t budget) {
 
 void Master::issue_batch(uint64_t index, uint64_t budget) {
   BatchesInFlight::Batch& batch = batches_.at(index);
-  if (static_cast<uint64_t>(batch.candidates.size()) > budget)
-    batch.candidates.truncate(static_cast<int>(budget));
+  cut_to_budget(batch.candidates, budget);
   const int n = batch.candidates.size();
   const std::vector<UnitSpan> spans =
       batches_.issue(index, experiment_.config.seed(), experiment_.spec.descriptor_dim, records_trajectories(index),
@@ -528,13 +530,11 @@ void Master::complete_batch(uint64_t index) {
     if (trajectories_) trajectories_->forget(unit_id);
   });
   if (!async_) {
-    experiment_.paper_evaluations += static_cast<uint64_t>(experiment_.emitter->counted_evaluations(batch.candidates));
-    experiment_.environment_steps += experiment_.emitter->counted_environment_steps(batch.candidates, batch.results);
     const NotListening not_listening(*this);
-    experiment_.emitter->tell(index, batch.candidates, batch.results, *experiment_.archive);
+    tell_and_count(experiment_, index, batch.candidates, batch.results);
     experiment_.evaluations += static_cast<uint64_t>(batch.results.size());
     if (training_)
-      if (std::shared_ptr<TrainingWork> work = experiment_.emitter->take_training_work()) {
+      if (std::shared_ptr<TrainingWork> work = capability<DefersTraining>(*experiment_.emitter)->take_training_work()) {
         // The io thread goes on serving the fleet meanwhile: nothing to excuse.
         training_->start(std::move(work), index, scheduler_.live_workers(), [this] { end_generation(); });
         return;

@@ -4,6 +4,7 @@
 // 1,000-1,200 evaluations, the ellipsoid of condition 1e6 and Rosenbrock to 1e-8 in
 // 5,000-6,000), and sep-CMA-ES on the separable ellipsoid (Ros & Hansen 2008, Table 3:
 // 5.4e3 evaluations in 20-D to 1e-9 from x0 = 1, sigma0 = 1).
+// ctest: qdfleet_emitters
 #include "master/emitters/cma_es.h"
 
 #include <gtest/gtest.h>

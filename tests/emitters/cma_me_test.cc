@@ -241,5 +241,10 @@ TEST(CmaMe, FillsTheSphereArchiveAsQdaxsTestRequires) {
   EXPECT_GT(m.qd_score, 50000);
 }
 
+TEST(CmaMe, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("cma_me", kCmaMe);
+  expect_resumes_exactly("cma_me", kCmaMae);
+}
+
 }  // namespace
 }  // namespace qdfleet

@@ -10,9 +10,12 @@
 #include <vector>
 
 #include "common/config_error.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/policy_gradient.h"
+#include "master/emitters/registry.h"
 #include "master/run/experiment.h"
 #include "master/run/experiment_config.h"
+#include "master/run/generation.h"
 #include "master/run/master.h"
 #include "worker/evaluators/evaluator.h"
 #include "worker/evaluators/evaluator_registry.h"
@@ -51,7 +54,7 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
   r.descriptors.resize(e.spec.descriptor_dim, n);
   r.valid.assign(n, 0);
   if (e.spec.episode_length > 0) r.steps.assign(n, 0);
-  if (!e.emitter->wants_trajectories() || !c.trajectories_wanted()) {
+  if (!capability<LearnsFromTrajectories>(*e.emitter) || !c.trajectories_wanted()) {
     ev->evaluate(g.data(), n, seeds.data(), r.fitness.data(), r.descriptors.data(), r.valid.data(),
                  r.steps.empty() ? nullptr : r.steps.data());
     return r;
@@ -69,27 +72,14 @@ inline Evaluations evaluate(const Experiment& e, const CandidateBatch& c, uint64
 // What the master does, without the fleet: up to `generations` generations, until the
 // budget is spent.
 inline void run_local(Experiment& e, uint64_t generations) {
-  for (uint64_t k = 0; k < generations && !e.finished(); ++k) {
-    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
-    const uint64_t left = e.remaining_evaluations();
-    if (static_cast<uint64_t>(c.size()) > left) c.truncate(static_cast<int>(left));
-    e.paper_evaluations += static_cast<uint64_t>(e.emitter->counted_evaluations(c));
-    const Evaluations results = evaluate(e, c, e.generation);
-    e.environment_steps += e.emitter->counted_environment_steps(c, results);
-    e.emitter->tell(e.generation, c, results, *e.archive);
-    e.generation += 1;
-    e.evaluations += static_cast<uint64_t>(c.size());
-  }
+  const Scoring score = [&e](const CandidateBatch& c, uint64_t generation) { return evaluate(e, c, generation); };
+  for (uint64_t k = 0; k < generations && !e.finished(); ++k) run_generation(e, score, e.remaining_evaluations());
 }
 
 // `generations` generations of ask, evaluate here and tell, whatever the budget.
 inline void run_generations(Experiment& e, int generations) {
-  for (int k = 0; k < generations; ++k) {
-    CandidateBatch c = e.emitter->ask(e.generation, *e.archive);
-    e.emitter->tell(e.generation, c, evaluate(e, c, e.generation), *e.archive);
-    e.generation += 1;
-    e.evaluations += static_cast<uint64_t>(c.size());
-  }
+  const Scoring score = [&e](const CandidateBatch& c, uint64_t generation) { return evaluate(e, c, generation); };
+  for (int k = 0; k < generations; ++k) run_generation(e, score, UINT64_MAX);
 }
 
 // The policy-gradient emitter `emitter`: with its children deferred (as the master spreads
@@ -97,11 +87,13 @@ inline void run_generations(Experiment& e, int generations) {
 // archive and the learners, are those of the emitter that computes them itself.
 inline void expect_deferred_children_are_the_same(const std::string& emitter) {
   Experiment own = make(emitter, 10, 4000), deferred = make(emitter, 10, 4000);
-  deferred.emitter->defer_policy_gradients(true);
+  DefersPolicyGradients* deferring = capability<DefersPolicyGradients>(*deferred.emitter);
+  ASSERT_NE(deferring, nullptr);
+  deferring->defer_policy_gradients(true);
   for (int g = 0; g < 4; ++g) {
     const CandidateBatch a = own.emitter->ask(own.generation, *own.archive);
     CandidateBatch b = deferred.emitter->ask(deferred.generation, *deferred.archive);
-    std::shared_ptr<PolicyGradientWork> work = deferred.emitter->take_policy_gradient_work();
+    std::shared_ptr<PolicyGradientWork> work = deferring->take_policy_gradient_work();
     if (g < 1) {
       EXPECT_EQ(work, nullptr) << "nothing to learn from yet";
     } else {
@@ -206,6 +198,26 @@ inline const char* const kPbt =
 inline const char* const kMapElites = "map_elites { batch_size: 32 }";
 inline const char* const kCmaMe = "cma_me { pool_size: 3 batch_size: 8 }";
 inline const char* const kCmaMae = "cma_me { pool_size: 3 batch_size: 8 archive_learning_rate: 0.1 min_threshold: -0.5 }";
+
+// `settings` select the algorithm `member` (its member of EmitterConfig's kind): 8
+// generations straight, and 4 checkpointed, resumed and run 4 more, end with the same
+// archive and emitter state. Every algorithm's test calls it for each of its variants
+// (tests/layout/source_rules.sh fails an algorithm without one).
+inline void expect_resumes_exactly(const std::string& member, const std::string& settings) {
+  SCOPED_TRACE(settings);
+  Experiment straight = make(settings);
+  ASSERT_EQ(EmitterRegistry::instance().choose(straight.config.emitter()).row->field->name(), member);
+  run_local(straight, 8);
+  Experiment first = make(settings);
+  run_local(first, 4);
+  const std::string bytes = first.to_checkpoint().SerializeAsString();
+  checkpoint::Checkpoint cp;
+  ASSERT_TRUE(cp.ParseFromString(bytes));
+  Experiment resumed = Experiment::resume(cp, config::ExperimentConfig());
+  run_local(resumed, 4);
+  expect_same_archive(straight.to_checkpoint().archive(), resumed.to_checkpoint().archive());
+  EXPECT_EQ(straight.emitter->save_state(), resumed.emitter->save_state());
+}
 
 }  // namespace fixture
 }  // namespace qdfleet

@@ -1,5 +1,6 @@
 // The emitter base: ask() and tell() time the algorithm's hooks, and time inside a
 // NoveltyTimer counts as novelty instead of as ask or tell.
+// ctest: qdfleet_emitters
 #include <gtest/gtest.h>
 
 #include <thread>

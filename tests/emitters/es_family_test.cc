@@ -120,5 +120,12 @@ TEST(EsFamily, BadSettingsAreRejectedWithTheirName) {
             std::string::npos);
 }
 
+TEST(EsFamily, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("es", kEs);
+  expect_resumes_exactly("es", kNsEs);
+  expect_resumes_exactly("es", kNsrEs);
+  expect_resumes_exactly("es", kNsraEs);
+}
+
 }  // namespace
 }  // namespace qdfleet

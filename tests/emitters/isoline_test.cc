@@ -1,3 +1,4 @@
+// ctest: qdfleet_emitters
 #include "master/emitters/isoline.h"
 
 #include <gtest/gtest.h>

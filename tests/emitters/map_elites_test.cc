@@ -29,5 +29,9 @@ TEST(MapElites, BadSettingsAreRejectedWithTheirName) {
             std::string::npos);
 }
 
+TEST(MapElites, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("map_elites", kMapElites);
+}
+
 }  // namespace
 }  // namespace qdfleet

@@ -90,5 +90,9 @@ TEST(MeEs, BadSettingsAreRejectedWithTheirName) {
             std::string::npos);
 }
 
+TEST(MeEs, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("me_es", kMeEs);
+}
+
 }  // namespace
 }  // namespace qdfleet

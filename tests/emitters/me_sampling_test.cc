@@ -70,5 +70,9 @@ TEST(MeSampling, BadSettingsAreRejectedWithTheirName) {
             std::string::npos);
 }
 
+TEST(MeSampling, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("me_sampling", kMeSampling);
+}
+
 }  // namespace
 }  // namespace qdfleet

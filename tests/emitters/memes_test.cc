@@ -166,5 +166,10 @@ TEST(Memes, NeedsEachGenerationWhole) {
   }
 }
 
+TEST(Memes, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("memes", kMemes);
+  expect_resumes_exactly("memes", kMemesAll);
+}
+
 }  // namespace
 }  // namespace qdfleet

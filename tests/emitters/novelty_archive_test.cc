@@ -1,3 +1,4 @@
+// ctest: qdfleet_emitters
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1,6 +1,7 @@
 // PBT-ME and PBT: the phases of an iteration (what each generation asks for and what its
 // evaluations feed), agent genes behind every elite, determinism whatever the thread count,
 // exact resumption, the TD3 variant, PBT's passive archive, and the settings refused.
+// ctest: THREADS qdfleet_run qdfleet_worker
 #include "master/emitters/pbt_me.h"
 
 #include <gtest/gtest.h>
@@ -161,7 +162,9 @@ TEST(PbtMe, DeferredTrainingGivesTheSameAgentsWhoeverTrainsEachOne) {
   // worker's buffer rests on: an agent's buffer is the one its origin had at the last
   // training, plus the transitions added since.
   Experiment own = make_pbt(pbt_me()), deferred = make_pbt(pbt_me());
-  ASSERT_TRUE(deferred.emitter->defer_training(true));
+  DefersTraining* deferring = capability<DefersTraining>(*deferred.emitter);
+  ASSERT_NE(deferring, nullptr);
+  deferring->defer_training(true);
   std::vector<std::string> buffers_at_training;  // by agent
   int works = 0, copies_seen = 0;
   for (int g = 0; g < 9; ++g) {
@@ -170,7 +173,7 @@ TEST(PbtMe, DeferredTrainingGivesTheSameAgentsWhoeverTrainsEachOne) {
     ASSERT_EQ(a.genotypes(), b.genotypes()) << "generation " << g;
     own.emitter->tell(own.generation, a, evaluate(own, a, own.generation), *own.archive);
     deferred.emitter->tell(deferred.generation, b, evaluate(deferred, b, deferred.generation), *deferred.archive);
-    std::shared_ptr<TrainingWork> work = deferred.emitter->take_training_work();
+    std::shared_ptr<TrainingWork> work = deferring->take_training_work();
     EXPECT_EQ(work != nullptr, g % 2 == 1) << "training after each exploring generation, generation " << g;
     if (work) {
       ++works;
@@ -371,6 +374,11 @@ TEST(PbtMe, BadSettingsAreRefusedNamingTheField) {
             std::string::npos);
   // PGA-ME refuses SAC's head.
   EXPECT_NE(error_of(pbt_config("pga_me { }")).find("TANH_GAUSSIAN is SAC's"), std::string::npos);
+}
+
+TEST(PbtMe, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("pbt_me", kPbtMe);
+  expect_resumes_exactly("pbt", kPbt);
 }
 
 }  // namespace

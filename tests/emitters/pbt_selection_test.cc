@@ -1,5 +1,6 @@
 // PBT's population update against a hand trace: who is replaced, by whom, and the counts a
 // population can hold.
+// ctest: qdfleet_emitters
 #include "master/emitters/pbt_selection.h"
 
 #include <gtest/gtest.h>

@@ -1,5 +1,6 @@
 // PGA-ME: the task it needs, its offspring, the learner it feeds, determinism whatever the
 // thread count, its checkpoint state, and the fleet's trajectories matching local ones.
+// ctest: THREADS qdfleet_run qdfleet_worker
 #include "master/emitters/pga_me.h"
 
 #include <gtest/gtest.h>
@@ -28,7 +29,7 @@ TEST(PgaMe, RejectsBadSettings) {
 TEST(PgaMe, OffspringAreIsolineThenPolicyGradientThenTheGreedyActor) {
   Experiment e = make_pga();
   auto& pga = dynamic_cast<PgaMeEmitter&>(*e.emitter);
-  EXPECT_TRUE(pga.wants_trajectories());
+  EXPECT_NE(capability<LearnsFromTrajectories>(pga), nullptr);
   EXPECT_EQ(pga.isoline_children(), 5);
   EXPECT_EQ(pga.pg_children(), 4);
   run_generations(e, 1);
@@ -109,6 +110,10 @@ TEST(PgaMe, TheFleetDeliversTheTrajectoriesALocalRunSees) {
 }
 
 TEST(PgaMe, ChildrenComputedElsewhereInAnyOrderGiveTheSameRun) { expect_deferred_children_are_the_same(kPgaMe); }
+
+TEST(PgaMe, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("pga_me", kPgaMe);
+}
 
 }  // namespace
 }  // namespace qdfleet

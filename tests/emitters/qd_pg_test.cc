@@ -1,6 +1,7 @@
 // QD-PG: the task it needs, its three kinds of offspring, the two learners and the state
 // archive it feeds, the novelty rewards of the diversity critic, determinism whatever the
 // thread count, its checkpoint state, and the fleet's trajectories matching local ones.
+// ctest: THREADS qdfleet_run qdfleet_worker
 #include "master/emitters/qd_pg.h"
 
 #include <gtest/gtest.h>
@@ -34,7 +35,7 @@ TEST(QdPg, RejectsBadSettings) {
 TEST(QdPg, OffspringAreQualityThenDiversityGradientsThenIsolineChildren) {
   Experiment e = make_qd_pg();
   QdPgEmitter& q = qd_pg(e);
-  EXPECT_TRUE(q.wants_trajectories());
+  EXPECT_NE(capability<LearnsFromTrajectories>(q), nullptr);
   EXPECT_EQ(q.batch_size(), 10);
   run_generations(e, 1);
   ASSERT_GT(q.buffer().size(), 0);
@@ -133,6 +134,10 @@ TEST(QdPg, TheFleetDeliversTheTrajectoriesALocalRunSees) {
 }
 
 TEST(QdPg, ChildrenComputedElsewhereInAnyOrderGiveTheSameRun) { expect_deferred_children_are_the_same(kQdPg); }
+
+TEST(QdPg, ResumesExactlyFromACheckpoint) {
+  expect_resumes_exactly("qd_pg", kQdPg);
+}
 
 }  // namespace
 }  // namespace qdfleet

@@ -1,7 +1,9 @@
 // The emitter registry: one row per algorithm, found from the config by reflection. A toy
 // algorithm defined here (its config message in toy_emitter.proto, its class below, one
 // registry row) runs through the whole master and fleet, checkpoints and resumes, with no
-// other file knowing of it. Every built-in algorithm resumes exactly.
+// other file knowing of it. (Each built-in algorithm's resume check is in its own test:
+// fixture::expect_resumes_exactly.)
+// ctest: THREADS qdfleet_run qdfleet_worker qdfleet_test_proto
 #include <gtest/gtest.h>
 
 #include <set>
@@ -121,31 +123,6 @@ TEST(EmitterRegistry, AConfigNamesExactlyOneAlgorithm) {
   EXPECT_NE(config_error_of("").find("names no algorithm"), std::string::npos);
   EXPECT_NE(config_error_of(std::string(kMapElites) + " " + kToy).find("more than one algorithm"),
             std::string::npos);
-}
-
-TEST(EmitterCheckpoints, EveryEmitterResumesExactly) {
-  const std::vector<const char*> emitters = {kMapElites, kEs,    kNsEs,     kNsrEs,     kNsraEs,
-                                             kMeEs,      kMemes, kMemesAll, kMeSampling, kPgaMe,
-                                             kQdPg,      kPbtMe, kPbt,      kCmaMe,     kCmaMae};
-  std::set<const google::protobuf::FieldDescriptor*> covered;
-  for (const char* emitter : emitters) {
-    Experiment straight = make(emitter);
-    covered.insert(EmitterRegistry::instance().choose(straight.config.emitter()).row->field);
-    run_local(straight, 8);
-    Experiment first = make(emitter);
-    run_local(first, 4);
-    const std::string bytes = first.to_checkpoint().SerializeAsString();
-    checkpoint::Checkpoint cp;
-    ASSERT_TRUE(cp.ParseFromString(bytes));
-    Experiment resumed = Experiment::resume(cp, config::ExperimentConfig());
-    run_local(resumed, 4);
-    expect_same_archive(straight.to_checkpoint().archive(), resumed.to_checkpoint().archive());
-    EXPECT_EQ(straight.emitter->save_state(), resumed.emitter->save_state()) << emitter;
-  }
-  for (const EmitterRow& row : EmitterRegistry::instance().rows()) {
-    if (row.field->is_extension()) continue;
-    EXPECT_EQ(covered.count(row.field), 1u) << row.field->name() << " has no resume check here";
-  }
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // QD-PG's state archive: QDax's insertion rules (threshold against the archive before the
 // batch and against the batch's kept descriptors, first in first out) and its novelty.
+// ctest: qdfleet_emitters
 #include "master/emitters/state_archive.h"
 
 #include <gtest/gtest.h>

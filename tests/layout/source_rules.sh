@@ -4,7 +4,12 @@
 #    code both sides run lives under common/; the programs that are both sides at once
 #    (deploy/embedded, deploy/python) are the only place that includes both;
 #  * no source file is longer than 500 lines unless its first 20 lines say why, in a line
-#    holding "longer than 500 lines".
+#    holding "longer than 500 lines";
+#  * every algorithm (a line "// EmitterConfig.kind: Message name = N;" in proto/emitters/)
+#    has a resume check in tests/emitters/: a call expect_resumes_exactly("name", ...);
+#  * a code block of the docs (README.md, docs/, deploy/) marked "<!-- excerpt: PATH -->" on
+#    the line before its fence is a run of PATH's lines, indentation of the block apart: the
+#    recipes show the code as it is.
 # Usage: source_rules.sh [SOURCE_DIR] (default: the repository this script is in).
 set -euo pipefail
 root=${1:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -42,6 +47,47 @@ while IFS= read -r file; do
     bad=1
   fi
 done < <(sources master worker common proto deploy tests; find master worker common proto deploy tests -type f \( -name '*.proto' -o -name '*.py' -o -name '*.sh' \) | sort)
+
+while IFS= read -r member; do
+  if ! grep -qsF "expect_resumes_exactly(\"$member\"" tests/emitters/*_test.cc; then
+    echo "FAIL: the algorithm '$member' has no resume check: call expect_resumes_exactly(\"$member\", settings) in its test"
+    bad=1
+  fi
+done < <(grep -hsE '^// EmitterConfig\.kind: ' proto/emitters/*.proto | sed -E 's#^// EmitterConfig\.kind: *[A-Za-z0-9_.]+ ([a-z0-9_]+) .*#\1#')
+
+# excerpt_found BLOCK SOURCE: whether BLOCK's lines are a run of SOURCE's lines.
+excerpt_found() {
+  awk 'NR == FNR { b[++nb] = $0; next } { s[++ns] = $0 }
+       END { for (i = 1; i + nb - 1 <= ns; ++i) { j = 1; while (j <= nb && s[i + j - 1] == b[j]) ++j; if (j > nb) exit 0 }
+             exit 1 }' "$1" "$2"
+}
+excerpts=$(mktemp -d)
+trap 'rm -rf "$excerpts"' EXIT
+while IFS= read -r doc; do
+  # Each marked block into its own file; an index line "FILE DOC:LINE PATH" for each.
+  awk -v dir="$excerpts" -v doc="$doc" '
+    state == 0 && match($0, /<!-- excerpt: [^ ]+ -->/) {
+      path = substr($0, RSTART + 14, RLENGTH - 18); at = FNR; state = 1; next }
+    state == 1 { if ($0 ~ /^ *```/) { indent = match($0, /[^ ]/) - 1; n++; out = dir "/" n; printf "" > out
+                                       print out, doc ":" at, path >> (dir "/index"); state = 2; next }
+                 print dir "/none", doc ":" at, path >> (dir "/index"); state = 0 }
+    state == 2 { if ($0 ~ /^ *```/) { close(out); state = 0; next }
+                 print substr($0, indent + 1) >> out }' "$doc"
+done < <(find README.md docs deploy -name '*.md' 2>/dev/null | sort)
+if [ -f "$excerpts/index" ]; then
+  while read -r block where path; do
+    if [ ! -f "$block" ]; then
+      echo "FAIL: $where: the excerpt of $path is not followed by a code block"
+      bad=1
+    elif [ ! -f "$path" ]; then
+      echo "FAIL: $where: an excerpt of $path, which does not exist"
+      bad=1
+    elif ! excerpt_found "$block" "$path"; then
+      echo "FAIL: $where: the excerpt is not $path's code as it is (copy it again from the file)"
+      bad=1
+    fi
+  done <"$excerpts/index"
+fi
 
 [ "$bad" = 0 ] && echo "source rules: ok ($(sources master worker common proto deploy tests | wc -l) files)"
 exit "$bad"

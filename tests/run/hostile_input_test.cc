@@ -17,6 +17,7 @@
 #include "master/run/experiment_config.h"
 #include "master/run/master.h"
 #include "common/wire/agent_training.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/pbt_me.h"
 #include "qdwire/eval_batch_t.hpp"
 #include "qdwire/eval_result_t.hpp"
@@ -280,7 +281,7 @@ struct Outcome {
 
 Outcome run(int hostile_messages, const char* config = kConfig) {
   Experiment e = Experiment::create(parse_config_text(config, "test"));
-  const bool trajectories = e.emitter->wants_trajectories();
+  const bool trajectories = capability<LearnsFromTrajectories>(*e.emitter) != nullptr;
   const bool variation = e.config.scheduler().policy_gradients_on_workers();
   const bool training = e.config.scheduler().agents_on_workers();
   const auto* agents = dynamic_cast<const PopulationEmitter*>(e.emitter.get());
