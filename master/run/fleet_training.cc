@@ -26,28 +26,15 @@ constexpr auto kBurstPeriod = std::chrono::milliseconds(4);
 
 FleetTraining::FleetTraining(boost::asio::io_context& io, FleetRoutes& routes, const Channels& channels,
                              int64_t run_id, int32_t epoch, int max_bytes, int threads, RunReporter& reporter)
-    : io_(io),
-      routes_(routes),
-      channels_(channels),
-      run_id_(run_id),
-      epoch_(epoch),
-      max_bytes_(max_bytes),
-      threads_(std::max(1, threads)),
-      reporter_(reporter),
-      pace_timer_(io) {}
+    : FleetJob(io, routes, channels, run_id, epoch, max_bytes, threads, reporter, "train result"), pace_timer_(io) {}
 
 FleetTraining::~FleetTraining() { stop(); }
 
 void FleetTraining::start(std::shared_ptr<TrainingWork> work, uint64_t generation,
                           const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done) {
   stop();
-  work_ = std::move(work);
-  generation_ = generation;
-  done_ = std::move(done);
-  started_ = std::chrono::steady_clock::now();
-  units_.clear();
+  const uint64_t phase = begin(std::move(work), generation, std::move(done));
   const int n = work_->size(), p = work_->population();
-  const uint64_t phase = ++phase_;
 
   // The buffer each agent had at its last training, where a worker holds it.
   before_.assign(static_cast<size_t>(p), BufferName{});
@@ -62,11 +49,10 @@ void FleetTraining::start(std::shared_ptr<TrainingWork> work, uint64_t generatio
   std::vector<uint8_t> to_worker(static_cast<size_t>(n), 0);
   backup_jobs_.clear();
   for (const Assignment& a : assign_jobs(workers)) {
-    const int64_t id = next_unit_id_++;
-    Unit& u = units_[id];
+    fleet_training::Unit u;
     u.worker = a.worker;
     u.job = a.job;
-    send(id, false);
+    send(add_unit(std::move(u)), false);
     to_worker[static_cast<size_t>(a.job)] = 1;
     backup_jobs_.push_back(a.job);
   }
@@ -77,8 +63,7 @@ void FleetTraining::start(std::shared_ptr<TrainingWork> work, uint64_t generatio
   next_backup_ = static_cast<int>(backup_jobs_.size()) - 1;
   taken_over_ = 0;
   by_master_ = 0;
-  stopping_ = false;
-  for (int t = 0; t < threads_; ++t) pool_.emplace_back([this, phase, w = work_] { compute_locally(phase, w); });
+  start_threads([this, phase, w = work_] { compute_locally(phase, w); });
   // Nothing to train (an empty population): done at once, after this call.
   boost::asio::post(io_, [this, phase] {
     if (phase == phase_ && work_) check_complete();
@@ -139,7 +124,7 @@ void FleetTraining::send_string(const std::string& worker, int8_t kind, const st
 }
 
 void FleetTraining::send(int64_t unit_id, bool whole) {
-  Unit& u = units_.at(unit_id);
+  fleet_training::Unit& u = units_.at(unit_id);
   const TrainingWork::Job& job = work_->job(u.job);
   const Agent& agent = work_->agent_of(u.job);
   std::set<std::string>& held = held_[u.worker];
@@ -249,15 +234,9 @@ void FleetTraining::compute_locally(uint64_t phase, const std::shared_ptr<Traini
 void FleetTraining::on_result(const qdwire::train_result_t& r, size_t size, bool via_reply) {
   if (via_reply) routes_.heard_reply(r.worker_id);
   if (!well_formed(r)) return reporter_.reject("malformed train result");
-  if (r.run_id != run_id_ || r.epoch != epoch_) return reporter_.reject("train result from another run or epoch");
-  const auto unit = units_.find(r.unit_id);
-  if (unit == units_.end()) {
-    // Of an earlier generation (its agent was trained before it came), or never sent.
-    if (r.unit_id < 1 || r.unit_id >= next_unit_id_) reporter_.reject("train result for an unknown unit");
-    return;
-  }
-  Unit& u = unit->second;
-  if (r.worker_id != u.worker) return reporter_.reject("train result from another worker");
+  fleet_training::Unit* unit = unit_answered(r.worker_id, r.run_id, r.epoch, r.unit_id);
+  if (unit == nullptr) return;
+  fleet_training::Unit& u = *unit;
   reporter_.accepted_result(size);
   if (work_->done(u.job)) return;  // trained meanwhile
   if (r.status == qdwire::train_result_t::STATUS_BAD_UNIT)  // the master's threads train it
@@ -271,15 +250,15 @@ void FleetTraining::on_result(const qdwire::train_result_t& r, size_t size, bool
   take_piece(u, r);
 }
 
-void FleetTraining::take_piece(Unit& u, const qdwire::train_result_t& r) {
+void FleetTraining::take_piece(fleet_training::Unit& u, const qdwire::train_result_t& r) {
   if (r.total != u.learner_size) return reporter_.reject("train result with a learner of another size");
   auto it = u.learners.find(r.learner_digest);
   if (it == u.learners.end()) {
     if (u.learners.size() >= kMaxAssemblies) return reporter_.reject("train result pieces of too many learners");
-    it = u.learners.emplace(r.learner_digest, Assembly{}).first;
+    it = u.learners.emplace(r.learner_digest, fleet_training::Assembly{}).first;
     it->second.bytes.assign(static_cast<size_t>(r.total), '\0');
   }
-  Assembly& a = it->second;
+  fleet_training::Assembly& a = it->second;
   if (!a.offsets.insert(r.offset).second) return;  // a copy of a piece
   std::copy(r.bytes.begin(), r.bytes.end(), a.bytes.begin() + r.offset);
   a.received += r.n_bytes;
@@ -305,25 +284,17 @@ void FleetTraining::take_piece(Unit& u, const qdwire::train_result_t& r) {
 void FleetTraining::check_complete() {
   if (!work_ || !work_->complete()) return;
   // The threads find nothing left to do (a copy in training stops within a few steps).
-  for (std::thread& t : pool_) t.join();
-  pool_.clear();
+  join_threads();
   work_->apply();
   counts_.by_master += by_master_;
   counts_.taken_over += taken_over_;
-  counts_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-  ++phase_;
-  work_.reset();
-  units_.clear();
-  std::function<void()> done = std::move(done_);
-  done_ = nullptr;
-  done();
+  finish(counts_.seconds);
 }
 
 void FleetTraining::complete_now() {
   if (!work_) return;
   // The threads train what is left; then every job is done.
-  for (std::thread& t : pool_) t.join();
-  pool_.clear();
+  join_threads();
   check_complete();
 }
 
@@ -332,12 +303,8 @@ void FleetTraining::stop() {
   pace_timer_.cancel();
   pacing_ = false;
   stopping_ = true;
-  for (std::thread& t : pool_) t.join();
-  pool_.clear();
-  ++phase_;
-  work_.reset();
-  units_.clear();
-  done_ = nullptr;
+  join_threads();
+  forget();
 }
 
 }  // namespace qdfleet

@@ -31,21 +31,37 @@
 
 #include "common/wire/transport.h"
 #include "common/learning/training_work.h"
+#include "master/run/fleet_job.h"
 #include "master/run/fleet_routes.h"
 #include "master/run/run_reporter.h"
 #include "qdwire/train_result_t.hpp"
 
 namespace qdfleet {
 
-class FleetTraining {
+namespace fleet_training {
+// A trained learner's pieces, by the digest they name (a forged piece names another).
+struct Assembly {
+  std::string bytes;
+  std::set<int64_t> offsets;
+  int64_t received = 0;
+};
+// One agent sent to a worker.
+struct Unit {
+  std::string worker;
+  int job = 0;
+  int sends = 0;
+  int64_t learner_size = 0;  // the trained learner has the untrained one's size
+  std::map<std::string, Assembly> learners;
+};
+}  // namespace fleet_training
+
+class FleetTraining : public FleetJob<TrainingWork, fleet_training::Unit> {
  public:
   // max_bytes: the most bytes a message may take (scheduler.max_unit_bytes); threads: the
   // master's own.
   FleetTraining(boost::asio::io_context& io, FleetRoutes& routes, const Channels& channels, int64_t run_id,
                 int32_t epoch, int max_bytes, int threads, RunReporter& reporter);
   ~FleetTraining();  // stop()
-  FleetTraining(const FleetTraining&) = delete;
-  FleetTraining& operator=(const FleetTraining&) = delete;
 
   // Trains `work`'s agents (generation `generation`) with `workers` (id, threads) and calls
   // `done` on the io thread once every agent is trained (TrainingWork::apply() done).
@@ -59,7 +75,6 @@ class FleetTraining {
   // Abandons the generation in progress and joins the master's threads (each ends the agent
   // it is training).
   void stop();
-  bool running() const { return work_ != nullptr; }
 
   const TrainingCounts& counts() const { return counts_; }
 
@@ -68,19 +83,6 @@ class FleetTraining {
   struct BufferName {
     std::string name;
     int64_t added = -1;
-  };
-  // A trained learner's pieces, by the digest they name (a forged piece names another).
-  struct Assembly {
-    std::string bytes;
-    std::set<int64_t> offsets;
-    int64_t received = 0;
-  };
-  struct Unit {
-    std::string worker;
-    int job = 0;
-    int sends = 0;
-    int64_t learner_size = 0;  // the trained learner has the untrained one's size
-    std::map<std::string, Assembly> learners;
   };
   // A worker's share of the jobs: job `job` to `worker`, which should reach it after
   // `reached` rounds of its threads.
@@ -98,35 +100,17 @@ class FleetTraining {
   // Messages go out in bursts of at most kBurstBytes (fleet_training.cc), in order.
   void queue(size_t bytes, std::function<void()> publish);
   void drain();
-  void take_piece(Unit& u, const qdwire::train_result_t& r);
+  void take_piece(fleet_training::Unit& u, const qdwire::train_result_t& r);
   // Whether every job is done: then applies, and calls done (io thread).
   void check_complete();
   void compute_locally(uint64_t phase, const std::shared_ptr<TrainingWork>& work);
 
-  boost::asio::io_context& io_;
-  FleetRoutes& routes_;
-  Channels channels_;
-  int64_t run_id_;
-  int32_t epoch_;
-  int max_bytes_;
-  int threads_;
-  RunReporter& reporter_;
-
-  std::shared_ptr<TrainingWork> work_;
-  uint64_t generation_ = 0;
-  std::function<void()> done_;
-  std::chrono::steady_clock::time_point started_;
-  std::map<int64_t, Unit> units_;  // by unit id, this generation's
-  int64_t next_unit_id_ = 1;
   std::vector<BufferName> before_;   // by agent: the name its buffer had, held by some worker
   std::vector<BufferName> after_;    // by agent: the name of its buffer as trained (for the next generation)
   std::map<std::string, std::set<std::string>> held_;  // names each worker is believed to hold
   std::vector<int> own_jobs_, backup_jobs_;  // the master's own, and the workers' in backup order
   std::atomic<int> next_own_{-1}, next_backup_{-1};  // the next of each, from the back
-  std::atomic<uint64_t> phase_{0};
-  std::atomic<bool> stopping_{false};
   std::atomic<uint64_t> taken_over_{0}, by_master_{0};
-  std::vector<std::thread> pool_;
   struct Outgoing {
     size_t bytes = 0;
     std::function<void()> publish;

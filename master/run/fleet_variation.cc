@@ -25,32 +25,20 @@ FleetVariation::FleetVariation(boost::asio::io_context& io, LcmBus& bus,
                                FleetRoutes& routes, const Channels& channels,
                                int64_t run_id, int32_t epoch, std::string task_config, int max_bytes, int threads,
                                double lease_floor_s, RunReporter& reporter)
-    : io_(io),
+    : FleetJob(io, routes, channels, run_id, epoch, max_bytes, threads, reporter, "variation result"),
       bus_(bus),
-      routes_(routes),
-      channels_(channels),
-      run_id_(run_id),
-      epoch_(epoch),
       task_config_(std::move(task_config)),
-      max_bytes_(max_bytes),
-      threads_(std::max(1, threads)),
-      lease_floor_s_(std::min(lease_floor_s, kMaxLeaseFloorSeconds)),
-      reporter_(reporter) {}
+      lease_floor_s_(std::min(lease_floor_s, kMaxLeaseFloorSeconds)) {}
 
 FleetVariation::~FleetVariation() { stop(); }
 
 void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t generation,
                            const std::vector<std::pair<std::string, int>>& workers, std::function<void()> done) {
   stop();
-  work_ = std::move(work);
-  generation_ = generation;
-  done_ = std::move(done);
-  started_ = std::chrono::steady_clock::now();
-  units_.clear();
+  const uint64_t phase = begin(std::move(work), generation, std::move(done));
   repaired_.clear();
   critics_repaired_.clear();
   const int n = work_->size();
-  const uint64_t phase = ++phase_;
   publish_learners();
   // The workers' share, from the front, in units that fit a datagram, about as much a
   // thread as the master's threads take of the rest from the back.
@@ -74,13 +62,11 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
     }
     size_t turn = 0;
     for (int first = 0; first < n_workers; first += per_unit, ++turn) {
-      Unit u;
+      fleet_variation::Unit u;
       u.worker = *turns[turn % turns.size()];
       u.first = first;
       u.count = std::min(per_unit, n_workers - first);
-      const int64_t id = next_unit_id_++;
-      units_[id] = u;
-      send(id);
+      send(add_unit(u));
     }
   }
   workers_share_ = n_workers;
@@ -96,8 +82,7 @@ void FleetVariation::start(std::shared_ptr<PolicyGradientWork> work, uint64_t ge
   }
   own_ns_ = 0;
   own_children_ = 0;
-  stopping_ = false;
-  for (int t = 0; t < threads_; ++t) pool_.emplace_back([this, phase, w = work_] { compute_locally(phase, w); });
+  start_threads([this, phase, w = work_] { compute_locally(phase, w); });
 }
 
 void FleetVariation::compute_locally(uint64_t phase, const std::shared_ptr<const PolicyGradientWork>& work) {
@@ -139,12 +124,7 @@ void FleetVariation::take(int i, const Eigen::VectorXf& child, bool by_worker) {
   if (!work_->complete()) return;
   join();
   if (own_children_ > 0) child_seconds_ = 1e-9 * static_cast<double>(own_ns_) / static_cast<double>(own_children_);
-  counts_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-  work_.reset();
-  units_.clear();
-  std::function<void()> done = std::move(done_);
-  done_ = nullptr;
-  done();
+  finish(counts_.seconds);
 }
 
 void FleetVariation::join() {
@@ -153,16 +133,12 @@ void FleetVariation::join() {
     stopping_ = true;
   }
   wait_cv_.notify_all();
-  for (std::thread& t : pool_) t.join();
-  pool_.clear();
+  join_threads();
 }
 
 void FleetVariation::stop() {
   join();
-  ++phase_;
-  work_.reset();
-  units_.clear();
-  done_ = nullptr;
+  forget();
 }
 
 void FleetVariation::publish(const qdwire::learner_chunk_t& chunk) {
@@ -198,7 +174,7 @@ void FleetVariation::publish_learners() {
 }
 
 void FleetVariation::send(int64_t unit_id) {
-  Unit& u = units_.at(unit_id);
+  fleet_variation::Unit& u = units_.at(unit_id);
   const Td3Settings& s = work_->learners().front()->settings();
   const ReplayBuffer& b = work_->buffer();
   qdwire::variation_unit_t m{};
@@ -234,15 +210,9 @@ void FleetVariation::send(int64_t unit_id) {
 
 void FleetVariation::on_result(const qdwire::variation_result_t& r, size_t size, bool via_reply) {
   if (via_reply) routes_.heard_reply(r.worker_id);
-  if (r.run_id != run_id_ || r.epoch != epoch_) return reporter_.reject("variation result from another run or epoch");
-  const auto unit = units_.find(r.unit_id);
-  if (unit == units_.end()) {
-    // Of an earlier generation (its children were in before it came), or never sent.
-    if (r.unit_id < 1 || r.unit_id >= next_unit_id_) reporter_.reject("variation result for an unknown unit");
-    return;
-  }
-  const Unit u = unit->second;
-  if (r.worker_id != u.worker) return reporter_.reject("variation result from another worker");
+  const fleet_variation::Unit* unit = unit_answered(r.worker_id, r.run_id, r.epoch, r.unit_id);
+  if (unit == nullptr) return;
+  const fleet_variation::Unit u = *unit;  // taking a child may end the generation, and its units
   if (r.status == qdwire::variation_result_t::STATUS_BAD_UNIT) {
     // The master computes them; the worker says why (an old build, a task it lacks).
     reporter_.warn("variation:" + r.worker_id,

@@ -30,6 +30,7 @@
 
 #include "common/wire/transport.h"
 #include "master/emitters/policy_gradient.h"
+#include "master/run/fleet_job.h"
 #include "master/run/fleet_routes.h"
 #include "master/run/run_reporter.h"
 #include "qdwire/learner_chunk_t.hpp"
@@ -37,7 +38,16 @@
 
 namespace qdfleet {
 
-class FleetVariation {
+namespace fleet_variation {
+// A worker's share of the children: jobs [first, first + count).
+struct Unit {
+  std::string worker;
+  int first = 0, count = 0;
+  int sends = 0;
+};
+}  // namespace fleet_variation
+
+class FleetVariation : public FleetJob<PolicyGradientWork, fleet_variation::Unit> {
  public:
   // task_config: the serialized config::TaskConfig (the workers build the policy network
   // from it); max_bytes: the most bytes a message may take (scheduler.max_unit_bytes);
@@ -47,8 +57,6 @@ class FleetVariation {
                  const Channels& channels, int64_t run_id, int32_t epoch, std::string task_config, int max_bytes,
                  int threads, double lease_floor_s, RunReporter& reporter);
   ~FleetVariation();  // stop()
-  FleetVariation(const FleetVariation&) = delete;
-  FleetVariation& operator=(const FleetVariation&) = delete;
 
   // Computes `work`'s children (generation `generation`) with `workers` (id, threads) and
   // calls `done` on the io thread once all are in `work`.
@@ -59,7 +67,6 @@ class FleetVariation {
   void on_result(const qdwire::variation_result_t& r, size_t size, bool via_reply);
   // Abandons the generation in progress (the run is ending) and joins the master's threads.
   void stop();
-  bool running() const { return work_ != nullptr; }
 
   const VariationCounts& counts() const { return counts_; }
 
@@ -80,29 +87,10 @@ class FleetVariation {
   // Ends the wait for the workers' share: the master's threads take it on now.
   void stop_waiting();
 
-  boost::asio::io_context& io_;
   LcmBus& bus_;
-  FleetRoutes& routes_;
-  Channels channels_;
-  int64_t run_id_;
-  int32_t epoch_;
   std::string task_config_;
-  int max_bytes_;
-  int threads_;
   double lease_floor_s_;
-  RunReporter& reporter_;
 
-  std::shared_ptr<PolicyGradientWork> work_;
-  uint64_t generation_ = 0;
-  std::function<void()> done_;
-  std::chrono::steady_clock::time_point started_;
-  struct Unit {
-    std::string worker;
-    int first = 0, count = 0;
-    int sends = 0;
-  };
-  std::map<int64_t, Unit> units_;  // by unit id, this generation's
-  int64_t next_unit_id_ = 1;
   int workers_share_ = 0;                          // jobs [0, workers_share_) went to workers
   std::atomic<int> next_own_{-1};                  // the next job of the master's own share
   std::atomic<int> next_theirs_{-1};               // the next of the workers' share, after the wait
@@ -111,9 +99,6 @@ class FleetVariation {
   std::chrono::steady_clock::time_point deadline_;  // the workers' lease (under wait_mutex_)
   std::atomic<int64_t> own_ns_{0}, own_children_{0};  // the master's time per child, this generation
   double child_seconds_ = 0;                          // ... and as last measured
-  std::atomic<uint64_t> phase_{0};                 // start() count: a late post of an older one is dropped
-  std::atomic<bool> stopping_{false};
-  std::vector<std::thread> pool_;
   int64_t published_ = -1;                       // observations published up to this transition
   std::set<std::pair<int64_t, int64_t>> repaired_;  // ranges published again this generation
   std::set<int> critics_repaired_;
