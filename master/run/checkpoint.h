@@ -3,7 +3,7 @@
 // contents do not hold, saying what is wrong.
 //
 // A checkpoint without attachments is its message alone, as protoc reads it. One with
-// attachments (Emitter::save_attachments: state larger than the 2 GiB a protobuf message
+// attachments (HasAttachments, emitter_capabilities.h: state larger than the 2 GiB a protobuf message
 // may hold) is a file of
 //   the attachments' bytes, one after the other,
 //   the message, its attachments replaced by their sizes and SHA-256s (attachment_info),
