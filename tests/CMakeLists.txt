@@ -109,7 +109,8 @@ qdfleet_add_test(archive/metrics_test.cc qdfleet_archive)
 qdfleet_add_test(archive/candidate_batch_test.cc qdfleet_archive)
 qdfleet_add_test(archive/parent_references_test.cc qdfleet_emitters qdfleet_wire)
 # tests/emitters/: every *_test.cc, registered by name. One links the libraries of its
-# fixture (emitter_fixture.h); a file that needs other arguments of qdfleet_add_test says so
+# fixture (emitter_fixture.h: the experiment and the evaluators, neither the run loop nor
+# the worker); a file that needs other arguments of qdfleet_add_test says so
 # in a line of its own, e.g. "// ctest: THREADS qdfleet_run qdfleet_worker" when its tests
 # start threads (the thread probe fails it otherwise).
 file(GLOB EMITTER_TESTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} emitters/*_test.cc)
@@ -119,7 +120,7 @@ foreach(test ${EMITTER_TESTS})
     string(REGEX REPLACE "^// ctest: " "" test_args "${ctest_line}")
     separate_arguments(test_args)
   else()
-    set(test_args qdfleet_run qdfleet_worker)
+    set(test_args qdfleet_experiment qdfleet_evaluators)
   endif()
   qdfleet_add_test(${test} ${test_args})
 endforeach()

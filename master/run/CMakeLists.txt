@@ -1,8 +1,15 @@
-add_library(qdfleet_run STATIC
+# An experiment and its generations without the fleet (what the emitter tests link), and
+# the master's run loop over the fleet.
+add_library(qdfleet_experiment STATIC
   experiment_config.cc
   experiment.cc
   generation.cc
   checkpoint.cc
+  memory_estimate.cc
+)
+target_link_libraries(qdfleet_experiment PUBLIC qdfleet_emitters qdfleet_common qdfleet_proto)
+
+add_library(qdfleet_run STATIC
   scheduler.cc
   trajectory_assembly.cc
   fleet_variation.cc
@@ -17,9 +24,8 @@ add_library(qdfleet_run STATIC
   json.cc
   reevaluation.cc
   output_directory.cc
-  memory_estimate.cc
 )
-target_link_libraries(qdfleet_run PUBLIC qdfleet_emitters qdfleet_wire)
+target_link_libraries(qdfleet_run PUBLIC qdfleet_experiment qdfleet_wire)
 
 # What qd-master and qd-run share at start-up and at the end (options, output directory,
 # signals, the pictures): the one part of a run that draws.

@@ -3,14 +3,9 @@
 #include <limits>
 #include <utility>
 
-#include "common/rng.h"
+#include "master/run/generation.h"
 
 namespace qdfleet {
-
-int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
-  const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
-  return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
-}
 
 std::vector<UnitSpan> BatchesInFlight::issue(uint64_t index, uint64_t experiment_seed, int descriptor_dim,
                                              bool trajectories, bool steps, int max_count, int max_bytes,

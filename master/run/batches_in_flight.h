@@ -72,7 +72,4 @@ class BatchesInFlight {
   int64_t next_unit_id_ = 1;
 };
 
-// The seed of candidate `index` of batch `batch`'s episode (common to every worker).
-int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
-
 }  // namespace qdfleet

@@ -1,6 +1,13 @@
 #include "master/run/generation.h"
 
+#include "common/rng.h"
+
 namespace qdfleet {
+
+int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index) {
+  const uint64_t key = derive_key(experiment_seed, static_cast<uint64_t>(Stream::kEpisode), batch);
+  return static_cast<int64_t>(stream_value(key, static_cast<uint64_t>(index)) >> 1);
+}
 
 void cut_to_budget(CandidateBatch& candidates, uint64_t budget) {
   if (static_cast<uint64_t>(candidates.size()) > budget) candidates.truncate(static_cast<int>(budget));

@@ -15,6 +15,10 @@
 
 namespace qdfleet {
 
+// The seed of candidate `index` of batch `batch`'s episode (common to every worker; in
+// synchronous mode the batch is the generation).
+int64_t episode_seed(uint64_t experiment_seed, uint64_t batch, int index);
+
 // Evaluates a batch of generation `generation` (its episode seeds are those the master gives:
 // episode_seed(config.seed, generation, candidate)).
 using Scoring = std::function<Evaluations(const CandidateBatch& candidates, uint64_t generation)>;
