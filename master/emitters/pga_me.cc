@@ -1,5 +1,7 @@
 #include "master/emitters/pga_me.h"
 
+#include <google/protobuf/unknown_field_set.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -21,25 +23,6 @@ uint64_t learner_key(uint64_t seed, uint64_t purpose) {
 
 }  // namespace
 
-config::Td3Learner PgaMeEmitter::learner_config(const Config& c) {
-  config::Td3Learner l;
-  l.set_critic_training_steps(c.critic_training_steps());
-  l.set_pg_training_steps(c.pg_training_steps());
-  l.set_replay_buffer_size(c.replay_buffer_size());
-  *l.mutable_critic_hidden() = c.critic_hidden();
-  l.set_critic_learning_rate(c.critic_learning_rate());
-  l.set_greedy_learning_rate(c.greedy_learning_rate());
-  l.set_pg_learning_rate(c.pg_learning_rate());
-  l.set_discount(c.discount());
-  l.set_reward_scaling(c.reward_scaling());
-  l.set_soft_tau_update(c.soft_tau_update());
-  l.set_policy_noise(c.policy_noise());
-  l.set_noise_clip(c.noise_clip());
-  l.set_policy_delay(c.policy_delay());
-  l.set_transitions_batch_size(c.transitions_batch_size());
-  return l;
-}
-
 void PgaMeEmitter::validate(const Config& c, const std::string& where) {
   require(c.batch_size() >= 2 && c.batch_size() <= 1000000,
           "config: " + where + ".batch_size must be in [2, 1e6] (the greedy actor is one of them)");
@@ -49,18 +32,23 @@ void PgaMeEmitter::validate(const Config& c, const std::string& where) {
   require(std::isfinite(c.line_sigma()) && c.line_sigma() >= 0, "config: " + where + ".line_sigma must be finite and >= 0");
   require(c.initial_population() <= 1000000, "config: " + where + ".initial_population must be <= 1e6");
   require(c.threads() <= 1024, "config: " + where + ".threads must be <= 1024");
-  validate_learner(learner_config(c), where);
+  // Fields an earlier version had, which this one would ignore (pga_me.proto's reserved ones).
+  require(c.GetReflection()->GetUnknownFields(c).empty(),
+          "config: " + where + " holds the learner's settings as an earlier version kept them (beside batch_size, "
+          "not in " + where + ".learner): a checkpoint of that version keeps its archive (qd-archive reads it) "
+          "but cannot resume here");
+  validate_learner(c.learner(), where + ".learner");
 }
 
 EmitterFootprint PgaMeEmitter::footprint(const Config& c, const TaskSpec& spec) {
   require_mdp(spec, "emitter.pga_me");
-  const uint64_t buffer = ReplayBuffer::bytes_when_full(static_cast<int64_t>(c.replay_buffer_size()),
+  const uint64_t buffer = ReplayBuffer::bytes_when_full(static_cast<int64_t>(c.learner().replay_buffer_size()),
                                                         spec.mdp.obs_dim, spec.mdp.action_dim);
   // The buffer, and twice its bytes while a checkpoint is written (the emitter state, then
   // the file's bytes); one generation's trajectories wait in the batch.
   const uint64_t trajectories = static_cast<uint64_t>(std::max(c.batch_size(), c.initial_population())) *
                                 (spec.mdp.episode_length + 1) * spec.mdp.shape().row_width() * 4;
-  const uint64_t learner = Td3::state_bytes(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(learner_config(c), spec));
+  const uint64_t learner = Td3::state_bytes(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(c.learner(), spec));
   EmitterFootprint f;
   f.candidates = std::max<uint64_t>(c.batch_size(), c.initial_population());
   f.state_bytes = buffer + learner + trajectories;
@@ -70,13 +58,13 @@ EmitterFootprint PgaMeEmitter::footprint(const Config& c, const TaskSpec& spec) 
 
 PgaMeEmitter::PgaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t seed)
     : config_(config),
-      learner_(learner_config(config)),
+      learner_(config.learner()),
       spec_((require_mdp(spec, "emitter.pga_me"), spec)),
       seed_(seed),
       isoline_children_(static_cast<int>(std::lround(config.batch_size() * (1.0 - config.proportion_pg())))),
       threads_(learner_threads(config.threads())),
       td3_(spec.mdp.obs_dim, spec.mdp.action_dim, td3_settings(learner_, spec), learner_key(seed, kLearnerInit)),
-      buffer_(static_cast<int64_t>(config.replay_buffer_size()), spec.mdp.obs_dim, spec.mdp.action_dim) {
+      buffer_(static_cast<int64_t>(config.learner().replay_buffer_size()), spec.mdp.obs_dim, spec.mdp.action_dim) {
   isoline_children_ = std::min<int>(isoline_children_, static_cast<int>(config.batch_size()) - 1);
 }
 

@@ -37,8 +37,6 @@ class PgaMeEmitter final : public Emitter, public LearnsFromTrajectories, public
   static constexpr bool kAsynchronous = false;  // the critic trains between generations
   static void validate(const Config& config, const std::string& where);
   static EmitterFootprint footprint(const Config& config, const TaskSpec& spec);
-  // The config's TD3 settings (its fields of the same names).
-  static config::Td3Learner learner_config(const Config& config);
 
   // Throws ConfigError when the task is not a Markov decision process (spec.mdp).
   PgaMeEmitter(const Config& config, const TaskSpec& spec, uint64_t seed);

@@ -180,8 +180,8 @@ inline const char* const kNsraEs = "es { objective: ADAPTIVE es { population: 20
 inline const char* const kMeEs = "me_es { es { population: 20 } switch_every: 3 }";
 inline const char* const kMeSampling = "me_sampling { map_elites { batch_size: 16 } samples: 4 }";
 inline const char* const kPgaMe =
-    "pga_me { batch_size: 10 pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "
-    "transitions_batch_size: 32 replay_buffer_size: 300 }";
+    "pga_me { batch_size: 10 learner { pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "
+    "transitions_batch_size: 32 replay_buffer_size: 300 } }";
 inline const char* const kQdPg =
     "qd_pg { quality_pg_batch_size: 4 diversity_pg_batch_size: 3 ga_batch_size: 3 "
     "learner { pg_training_steps: 4 critic_training_steps: 6 critic_hidden: [16, 16] "

@@ -3,6 +3,7 @@
 // ctest: THREADS qdfleet_run qdfleet_worker
 #include "master/emitters/pga_me.h"
 
+#include <google/protobuf/unknown_field_set.h>
 #include <gtest/gtest.h>
 
 #include "tests/emitters/emitter_fixture.h"
@@ -21,9 +22,10 @@ Experiment make_pga(const std::string& extra = "", uint64_t evals = 60) {
 TEST(PgaMe, RefusesTasksThatAreNotMarkovDecisionProcesses) { expect_refuses_tasks_that_are_not_mdps("pga_me"); }
 
 TEST(PgaMe, RejectsBadSettings) {
-  expect_bad_settings_refused("pga_me", {"batch_size: 1", "proportion_pg: 1.5", "soft_tau_update: 0", "discount: 1.2",
-                                         "policy_delay: 0", "replay_buffer_size: 0", "critic_hidden: [0]",
-                                         "pg_learning_rate: -1"});
+  expect_bad_settings_refused("pga_me", {"batch_size: 1", "proportion_pg: 1.5", "learner { soft_tau_update: 0 }",
+                                         "learner { discount: 1.2 }", "learner { policy_delay: 0 }",
+                                         "learner { replay_buffer_size: 0 }", "learner { critic_hidden: [0] }",
+                                         "learner { pg_learning_rate: -1 }"});
 }
 
 TEST(PgaMe, OffspringAreIsolineThenPolicyGradientThenTheGreedyActor) {
@@ -89,7 +91,9 @@ TEST(PgaMe, StateRoundTripsAndTheRunContinuesExactly) {
   expect_same_archive(a.to_checkpoint().archive(), b.to_checkpoint().archive());
   EXPECT_EQ(a.emitter->save_state(), b.emitter->save_state());
   // Another network shape refuses the state.
-  Experiment other = make_pga("critic_hidden: [8, 8]");
+  std::string other_shape = kPgaMe;
+  other_shape.replace(other_shape.find("critic_hidden: [16, 16]"), 23, "critic_hidden: [8, 8]");
+  Experiment other = make(other_shape, 10, 60);
   EXPECT_THROW(other.emitter->load_state(a.emitter->save_state()), ConfigError);
   EXPECT_THROW(other.emitter->load_state("not a state"), ConfigError);
 }
@@ -110,6 +114,20 @@ TEST(PgaMe, TheFleetDeliversTheTrajectoriesALocalRunSees) {
 }
 
 TEST(PgaMe, ChildrenComputedElsewhereInAnyOrderGiveTheSameRun) { expect_deferred_children_are_the_same(kPgaMe); }
+
+TEST(PgaMe, TheLearnersSettingsAsAnEarlierVersionKeptThemAreRefusedNotIgnored) {
+  // Such a version's checkpoint holds them as fields this one reserves (pga_me.proto).
+  config::ExperimentConfig c = parse_config_text(config_text(kPgaMe), "test");
+  config::PgaMe& pga = *c.mutable_emitter()->mutable_pga_me();
+  pga.GetReflection()->MutableUnknownFields(&pga)->AddVarint(6, 300);  // critic_training_steps: 300
+  try {
+    Experiment::create(c);
+    ADD_FAILURE() << "accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("emitter.pga_me holds the learner's settings as an earlier version"),
+              std::string::npos) << e.what();
+  }
+}
 
 TEST(PgaMe, ResumesExactlyFromACheckpoint) {
   expect_resumes_exactly("pga_me", kPgaMe);

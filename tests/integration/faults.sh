@@ -71,7 +71,7 @@ elif [[ $case_name == pga_me_* || $case_name == qd_pg_* ]]; then
   learner='pg_training_steps: 5 critic_training_steps: 10 critic_hidden: [32, 32]
            transitions_batch_size: 32 replay_buffer_size: 2000'
   if [[ $case_name == pga_me_* ]]; then
-    emitter="pga_me { batch_size: 20 $learner }"
+    emitter="pga_me { batch_size: 20 learner { $learner } }"
   else
     emitter="qd_pg { quality_pg_batch_size: 7 diversity_pg_batch_size: 7 ga_batch_size: 6 learner { $learner } }"
   fi

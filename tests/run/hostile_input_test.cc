@@ -50,8 +50,8 @@ name: "hostile_pga_me"
 seed: 8
 task { name: "ant_uni" robot { episode_length: 8 hidden_sizes: [8, 8] } }
 archive { grid { shape: [3, 3, 3, 3] } }
-emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
-                   transitions_batch_size: 16 replay_buffer_size: 500 } }
+emitter { pga_me { batch_size: 12 learner { pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
+                   transitions_batch_size: 16 replay_buffer_size: 500 } } }
 budget { max_evaluations: 120 }
 scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000 }
 output { checkpoint_every: 0 }
@@ -63,8 +63,8 @@ name: "hostile_pga_me"
 seed: 8
 task { name: "ant_uni" robot { episode_length: 8 hidden_sizes: [8, 8] } }
 archive { grid { shape: [3, 3, 3, 3] } }
-emitter { pga_me { batch_size: 12 pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
-                   transitions_batch_size: 16 replay_buffer_size: 500 threads: 1 } }
+emitter { pga_me { batch_size: 12 learner { pg_training_steps: 3 critic_training_steps: 4 critic_hidden: [16, 16]
+                   transitions_batch_size: 16 replay_buffer_size: 500 } threads: 1 } }
 budget { max_evaluations: 120 }
 scheduler { unit_size: 3 lease_floor_s: 0.05 worker_timeout_s: 0.5 max_attempts: 1000
             policy_gradients_on_workers: true }

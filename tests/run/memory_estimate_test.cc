@@ -96,7 +96,7 @@ TEST(MemoryEstimate, CheckpointsTooLargeForOneMessageAreRefusedBeforeTheRun) {
   };
   // A PGA-ME buffer of 1e7 Humanoid transitions (4.4 GB) cannot be checkpointed at all, not
   // even in the final checkpoint of a run without periodic ones.
-  const std::string big_buffer = "pga_me { replay_buffer_size: 10000000 }";
+  const std::string big_buffer = "pga_me { learner { replay_buffer_size: 10000000 } }";
   for (const char* output : {"output { checkpoint_every: 10 }", "output { checkpoint_every: 0 }"}) {
     config::ExperimentConfig pga = humanoid(big_buffer, output);
     pga.mutable_task()->mutable_robot()->clear_policy_head();
