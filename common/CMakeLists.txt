@@ -1,10 +1,9 @@
-# What every program shares: the counter-based RNG and ES noise, the command line, progress
+# What every program shares: the counter-based RNG, the command line, progress
 # output, allocator tuning, the error types, durable files and SHA-256. Includes name the
 # path from the repository root ("common/rng.h"), for every target below it. Nothing under
 # common/ includes master/ or worker/: it is the code both sides reach.
 add_library(qdfleet_common STATIC
   rng.cc
-  es_noise.cc
   cli.cc
   progress.cc
   memory_tuning.cc
@@ -15,6 +14,7 @@ target_include_directories(qdfleet_common PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(OpenSSL REQUIRED)
 target_link_libraries(qdfleet_common PUBLIC Eigen3::Eigen PRIVATE OpenSSL::Crypto)
 
+add_subdirectory(variation)
 add_subdirectory(wire)
 add_subdirectory(learning)
 add_subdirectory(tasks)

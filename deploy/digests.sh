@@ -7,7 +7,8 @@
 # Each run is qd-run with 2 worker threads and the config's own seed, its budget cut to N
 # generations or M evaluations (a generation cut short by the budget included). A config
 # that cannot run here (a plugin it names, a missing device) is listed with its exit code,
-# and one that runs longer than S seconds (a PBT generation trains for minutes) as
+# and one that runs longer than S seconds (a PBT generation trains for minutes; killed 5 s
+# after its SIGTERM if it has not stopped by then) as
 # "timeout", instead of a digest.
 set -uo pipefail
 generations=2 evaluations=256 limit=120
@@ -42,12 +43,12 @@ for cfg in "${configs[@]}"; do
   echo "[$n/${#configs[@]}] $name" >&2
   rm -rf "$work/out"
   mkdir "$work/out"
-  timeout "$limit" "$run" "$cfg" --workers 2 --quiet --no-plot --out "$work/out" \
+  timeout -k 5 "$limit" "$run" "$cfg" --workers 2 --quiet --no-plot --out "$work/out" \
     --set "budget { max_generations: $generations max_evaluations: $evaluations }" >"$work/stdout" 2>"$work/stderr"
   code=$?
   if [ "$code" = 0 ]; then
     echo "$name $("$archive" info "$work/out/checkpoint.pb" | sed -n 's/^state digest: //p')"
-  elif [ "$code" = 124 ]; then
+  elif [ "$code" = 124 ] || [ "$code" = 137 ]; then
     echo "$name timeout"
   else
     echo "$name exit $code $(tail -1 "$work/stderr")"

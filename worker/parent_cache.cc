@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 #include "common/genotype_digest.h"
 
 namespace qdfleet {

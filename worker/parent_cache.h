@@ -21,7 +21,7 @@
 
 namespace qdfleet {
 
-// An elite as the Iso+LineDD child of two older elites (common/es_noise.h isoline_child).
+// An elite as the Iso+LineDD child of two older elites (common/variation/es_noise.h isoline_child).
 struct ParentRecipe {
   int64_t parent1 = 0, parent2 = 0;
   float iso_sigma = 0, line_sigma = 0;

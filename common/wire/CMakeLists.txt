@@ -13,7 +13,7 @@ add_library(qdfleet_wire STATIC
   udpm_sender.cc
 )
 target_link_libraries(qdfleet_wire
-  PUBLIC qdfleet_common qdfleet_lcm_types Boost::boost Threads::Threads
+  PUBLIC qdfleet_common qdfleet_variation qdfleet_lcm_types Boost::boost Threads::Threads
   PRIVATE OpenSSL::Crypto)
 
 if(QDFLEET_SANITIZE)

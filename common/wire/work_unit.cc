@@ -5,7 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "common/es_noise.h"
+#include "common/variation/child_recipe.h"
 #include "common/genotype_digest.h"
 #include "common/rng.h"
 #include "common/wire/own_address.h"
@@ -177,16 +177,18 @@ void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, f
   for (int j = 0; j < count; ++j) {
     const int i = first + j;
     float* x = out + static_cast<size_t>(j) * g;
-    const uint64_t key = static_cast<uint64_t>(unit.noise_key[i]);
-    if (unit.n_line > 0 && unit.partner_index[i] >= 0) {
+    ChildRecipe r;
+    r.scale = unit.noise_scale[i];
+    r.noise_key = static_cast<uint64_t>(unit.noise_key[i]);
+    r.isoline = unit.n_line > 0 && unit.partner_index[i] >= 0;
+    if (r.isoline) {
       if (lower == nullptr || upper == nullptr)
         throw std::invalid_argument("rebuild_genotypes: an isoline child needs the task's bounds");
-      isoline_child(base(unit.base_index[i]), base(unit.partner_index[i]), g, key,
-                    static_cast<uint64_t>(unit.iso_element[i]), unit.noise_scale[i],
-                    static_cast<uint64_t>(unit.line_element[i]), unit.line_scale[i], lower, upper, x);
-    } else {
-      perturb(base(unit.base_index[i]), g, key, unit.noise_scale[i], x);
+      r.line_scale = unit.line_scale[i];
+      r.iso_element = static_cast<uint64_t>(unit.iso_element[i]);
+      r.line_element = static_cast<uint64_t>(unit.line_element[i]);
     }
+    rebuild_child(r, base(unit.base_index[i]), r.isoline ? base(unit.partner_index[i]) : nullptr, g, lower, upper, x);
   }
 }
 

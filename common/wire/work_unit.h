@@ -7,7 +7,7 @@
 // A unit carries each distinct base genotype once, or only its elite id when the worker holds
 // it (parent_genotypes_t), and every candidate as (base index, noise scale, noise key,
 // episode seed): genotype = base + scale * eps(key), eps being the project's normal stream
-// (common/es_noise.h), scale 0 the base itself; an Iso+LineDD child adds its partner and its
+// (common/variation/es_noise.h), scale 0 the base itself; an Iso+LineDD child adds its partner and its
 // noise's positions. So an ES sample costs kBytesPerCandidate bytes and a MAP-Elites child
 // kBytesPerCandidate + kBytesPerIsoline plus its parents' references instead of a whole
 // genotype.
@@ -72,7 +72,7 @@ class WorkUnitWriter {
     int64_t elite = 0;
     uint64_t digest = 0;
   };
-  // Appends the Iso+LineDD child of `base` and `partner` (common/es_noise.h isoline_child).
+  // Appends the Iso+LineDD child of `base` and `partner` (common/variation/es_noise.h isoline_child).
   void add_isoline(const Base& base, const Base& partner, float iso_sigma, float line_sigma, uint64_t noise_key,
                    uint64_t iso_element, uint64_t line_element, int64_t episode_seed);
   // Whether the units begun from now on name elite bases by reference (default on).

@@ -7,4 +7,4 @@ add_library(qdfleet_archive STATIC
   metrics.cc
   candidate_batch.cc
 )
-target_link_libraries(qdfleet_archive PUBLIC qdfleet_common)
+target_link_libraries(qdfleet_archive PUBLIC qdfleet_common qdfleet_variation)

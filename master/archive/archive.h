@@ -16,7 +16,7 @@ namespace qdfleet {
 
 class Rng;
 
-// How an elite was made, when it is an Iso+LineDD child of two elites (common/es_noise.h
+// How an elite was made, when it is an Iso+LineDD child of two elites (common/variation/es_noise.h
 // isoline_child): a worker that holds the parents rebuilds it from these few numbers, so a
 // new elite can be announced to the fleet without its genotype. parent1 0: none known.
 struct EliteRecipe {

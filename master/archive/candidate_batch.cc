@@ -4,7 +4,7 @@
 #include <stdexcept>
 #include <cstdint>
 
-#include "common/es_noise.h"
+#include "common/variation/child_recipe.h"
 
 namespace qdfleet {
 
@@ -90,12 +90,17 @@ EliteRecipe CandidateBatch::recipe_of(int i) const {
 }
 
 void CandidateBatch::write_genotype(int i, float* out) const {
-  if (is_isoline(i)) {
-    isoline_child(base(base_index_[i]), base(partner_[i]), static_cast<size_t>(dim_), noise_key_[i],
-                  iso_element_[i], scale_[i], line_element_[i], line_scale_[i], lower_.data(), upper_.data(), out);
-    return;
+  ChildRecipe r;
+  r.scale = scale_[i];
+  r.noise_key = noise_key_[i];
+  r.isoline = is_isoline(i);
+  if (r.isoline) {
+    r.line_scale = line_scale_[i];
+    r.iso_element = iso_element_[i];
+    r.line_element = line_element_[i];
   }
-  perturb(base(base_index_[i]), static_cast<size_t>(dim_), noise_key_[i], scale_[i], out);
+  rebuild_child(r, base(base_index_[i]), r.isoline ? base(partner_[i]) : nullptr, static_cast<size_t>(dim_),
+                lower_.data(), upper_.data(), out);
 }
 
 void CandidateBatch::set_exploration(int i, float scale) {

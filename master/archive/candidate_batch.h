@@ -1,5 +1,5 @@
 // One generation's candidates as an emitter asks for them. Every candidate is a base
-// genotype plus an optional ES perturbation, base + scale * eps(noise_key) (common/es_noise.h),
+// genotype plus an optional ES perturbation, base + scale * eps(noise_key) (common/variation/es_noise.h),
 // or an Iso+LineDD child of two bases, rebuilt from the positions of its noise
 // (isoline_child): ES samples share their mean as the base; MAP-Elites' isoline children
 // name their parents, which are archive elites; other children are bases of their own with

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "common/config_error.h"
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 #include "common/rng.h"
 #include "proto/emitters/es_state.pb.h"
 

@@ -3,7 +3,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 #include "common/rng.h"
 
 namespace qdfleet {

@@ -13,7 +13,7 @@ class Rng;
 // Where the noise of a generation's n children lies: one draw of n * dim + n normals from
 // the Rng's position, the iso normals child by child, then one line normal per child. A
 // child is then a function of its parents and these positions alone (isoline_child in
-// common/es_noise.h), so a worker can rebuild it from them.
+// common/variation/es_noise.h), so a worker can rebuild it from them.
 struct IsolineNoise {
   uint64_t key = 0;
   uint64_t first = 0;  // stream element of the draw's first normal

@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 #include "common/rng.h"
 
 namespace qdfleet {

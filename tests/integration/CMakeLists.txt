@@ -5,7 +5,7 @@
 add_executable(qd-inject qd_inject_main.cc)
 target_link_libraries(qd-inject PRIVATE qdfleet_wire qdfleet_proto)
 
-set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_INJECT=$<TARGET_FILE:qd-inject>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+set(QD_BIN_ENV "QD_MASTER=$<TARGET_FILE:qd-master>;QD_WORKER=$<TARGET_FILE:qd-worker>;QD_RUN=$<TARGET_FILE:qd-run>;QD_ARCHIVE=$<TARGET_FILE:qd-archive>;QD_INJECT=$<TARGET_FILE:qd-inject>;QD_SOURCE_DIR=${PROJECT_SOURCE_DIR};QD_PROTO_ROOT=${PROTO_SOURCE_ROOT}")
 # The example task plugin and the test plugins (tests/plugins/).
 list(APPEND QD_BIN_ENV "QD_EXAMPLE_PLUGIN=$<TARGET_FILE:example_rastrigin_task>"
      "QD_FAULTY_PLUGIN=$<TARGET_FILE:faulty_task>" "QD_FAULTY_PLUGIN_V2=$<TARGET_FILE:faulty_task_v2>"

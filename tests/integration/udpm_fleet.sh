@@ -47,7 +47,8 @@ for p in "${PIDS[@]}"; do
   for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
 done
 
-protoc --decode=qdfleet.checkpoint.Checkpoint -I "$QD_SOURCE_DIR" \
+# config.proto as the build wrote it (its algorithms filled in) comes first on the path.
+protoc --decode=qdfleet.checkpoint.Checkpoint -I "${QD_PROTO_ROOT:?}" -I "$QD_SOURCE_DIR" \
   "$QD_SOURCE_DIR/proto/checkpoint.proto" <"$WORK/fleet/checkpoint.pb" >"$WORK/decoded.txt" \
   || fail "protoc cannot decode the checkpoint"
 grep -q "evaluations: 30000" "$WORK/decoded.txt" || fail "decoded checkpoint lacks the count"

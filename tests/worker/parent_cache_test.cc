@@ -6,7 +6,7 @@
 
 #include <vector>
 
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 #include "common/genotype_digest.h"
 
 namespace qdfleet {

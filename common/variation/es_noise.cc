@@ -1,4 +1,4 @@
-#include "common/es_noise.h"
+#include "common/variation/es_noise.h"
 
 #include <algorithm>
 #include <vector>
