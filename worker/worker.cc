@@ -16,7 +16,7 @@
 #include "common/wire/agent_training.h"
 #include "common/wire/variation_unit.h"
 #include "common/wire/work_unit.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 #include "qdwire/eval_result_t.hpp"
 #include "qdwire/train_result_t.hpp"
 #include "qdwire/trajectory_chunk_t.hpp"

@@ -1,5 +1,5 @@
 // What the master needs to know about a task: genotype and descriptor shapes and bounds,
-// and the QD-score offset. Workers own the evaluation code (worker/evaluators/evaluator.h).
+// and the QD-score offset. Workers own the evaluation code (common/tasks/evaluator.h).
 #pragma once
 
 #include <Eigen/Core>

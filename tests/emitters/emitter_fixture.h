@@ -16,7 +16,7 @@
 #include "master/run/experiment.h"
 #include "master/run/experiment_config.h"
 #include "master/run/generation.h"
-#include "worker/evaluators/evaluator.h"  // the workers' scoring, here without a worker
+#include "common/tasks/evaluator.h"
 #include "worker/evaluators/evaluator_registry.h"
 
 namespace qdfleet {

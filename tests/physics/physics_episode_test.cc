@@ -9,7 +9,7 @@
 #include "common/config_error.h"
 #include "common/rng.h"
 #include "common/tasks/task_spec.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 #include "worker/evaluators/robot_evaluator.h"
 #include "worker/physics/episode.h"
 

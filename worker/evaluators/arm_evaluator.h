@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "proto/config.pb.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

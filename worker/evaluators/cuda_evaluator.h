@@ -11,7 +11,7 @@
 #include <string>
 
 #include "proto/config.pb.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

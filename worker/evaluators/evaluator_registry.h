@@ -5,7 +5,7 @@
 #include <memory>
 
 #include "proto/config.pb.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

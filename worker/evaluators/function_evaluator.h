@@ -5,7 +5,7 @@
 
 #include "common/tasks/function_tasks.h"
 #include "proto/config.pb.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

@@ -10,7 +10,7 @@
 #include <cstdint>
 
 #include "common/tasks/task_spec.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

@@ -9,7 +9,7 @@
 
 #include "common/tasks/task_plugin.h"
 #include "proto/config.pb.h"
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 
 namespace qdfleet {
 

@@ -2,7 +2,7 @@
 // that is per worker thread, reused for every candidate.
 #pragma once
 
-#include "worker/evaluators/evaluator.h"
+#include "common/tasks/evaluator.h"
 #include "worker/physics/episode.h"
 
 namespace qdfleet {

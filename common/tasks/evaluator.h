@@ -1,6 +1,7 @@
-// The scoring seam on the worker side: (genotypes, episode seeds) -> (fitness, descriptors,
-// validity). One Evaluator per worker thread, so implementations may keep mutable state
-// (e.g. a physics world) without locks.
+// The scoring seam: (genotypes, episode seeds) -> (fitness, descriptors, validity). The
+// workers score through it, and so do the tests that score without a worker; the
+// implementations are in worker/evaluators/. One Evaluator per thread, so implementations
+// may keep mutable state (e.g. a physics world) without locks.
 #pragma once
 
 #include <cstdint>
