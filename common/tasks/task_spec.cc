@@ -1,6 +1,7 @@
 #include "common/tasks/task_spec.h"
 
 #include "common/config_error.h"
+#include "common/rng.h"
 #include "common/tasks/external_task.h"
 #include "common/tasks/task_table.h"
 
@@ -18,6 +19,14 @@ TaskSpec make_task_spec(const config::TaskConfig& config) {
   TaskSpec spec = row.spec(config);
   if (config.has_qd_offset()) spec.qd_offset = config.qd_offset();
   return spec;
+}
+
+Eigen::MatrixXf initial_genotypes(const TaskSpec& spec, int count, Rng& rng) {
+  Eigen::MatrixXf x(spec.genotype_dim, count);
+  for (int j = 0; j < count; ++j)
+    for (int k = 0; k < spec.genotype_dim; ++k)
+      x(k, j) = spec.init_lower[k] + (spec.init_upper[k] - spec.init_lower[k]) * static_cast<float>(rng.uniform());
+  return x;
 }
 
 }  // namespace qdfleet

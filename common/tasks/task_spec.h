@@ -11,6 +11,8 @@
 
 namespace qdfleet {
 
+class Rng;  // common/rng.h
+
 struct TaskSpec {
   std::string name;
   int genotype_dim = 0;
@@ -44,5 +46,9 @@ struct TaskSpec {
 // the external task config declares (task.external: external_task.h), with
 // config.qd_offset() when set. Throws ConfigError for an unknown task or bad parameters.
 TaskSpec make_task_spec(const config::TaskConfig& config);
+
+// `count` genotypes as the task initialises them (uniform in [init_lower, init_upper]),
+// drawn from `rng` column by column.
+Eigen::MatrixXf initial_genotypes(const TaskSpec& spec, int count, Rng& rng);
 
 }  // namespace qdfleet

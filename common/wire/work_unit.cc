@@ -182,8 +182,6 @@ void rebuild_genotypes(const qdwire::eval_batch_t& unit, int first, int count, f
     r.noise_key = static_cast<uint64_t>(unit.noise_key[i]);
     r.isoline = unit.n_line > 0 && unit.partner_index[i] >= 0;
     if (r.isoline) {
-      if (lower == nullptr || upper == nullptr)
-        throw std::invalid_argument("rebuild_genotypes: an isoline child needs the task's bounds");
       r.line_scale = unit.line_scale[i];
       r.iso_element = static_cast<uint64_t>(unit.iso_element[i]);
       r.line_element = static_cast<uint64_t>(unit.line_element[i]);

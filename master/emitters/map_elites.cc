@@ -75,8 +75,7 @@ MapElitesEmitter::MapElitesEmitter(const config::MapElites& config, const TaskSp
                               : static_cast<int>(config.batch_size())),
       lower_(spec.genotype_lower),
       upper_(spec.genotype_upper),
-      init_lower_(spec.init_lower),
-      init_upper_(spec.init_upper),
+      spec_(spec),
       seed_(seed) {
   if (config.has_polynomial())
     gene_range(config.polynomial().has_range() ? &config.polynomial().range() : nullptr, spec,
@@ -92,14 +91,9 @@ CandidateBatch MapElitesEmitter::do_ask(uint64_t generation, const Archive& arch
 
 CandidateBatch MapElitesEmitter::children(uint64_t generation, const Archive& archive) {
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
-  const int g = archive.genotype_dim();
   if (archive.filled() == 0) {
     const int n = generation == 0 ? initial_population_ : batch_size_;
-    Eigen::MatrixXf x(g, n);
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < g; ++k)
-        x(k, j) = init_lower_[k] + (init_upper_[k] - init_lower_[k]) * static_cast<float>(rng.uniform());
-    return CandidateBatch::from_genotypes(x);
+    return CandidateBatch::from_genotypes(initial_genotypes(spec_, n, rng));
   }
   const config::MapElites::VariationCase v = config_.variation_case();
   if (v == config::MapElites::kIsoline || v == config::MapElites::VARIATION_NOT_SET)

@@ -49,7 +49,7 @@ class MapElitesEmitter final : public Emitter {
   int initial_population_;
   double range_min_ = 0, range_max_ = 0;     // polynomial mutation and SBX
   Eigen::VectorXf lower_, upper_;            // clipping bounds
-  Eigen::VectorXf init_lower_, init_upper_;  // initial genotypes
+  TaskSpec spec_;                            // for the initial genotypes
   uint64_t seed_;
 };
 

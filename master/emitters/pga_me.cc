@@ -72,7 +72,7 @@ CandidateBatch PgaMeEmitter::do_ask(uint64_t generation, const Archive& archive)
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
   const int g = archive.genotype_dim();
   if (archive.filled() == 0)
-    return CandidateBatch::from_genotypes(random_policies(
+    return CandidateBatch::from_genotypes(initial_genotypes(
         spec_, generation == 0 && config_.initial_population() > 0 ? static_cast<int>(config_.initial_population())
                                                                     : static_cast<int>(config_.batch_size()),
         rng));

@@ -63,14 +63,6 @@ int learner_threads(uint32_t configured) {
                         : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
-Eigen::MatrixXf random_policies(const TaskSpec& spec, int count, Rng& rng) {
-  Eigen::MatrixXf x(spec.genotype_dim, count);
-  for (int j = 0; j < count; ++j)
-    for (int k = 0; k < spec.genotype_dim; ++k)
-      x(k, j) = spec.init_lower[k] + (spec.init_upper[k] - spec.init_lower[k]) * static_cast<float>(rng.uniform());
-  return x;
-}
-
 Eigen::MatrixXf elites(const Archive& archive, const std::vector<int>& cells, int first, int count) {
   Eigen::MatrixXf p(archive.genotype_dim(), count);
   for (int j = 0; j < count; ++j) p.col(j) = archive.genotypes().col(cells[first + j]);

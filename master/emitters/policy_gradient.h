@@ -31,9 +31,6 @@ void require_mdp(const TaskSpec& spec, const std::string& emitter);
 // Threads for the children: `configured`, or one per core for 0.
 int learner_threads(uint32_t configured);
 
-// `count` random policies as the task initialises them (uniform in its initialisation box),
-// drawn from `rng` column by column.
-Eigen::MatrixXf random_policies(const TaskSpec& spec, int count, Rng& rng);
 // The genotypes of cells[first, first + count) of the archive, one column each.
 Eigen::MatrixXf elites(const Archive& archive, const std::vector<int>& cells, int first, int count);
 

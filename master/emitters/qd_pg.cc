@@ -101,7 +101,7 @@ CandidateBatch QdPgEmitter::do_ask(uint64_t generation, const Archive& archive) 
   const int g = archive.genotype_dim();
   const int n = batch_size();
   if (archive.filled() == 0)
-    return CandidateBatch::from_genotypes(random_policies(
+    return CandidateBatch::from_genotypes(initial_genotypes(
         spec_, generation == 0 && config_.initial_population() > 0 ? static_cast<int>(config_.initial_population()) : n,
         rng));
   const bool learning = buffer_.size() > 0;

@@ -19,11 +19,7 @@ RandomSearchEmitter::RandomSearchEmitter(const Config& config, const TaskSpec& s
 
 CandidateBatch RandomSearchEmitter::do_ask(uint64_t generation, const Archive& /*archive*/) {
   Rng rng(derive_key(seed_, static_cast<uint64_t>(Stream::kVariation), generation));
-  Eigen::MatrixXf x(spec_.genotype_dim, batch_size_);
-  for (int j = 0; j < batch_size_; ++j)
-    for (int k = 0; k < spec_.genotype_dim; ++k)
-      x(k, j) = spec_.init_lower[k] + (spec_.init_upper[k] - spec_.init_lower[k]) * static_cast<float>(rng.uniform());
-  return CandidateBatch::from_genotypes(x);
+  return CandidateBatch::from_genotypes(initial_genotypes(spec_, batch_size_, rng));
 }
 
 InsertStats RandomSearchEmitter::do_tell(uint64_t /*generation*/, const CandidateBatch& candidates,

@@ -19,7 +19,6 @@
 #include "common/rng.h"
 #include "common/tasks/task_table.h"
 #include "common/wire/own_address.h"
-#include "master/emitters/emitter_capabilities.h"
 #include "master/emitters/policy_gradient.h"
 #include "master/run/checkpoint.h"
 #include "master/run/experiment_config.h"
@@ -107,8 +106,8 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
                                                  experiment_.spec.genotype_dim,
                                                  static_cast<int>(experiment_.config.scheduler().max_unit_bytes()));
   if (experiment_.config.scheduler().policy_gradients_on_workers()) {
-    if (DefersPolicyGradients* deferring = capability<DefersPolicyGradients>(*experiment_.emitter))
-      deferring->defer_policy_gradients(true);
+    deferred_children_ = capability<DefersPolicyGradients>(*experiment_.emitter);
+    if (deferred_children_) deferred_children_->defer_policy_gradients(true);
     variation_ = std::make_unique<FleetVariation>(
         io, bus, routes_, channels_, run_id_,
         static_cast<int32_t>(experiment_.epoch), task_bytes(experiment_),
@@ -116,9 +115,10 @@ Master::Master(boost::asio::io_context& io, LcmBus& bus, Experiment& experiment,
         experiment_.config.scheduler().lease_floor_s(), reporter_);
   }
   if (experiment_.config.scheduler().agents_on_workers()) {
-    DefersTraining* deferring = capability<DefersTraining>(*experiment_.emitter);
-    if (deferring == nullptr) throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
-    deferring->defer_training(true);
+    deferred_training_ = capability<DefersTraining>(*experiment_.emitter);
+    if (deferred_training_ == nullptr)
+      throw ConfigError("config: scheduler.agents_on_workers: the emitter trains no agents");
+    deferred_training_->defer_training(true);
     training_ = std::make_unique<FleetTraining>(
         io, routes_, channels_, run_id_, static_cast<int32_t>(experiment_.epoch),
         static_cast<int>(experiment_.config.scheduler().max_unit_bytes()), agent_training_threads(experiment_.config.emitter()),
@@ -421,8 +421,8 @@ void Master::new_batch(uint64_t budget) {
     const NotListening not_listening(*this);
     batch.candidates = experiment_.emitter->ask(index, *experiment_.archive);
   }
-  DefersPolicyGradients* deferring = capability<DefersPolicyGradients>(*experiment_.emitter);
-  if (std::shared_ptr<PolicyGradientWork> work = deferring ? deferring->take_policy_gradient_work() : nullptr) {
+  if (std::shared_ptr<PolicyGradientWork> work =
+          deferred_children_ ? deferred_children_->take_policy_gradient_work() : nullptr) {
     // The io thread goes on serving the fleet meanwhile: nothing to excuse.
     variation_->start(work, index, scheduler_.live_workers(), [this, index, budget, work] {
       work->write_children(batches_.at(index).candidates);
@@ -534,7 +534,7 @@ void Master::complete_batch(uint64_t index) {
     tell_and_count(experiment_, index, batch.candidates, batch.results);
     experiment_.evaluations += static_cast<uint64_t>(batch.results.size());
     if (training_)
-      if (std::shared_ptr<TrainingWork> work = capability<DefersTraining>(*experiment_.emitter)->take_training_work()) {
+      if (std::shared_ptr<TrainingWork> work = deferred_training_->take_training_work()) {
         // The io thread goes on serving the fleet meanwhile: nothing to excuse.
         training_->start(std::move(work), index, scheduler_.live_workers(), [this] { end_generation(); });
         return;

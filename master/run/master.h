@@ -24,6 +24,7 @@
 #include "common/clock.h"
 #include "common/wire/transport.h"
 #include "common/wire/work_unit.h"
+#include "master/emitters/emitter_capabilities.h"
 #include "master/run/batches_in_flight.h"
 #include "master/run/experiment.h"
 #include "master/run/fleet_routes.h"
@@ -165,6 +166,9 @@ class Master {
   std::unique_ptr<FleetVariation> variation_;
   // PBT agents trained over the fleet (scheduler.agents_on_workers).
   std::unique_ptr<FleetTraining> training_;
+  // The emitter's work that the master spreads over the fleet (null: none, or kept by it).
+  DefersPolicyGradients* deferred_children_ = nullptr;
+  DefersTraining* deferred_training_ = nullptr;
   bool ending_mid_training_ = false;  // finish() completes a generation's training itself
   // Parents by reference (scheduler.parent_references).
   std::unique_ptr<ParentAnnouncer> parents_;
